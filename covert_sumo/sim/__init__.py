@@ -1,0 +1,1 @@
+"""SUMO layer: map pipeline (OSM -> SUMO net), routes, and the co-simulation loop."""
