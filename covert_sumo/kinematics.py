@@ -1,0 +1,286 @@
+"""One-slot UAV manoeuvre: turn at the maximum rate, then fly straight (paper §III-C, (17)-(25)).
+
+From position p with heading theta, reach a chosen point p' in exactly one slot of
+``slot_s`` seconds at a constant speed nu: turn at +-w_max towards p' (rule (17)) for
+an arc angle tau, then fly the tangent line to p'. Turning radius r = nu / w_max.
+
+Exact facts used by the fast solver (SPEC §4). With T = w_max * slot_s and the arc
+angle tau in [0, T], the end point in the heading frame is r * C(tau) with
+
+    C(tau) = (sin tau + (T - tau) cos tau,  1 - cos tau + (T - tau) sin tau)
+
+(for a left turn; mirror y for a right turn). Its bearing b(tau) = atan2(C_y, C_x)
+rises strictly from 0 to T/2 when T <= pi, because
+db/dtau = (T - tau)(sin tau + T - tau) / |C|^2 > 0. Hence a point at bearing beta
+and distance D from the heading is reachable in one slot iff |beta| <= T/2, with
+tau = b^-1(|beta|), nu = w_max * D / |C(tau)|, final heading theta + sign(beta) tau,
+and feasible iff 0 < nu <= v_max. The inverse b^-1 is tabulated once per T in the
+well-conditioned variable w = sqrt(T/2 - b) and polished by two Newton steps.
+
+:func:`solve_slot_reference` is the slow, obvious solver of (25) by root finding,
+kept as the test reference for :func:`solve_slots`.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy.optimize import brentq
+
+from .errors import ConfigError
+
+FloatArray = npt.NDArray[np.float64]
+
+_TABLE_SIZE = 2049  # entries of the tabulated inverse bearing
+
+
+def max_turn_per_slot(slot_s: float, w_max: float) -> float:
+    """T = w_max * slot_s [rad]: the largest arc angle, and heading change, in one slot."""
+    total_turn = w_max * slot_s
+    if not (0.0 < total_turn <= math.pi):
+        raise ConfigError(
+            f"w_max * slot_s = {total_turn!r} rad: accepted is 0 < w_max * slot_s <= pi "
+            "(the one-slot arc must not exceed a half turn)"
+        )
+    return total_turn
+
+
+def arc_line_endpoint(arc_angle: npt.ArrayLike, total_turn: float) -> tuple[FloatArray, FloatArray]:
+    """C(tau): end point of arc + line for unit turning radius, left turn, heading frame."""
+    tau = np.asarray(arc_angle, dtype=float)
+    rest = total_turn - tau
+    return np.sin(tau) + rest * np.cos(tau), 1.0 - np.cos(tau) + rest * np.sin(tau)
+
+
+@functools.lru_cache(maxsize=16)
+def _inverse_bearing_table(total_turn: float) -> tuple[FloatArray, FloatArray]:
+    """Tabulate tau against w = sqrt(T/2 - b(tau)) on a uniform grid of w."""
+    tau_dense = np.linspace(0.0, total_turn, 20 * _TABLE_SIZE)
+    cx, cy = arc_line_endpoint(tau_dense, total_turn)
+    w_dense = np.sqrt(np.maximum(total_turn / 2.0 - np.arctan2(cy, cx), 0.0))
+    w_grid = np.linspace(0.0, math.sqrt(total_turn / 2.0), _TABLE_SIZE)
+    # w decreases with tau; interpolate on the reversed (increasing) arrays
+    tau_grid = np.interp(w_grid, w_dense[::-1], tau_dense[::-1])
+    return w_grid, tau_grid
+
+
+def _inverse_bearing(abs_bearing: FloatArray, total_turn: float) -> FloatArray:
+    """tau = b^-1(|beta|) for |beta| in [0, T/2], exact to ~1e-12 rad."""
+    w_grid, tau_grid = _inverse_bearing_table(total_turn)
+    half = total_turn / 2.0
+    w_target = np.sqrt(np.clip(half - abs_bearing, 0.0, half))
+    tau = np.interp(w_target, w_grid, tau_grid)
+    for _ in range(2):  # Newton on g(tau) = sqrt(T/2 - b(tau)) - w_target; g' -> -sqrt(k) at tau = T
+        cx, cy = arc_line_endpoint(tau, total_turn)
+        gap = np.maximum(half - np.arctan2(cy, cx), 0.0)
+        w_now = np.sqrt(gap)
+        db = (total_turn - tau) * (np.sin(tau) + total_turn - tau) / (cx * cx + cy * cy)
+        dw = np.where(w_now > 1e-300, -db / (2.0 * np.maximum(w_now, 1e-300)), -1.0)
+        safe_dw = np.where(np.abs(dw) > 1e-12, dw, 1.0)
+        step = np.where(np.abs(dw) > 1e-12, (w_now - w_target) / safe_dw, 0.0)
+        tau = np.clip(tau - step, 0.0, total_turn)
+    return tau
+
+
+@dataclass(frozen=True)
+class SlotSolution:
+    """Batch result of the one-slot manoeuvre; arrays broadcast over the inputs.
+
+    speed: nu [m/s], NaN where infeasible; turn_sign: +1 left, -1 right, 0 straight;
+    arc_angle: tau [rad] in [0, T]; final_heading: theta + turn_sign * tau [rad];
+    tangent_x, tangent_y: z, the end of the arc [m].
+    """
+
+    speed: FloatArray
+    turn_sign: FloatArray
+    arc_angle: FloatArray
+    final_heading: FloatArray
+    tangent_x: FloatArray
+    tangent_y: FloatArray
+
+    @property
+    def feasible(self) -> npt.NDArray[np.bool_]:
+        return np.isfinite(self.speed)
+
+
+def solve_slots(
+    x: npt.ArrayLike,
+    y: npt.ArrayLike,
+    heading: npt.ArrayLike,
+    x_next: npt.ArrayLike,
+    y_next: npt.ArrayLike,
+    *,
+    slot_s: float,
+    v_max: float,
+    w_max: float,
+) -> SlotSolution:
+    """Fast exact batch solver of the one-slot manoeuvre (see module docstring)."""
+    total_turn = max_turn_per_slot(slot_s, w_max)
+    x, y, heading, x_next, y_next = np.broadcast_arrays(
+        *(np.asarray(a, dtype=float) for a in (x, y, heading, x_next, y_next))
+    )
+    dx, dy = x_next - x, y_next - y
+    cos_h, sin_h = np.cos(heading), np.sin(heading)
+    ahead = dx * cos_h + dy * sin_h  # [m] along the heading
+    left = -dx * sin_h + dy * cos_h  # [m] to the left of the heading
+    dist = np.hypot(dx, dy)
+    bearing = np.arctan2(left, ahead)
+    abs_bearing = np.abs(bearing)
+    reachable = (abs_bearing <= total_turn / 2.0) & (dist > 0.0)
+    tau = _inverse_bearing(np.minimum(abs_bearing, total_turn / 2.0), total_turn)
+    cx, cy = arc_line_endpoint(tau, total_turn)
+    speed = w_max * dist / np.hypot(cx, cy)
+    ok = reachable & (speed <= v_max)
+    speed = np.where(ok, speed, np.nan)
+    sign = np.where(tau > 0.0, np.sign(bearing), 0.0)
+    radius = speed / w_max
+    # tangent point z: arc end in the heading frame, rotated back
+    zx_h, zy_h = radius * np.sin(tau), sign * radius * (1.0 - np.cos(tau))
+    return SlotSolution(
+        speed=speed,
+        turn_sign=np.where(ok, sign, np.nan),
+        arc_angle=np.where(ok, tau, np.nan),
+        final_heading=np.where(ok, heading + sign * tau, np.nan),
+        tangent_x=x + zx_h * cos_h - zy_h * sin_h,
+        tangent_y=y + zx_h * sin_h + zy_h * cos_h,
+    )
+
+
+def slot_speed_heading(
+    x: npt.ArrayLike,
+    y: npt.ArrayLike,
+    heading: npt.ArrayLike,
+    x_next: npt.ArrayLike,
+    y_next: npt.ArrayLike,
+    *,
+    slot_s: float,
+    v_max: float,
+    w_max: float,
+) -> tuple[FloatArray, FloatArray]:
+    """Speed nu [m/s] (NaN where infeasible) and final heading [rad] of the one-slot manoeuvre.
+
+    Public batch entry point; arrays broadcast over the inputs. The final heading is
+    not wrapped (theta + turn angle), NaN where infeasible.
+    """
+    sol = solve_slots(x, y, heading, x_next, y_next, slot_s=slot_s, v_max=v_max, w_max=w_max)
+    return sol.speed, sol.final_heading
+
+
+def primitive_endpoints(
+    x: npt.ArrayLike,
+    y: npt.ArrayLike,
+    heading: npt.ArrayLike,
+    speed: npt.ArrayLike,
+    signed_arc_angle: npt.ArrayLike,
+    *,
+    slot_s: float,
+    w_max: float,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Forward model: where speed nu [m/s] and signed arc angle [rad] lead in one slot.
+
+    Returns end x [m], end y [m], end heading [rad]; |signed_arc_angle| must be <= T.
+    """
+    total_turn = max_turn_per_slot(slot_s, w_max)
+    heading = np.asarray(heading, dtype=float)
+    tau_signed = np.asarray(signed_arc_angle, dtype=float)
+    cx, cy = arc_line_endpoint(np.abs(tau_signed), total_turn)
+    radius = np.asarray(speed, dtype=float) / w_max
+    ex, ey = radius * cx, np.sign(tau_signed) * radius * cy
+    cos_h, sin_h = np.cos(heading), np.sin(heading)
+    return x + ex * cos_h - ey * sin_h, y + ex * sin_h + ey * cos_h, heading + tau_signed
+
+
+def sample_manoeuvre(
+    x: float,
+    y: float,
+    heading: float,
+    speed: float,
+    turn_sign: float,
+    arc_angle: float,
+    t_s: npt.ArrayLike,
+    *,
+    w_max: float,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Position [m] and heading [rad] at times t_s in [0, slot_s] inside a planned slot."""
+    t = np.asarray(t_s, dtype=float)
+    radius = speed / w_max
+    t_arc = arc_angle / w_max  # [s] spent turning
+    swept = w_max * np.minimum(t, t_arc)
+    line = speed * np.maximum(t - t_arc, 0.0)  # [m] flown straight after the arc
+    hx = radius * np.sin(swept) + line * np.cos(swept)
+    hy = turn_sign * (radius * (1.0 - np.cos(swept)) + line * np.sin(swept))
+    cos_h, sin_h = math.cos(heading), math.sin(heading)
+    return x + hx * cos_h - hy * sin_h, y + hx * sin_h + hy * cos_h, heading + turn_sign * swept
+
+
+@dataclass(frozen=True)
+class ReferenceSolution:
+    """Scalar result of :func:`solve_slot_reference` (same meaning as :class:`SlotSolution`)."""
+
+    speed: float
+    turn_sign: float
+    arc_angle: float
+    final_heading: float
+    tangent_x: float
+    tangent_y: float
+
+
+def _residual_25(speed: float, p: tuple[float, float], heading: float, target: tuple[float, float],
+                 turn_sign: float, slot_s: float, w_max: float) -> tuple[float, float, float, float]:
+    """Eq. (25): r*tau + |p' - z| - slot_s*nu for a turn of the given sign; NaN if p' is inside the circle."""
+    radius = speed / w_max
+    nx, ny = -math.sin(heading) * turn_sign, math.cos(heading) * turn_sign  # normal towards the turn
+    cx, cy = p[0] + radius * nx, p[1] + radius * ny  # circle centre (18)
+    rho = math.hypot(target[0] - cx, target[1] - cy)
+    if rho < radius:
+        return math.nan, math.nan, math.nan, math.nan
+    to_target = math.atan2(target[1] - cy, target[0] - cx)
+    # tangent point (19)-(22): the one where motion along the circle points at p'
+    z_angle = to_target - turn_sign * math.acos(radius / rho)
+    start_angle = math.atan2(p[1] - cy, p[0] - cx)
+    tau = ((z_angle - start_angle) * turn_sign) % (2.0 * math.pi)
+    zx, zy = cx + radius * math.cos(z_angle), cy + radius * math.sin(z_angle)
+    line = math.sqrt(max(rho * rho - radius * radius, 0.0))
+    return radius * tau + line - slot_s * speed, tau, zx, zy
+
+
+def solve_slot_reference(
+    x: float, y: float, heading: float, x_next: float, y_next: float,
+    *, slot_s: float, v_max: float, w_max: float, scan: int = 400,
+) -> ReferenceSolution | None:
+    """Slow scalar solver of (25) by bracketing and ``brentq``; the smallest root wins; None if infeasible."""
+    dx, dy = x_next - x, y_next - y
+    ahead = dx * math.cos(heading) + dy * math.sin(heading)
+    left = -dx * math.sin(heading) + dy * math.cos(heading)
+    dist = math.hypot(dx, dy)
+    if dist == 0.0:
+        return None
+    if abs(left) <= 1e-12 * dist and ahead > 0.0:  # dead ahead: straight line, no arc
+        speed = dist / slot_s
+        if speed > v_max:
+            return None
+        return ReferenceSolution(speed, 0.0, 0.0, heading, x, y)
+    sign = 1.0 if left > 0.0 else -1.0  # rule (17)
+    args = ((x, y), heading, (x_next, y_next), sign, slot_s, w_max)
+    grid = np.linspace(v_max / scan, v_max, scan)
+    previous = (1e-12 * v_max, _residual_25(1e-12 * v_max, *args)[0])
+    for speed in grid:
+        value = _residual_25(float(speed), *args)[0]
+        if math.isnan(value):  # p' inside the turning circle: bisect to the circle's edge
+            lo, hi = previous[0], float(speed)
+            for _ in range(100):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if not math.isnan(_residual_25(mid, *args)[0]) else (lo, mid)
+            speed, value = lo, _residual_25(lo, *args)[0]
+            if not previous[1] > 0.0 >= value:
+                return None  # no root before p' enters the circle: unreachable
+        if previous[1] > 0.0 >= value:
+            root = brentq(lambda s: _residual_25(s, *args)[0], previous[0], float(speed), xtol=1e-14, rtol=1e-15)
+            _, tau, zx, zy = _residual_25(root, *args)
+            return ReferenceSolution(root, sign, tau, heading + sign * tau, zx, zy)
+        previous = (float(speed), value)
+    return None

@@ -1,0 +1,160 @@
+"""The online predict-plan-fly loop (paper Fig. 1, Remark III.1), independent of the simulator.
+
+:class:`CovertTracker` is called once per slot with the measured target state. It
+replans when there is no plan left, when the measured target has left the region
+predicted for this slot ("left-prediction"), when the last slot was not a tracking
+slot (approach/recovery: replan at once), or every slot in receding-horizon mode;
+otherwise it flies the next slot of the plan in force. :func:`fly_track` runs the
+loop against a known target track (synthetic roads, perfect or imperfect prediction);
+the SUMO co-simulation in ``covert_sumo.sim`` drives the same tracker.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from .config import Disguise, UavLimits
+from .metrics import SlotMetrics, slot_metrics, summarise
+from .planners.plan import TRACK, Plan, UavState
+from .prediction import OraclePredictor, Prediction, Predictor, TargetObservation
+from .zones import Zone, ZoneShape, feasible_zone
+
+FloatArray = npt.NDArray[np.float64]
+
+REPLAN_MODES = ("horizon", "receding")
+
+
+@dataclass(frozen=True)
+class SlotDecision:
+    """What the tracker flies in one slot and why."""
+
+    uav_next: UavState
+    speed: float  # nu [m/s]
+    turn_sign: float  # +1 left, -1 right, 0 straight
+    arc_angle: float  # tau [rad]
+    phase: str  # track / approach / recovery
+    replan_reason: str  # "" when no replan happened
+    planner_ms: float
+    prediction_error_m: float  # measured target vs the pose predicted for this slot (NaN right after a replan)
+    plan: Plan  # plan in force
+
+
+@dataclass
+class CovertTracker:
+    """Per-slot decision logic around a planner and a predictor."""
+
+    planner: object  # anything with plan(start, zones) -> Plan and a horizon-sized config
+    predictor: Predictor
+    shape: ZoneShape
+    state: UavState
+    horizon_slots: int  # zones requested per replan (N + look-ahead)
+    replan_mode: str = "horizon"
+    _plan: Plan | None = None
+    _step: int = 0
+    _prediction: Prediction | None = None
+    recovery_replans: int = 0
+
+    def __post_init__(self) -> None:
+        if self.replan_mode not in REPLAN_MODES:
+            from .errors import ConfigError
+            raise ConfigError(f"replan_mode = {self.replan_mode!r}: accepted are {', '.join(REPLAN_MODES)}")
+
+    def zones_for(self, observation: TargetObservation, prediction: Prediction) -> list[Zone]:
+        """zones[0] around the measured target, zones[k] around predicted slot k."""
+        zones = [feasible_zone((observation.x, observation.y), observation.heading, self.shape)]
+        for pose, e, sigma in zip(prediction.poses, prediction.uncertainty_m, prediction.heading_uncertainty_rad):
+            zones.append(feasible_zone(pose[:2], pose[2], self.shape, float(e), float(sigma)))
+        return zones
+
+    def _replan_reason(self, observation: TargetObservation) -> tuple[str, float]:
+        if self._plan is None:
+            return "initial", math.nan
+        assert self._prediction is not None
+        k = self._step - 1  # predicted index of the current slot
+        err = math.nan
+        if 0 <= k < len(self._prediction.poses):
+            pose = self._prediction.poses[k]
+            err = math.hypot(observation.x - pose[0], observation.y - pose[1])
+            if err > self._prediction.uncertainty_m[k] + 1e-6:
+                return "left-prediction", err
+        if self._step >= self._plan.n_slots:
+            return "horizon-end", err
+        if self._plan.phase[self._step - 1] != TRACK:
+            return "off-zone", err
+        if self.replan_mode == "receding":
+            return "receding", err
+        return "", err
+
+    def _unflown_waypoints(self) -> tuple[FloatArray, FloatArray] | None:
+        """Waypoints of the plan in force not flown yet, then its look-ahead tail."""
+        if self._plan is None:
+            return None
+        plan, k = self._plan, self._step
+        return (np.concatenate([plan.x[k + 1:], plan.lookahead_x]), np.concatenate([plan.y[k + 1:], plan.lookahead_y]))
+
+    def step(self, observation: TargetObservation) -> SlotDecision:
+        """Decide and fly one slot; advances the tracker's UAV state."""
+        reason, err = self._replan_reason(observation)
+        ms = 0.0
+        if reason:
+            self._prediction = self.predictor.predict(observation, self.horizon_slots)
+            zones = self.zones_for(observation, self._prediction)
+            tail = self._unflown_waypoints()
+            if tail is not None and hasattr(self.planner, "mode"):  # the DP planners take a warm start
+                self._plan = self.planner.plan(self.state, zones, warm_start=tail)
+            else:
+                self._plan = self.planner.plan(self.state, zones)
+            self._step = 0
+            ms = self._plan.diagnostics.time_ms
+            self.recovery_replans += int(self._plan.diagnostics.recovery_used)
+        plan, k = self._plan, self._step
+        assert plan is not None
+        self.state = UavState(float(plan.x[k + 1]), float(plan.y[k + 1]), float(plan.heading[k + 1]))
+        self._step += 1
+        return SlotDecision(self.state, float(plan.speed[k]), float(plan.turn_sign[k]), float(plan.arc_angle[k]),
+                            plan.phase[k], reason, ms, err, plan)
+
+
+@dataclass(frozen=True)
+class MissionResult:
+    """A flown mission: tracks (K+1 rows), per-slot decisions and metrics (K rows), summary."""
+
+    target_pose: FloatArray  # (K+1, 3)
+    uav_pose: FloatArray  # (K+1, 3) x [m], y [m], heading [rad]
+    decisions: list[SlotDecision]
+    metrics: SlotMetrics
+    summary: dict[str, object] = field(default_factory=dict)
+
+
+def finish_mission(target_pose: FloatArray, start: UavState, decisions: list[SlotDecision], limits: UavLimits,
+                   disguise: Disguise, shape: ZoneShape, recovery_replans: int) -> MissionResult:
+    """Assemble tracks, metrics and summary from the per-slot decisions."""
+    uav = np.array([[start.x, start.y, start.heading]] +
+                   [[d.uav_next.x, d.uav_next.y, d.uav_next.heading] for d in decisions])
+    phase = [d.phase for d in decisions]
+    m = slot_metrics(uav[:, :2], target_pose, np.array([d.speed for d in decisions]), phase, limits, disguise, shape)
+    summary = summarise(m, phase, [d.replan_reason for d in decisions],
+                        [d.planner_ms for d in decisions if d.replan_reason], recovery_replans, limits.v_max)
+    return MissionResult(target_pose, uav, decisions, m, summary)
+
+
+def fly_track(
+    track: FloatArray,
+    planner: object,
+    horizon_slots: int,
+    limits: UavLimits,
+    disguise: Disguise,
+    shape: ZoneShape,
+    start: UavState,
+    predictor: Predictor | None = None,
+    replan_mode: str = "horizon",
+) -> MissionResult:
+    """Fly the online loop against a known target track (K+1 poses); oracle prediction by default."""
+    tracker = CovertTracker(planner, predictor or OraclePredictor(track), shape, start, horizon_slots, replan_mode)
+    speeds = np.concatenate([np.hypot(*np.diff(track[:, :2], axis=0).T) / limits.slot_s, [0.0]])
+    decisions = [tracker.step(TargetObservation(k, *track[k], speed=float(speeds[k]))) for k in range(len(track) - 1)]
+    return finish_mission(track, start, decisions, limits, disguise, shape, tracker.recovery_replans)

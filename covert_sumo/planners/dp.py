@@ -1,0 +1,253 @@
+"""Forward dynamic programming over gridded zones (paper §III-B, (13)-(16)).
+
+Stage k holds *labels*: a waypoint with the exact heading and cost of the best path
+that reaches it. Transition cost (13): c_ij = nu_ij*delta - lam*eta*|alpha_j - alpha_i|
+- lam*|d_j - d_i|, with nu_ij from the exact one-slot solver, so a plan is flyable as
+planned. Two state models, selected by name:
+
+- ``paper``: one label per candidate point (position-only DP, faithful to the paper).
+  The heading at a point is the one of its best predecessor, so the DP is a heuristic
+  and can trap itself (SPEC §5).
+- ``heading``: one label per (candidate point, heading bin), *plus* the paper's own
+  label at each point (the best extension of paper labels). Because the paper's labels
+  are always among the heading DP's labels, on identical candidates its objective is
+  never worse than ``paper``'s.
+
+Feasibility measures (``heading`` by default; all switchable in ``PlannerConfig``):
+candidates of stage k include motion-primitive successors (a fan of speeds and arc
+angles) of spread-out labels of stage k-1, so slow flight is never starved by the
+grid spacing; ``lookahead_slots`` zero-weight stages beyond the horizon keep only
+plans that can stay in the predicted zones for at least a U-turn longer. When the
+hard-constrained search finds no plan, a soft search (same DP, zones as penalties,
+``recovery_penalty_per_m``) gives the best-effort manoeuvre towards the zones; its
+slots are flagged recovery, or approach when the start is outside the current zone.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from ..config import Disguise, PlannerConfig, UavLimits
+from ..geometry import relative_angle, wrap_angle
+from ..kinematics import max_turn_per_slot, primitive_endpoints, solve_slots
+from ..zones import Zone
+from .plan import Plan, PlanDiagnostics, UavState, plan_from_waypoints
+
+FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
+
+_BEARING_MARGIN_RAD = 1e-9  # transitions this close to the one-slot bearing limit count as infeasible
+_SPEED_MARGIN = 1e-9  # relative margin below Vmax, so re-solving a plan never flips feasibility
+
+
+@dataclass(frozen=True)
+class _Labels:
+    """The labels of one stage (parallel arrays)."""
+
+    x: FloatArray
+    y: FloatArray
+    heading: FloatArray
+    cost: FloatArray
+    alpha: FloatArray
+    dist: FloatArray
+    parent: IntArray  # index into the previous stage's labels
+    paper: npt.NDArray[np.bool_]  # this label is the paper DP's label at its point
+
+    def __len__(self) -> int:
+        return len(self.x)
+
+
+def _relative(zone: Zone, x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """alpha [rad] and d [m] of points relative to the zone's target pose."""
+    p = np.stack([x, y], axis=-1)
+    return relative_angle(p, (zone.qx, zone.qy), zone.heading), np.hypot(x - zone.qx, y - zone.qy)
+
+
+def argmin_per_key(key: IntArray, cost: FloatArray, n_keys: int) -> IntArray:
+    """Index of the smallest cost for each distinct key in [0, n_keys) (ties: the lowest index). O(n)."""
+    if len(key) == 0:
+        return np.empty(0, dtype=np.int64)
+    best = np.full(n_keys, np.inf)
+    np.minimum.at(best, key, cost)
+    tied = np.flatnonzero(cost == best[key])
+    first = np.full(n_keys, len(key), dtype=np.int64)
+    np.minimum.at(first, key[tied], tied)
+    return first[first < len(key)]
+
+
+def argmin_per_key_reference(key: IntArray, cost: FloatArray) -> IntArray:
+    """Slow obvious version of :func:`argmin_per_key` (test reference)."""
+    best: dict[int, int] = {}
+    for i, (k, c) in enumerate(zip(key.tolist(), cost.tolist())):
+        if k not in best or c < cost[best[k]]:
+            best[k] = i
+    return np.array(sorted(best.values()), dtype=np.int64)
+
+
+class ForwardDP:
+    """The forward DP planner; ``mode`` is ``"heading"`` or ``"paper"``."""
+
+    def __init__(self, mode: str, limits: UavLimits, disguise: Disguise, config: PlannerConfig) -> None:
+        if mode not in ("heading", "paper"):
+            raise ValueError(f"mode = {mode!r}: accepted is 'heading' or 'paper'")
+        self.mode = mode
+        self.name = mode
+        self.limits = limits
+        self.disguise = disguise
+        self.config = config
+        self._total_turn = max_turn_per_slot(limits.slot_s, limits.w_max)
+        self._bins = config.heading_bins if mode == "heading" else 1
+
+    # ------------------------------------------------------------------ public
+    def plan(self, start: UavState, zones: list[Zone], warm_start: tuple[FloatArray, FloatArray] | None = None) -> Plan:
+        """Plan the next ``horizon_slots`` slots from ``start``; zones[0] is the current zone.
+
+        ``warm_start``: waypoints (x, y) [m] of the previous plan not flown yet (its look-ahead
+        tail); point i becomes a candidate of stage i+1, so a previous viable continuation is
+        always among the options.
+        """
+        t0 = time.perf_counter()
+        cfg = self.config
+        n_track = min(cfg.horizon_slots, len(zones) - 1)
+        n_look = min(cfg.lookahead_slots, len(zones) - 1 - n_track)
+        if n_track < 1:
+            raise ValueError("plan: zones must hold the current zone and at least one predicted zone")
+        zones = zones[: 1 + n_track + n_look]
+        counts: dict[str, list[int]] = {"candidates": [], "labels": [], "transitions": [0]}
+        approach = not bool(zones[0].contains(start.x, start.y))
+        stages = self._search(start, zones, n_track, soft=False, counts=counts, warm_start=warm_start)
+        recovery = stages is None
+        if stages is None:
+            counts = {"candidates": [], "labels": [], "transitions": counts["transitions"]}
+            stages = self._search(start, zones, n_track, soft=True, counts=counts, warm_start=warm_start)
+            assert stages is not None  # the soft search always has primitive successors
+        xs, ys = self._backtrack(stages)
+        diagnostics = PlanDiagnostics(
+            planner=self.name,
+            feasible=not recovery,
+            recovery_used=recovery,
+            approach=approach,
+            empty_zones=sum(z.empty for z in zones[1:]),
+            candidates=tuple(counts["candidates"]),
+            labels=tuple(counts["labels"]),
+            transitions=counts["transitions"][0],
+            time_ms=0.0,
+        )
+        plan = plan_from_waypoints(start, xs[:n_track], ys[:n_track], zones, self.limits,
+                                   (self.disguise.lam, self.disguise.eta), diagnostics,
+                                   lookahead=(xs[n_track:], ys[n_track:]))
+        elapsed_ms = (time.perf_counter() - t0) * 1e3
+        return dataclasses.replace(plan, diagnostics=dataclasses.replace(diagnostics, time_ms=elapsed_ms))
+
+    # ----------------------------------------------------------------- search
+    def _search(self, start: UavState, zones: list[Zone], n_track: int, soft: bool,
+                counts: dict[str, list[int]], warm_start: tuple[FloatArray, FloatArray] | None) -> list[_Labels] | None:
+        """Run the DP over stages 1..K; None when some stage has no label (hard search only)."""
+        alpha0, dist0 = _relative(zones[0], np.array([start.x]), np.array([start.y]))
+        stages = [_Labels(np.array([start.x]), np.array([start.y]), np.array([start.heading]),
+                          np.zeros(1), alpha0, dist0, np.array([-1]), np.array([True]))]
+        for k in range(1, len(zones)):
+            tracking = k <= n_track
+            cand_x, cand_y = self._candidates(zones[k], stages[-1], tracking, soft)
+            if warm_start is not None and k <= len(warm_start[0]) and (soft or zones[k].contains(*(w[k - 1] for w in warm_start))):
+                cand_x = np.append(cand_x, warm_start[0][k - 1])
+                cand_y = np.append(cand_y, warm_start[1][k - 1])
+            counts["candidates"].append(len(cand_x))
+            labels = self._relax(stages[-1], cand_x, cand_y, zones[k], tracking, soft, counts)
+            if labels is None:
+                return None
+            counts["labels"].append(len(labels))
+            stages.append(labels)
+        return stages
+
+    def _candidates(self, zone: Zone, prev: _Labels, tracking: bool, soft: bool) -> tuple[FloatArray, FloatArray]:
+        """Grid points of the zone plus motion-primitive successors of spread-out labels."""
+        cfg = self.config
+        n_r, n_a = (cfg.grid_radial, cfg.grid_angular) if tracking else (
+            cfg.lookahead_grid_radial, cfg.lookahead_grid_angular)
+        grid_zone = zone
+        if soft and zone.empty:  # no safe set: aim at the nominal zone
+            grid_zone = dataclasses.replace(zone, uncertainty_m=0.0, heading_uncertainty_rad=0.0)
+        gx, gy = grid_zone.polar_grid(n_r, n_a)
+        if self.mode == "paper" or cfg.primitive_parents == 0:
+            return gx, gy
+        n_par = min(cfg.primitive_parents, len(prev))
+        ranks = np.unique(np.linspace(0, len(prev) - 1, n_par).round().astype(int))
+        parents = np.argsort(prev.cost, kind="stable")[ranks]  # spread over the cost order, best first
+        lim = self.limits
+        speeds = np.geomspace(0.02, 1.0, cfg.primitive_speeds) * lim.v_max * (1.0 - 1e-6)
+        arcs = np.linspace(-1.0, 1.0, cfg.primitive_arcs) * self._total_turn * (1.0 - 1e-6)
+        sp, ar = np.meshgrid(speeds, arcs)
+        px, py, _ = primitive_endpoints(prev.x[parents, None], prev.y[parents, None],
+                                        prev.heading[parents, None], sp.ravel()[None, :], ar.ravel()[None, :],
+                                        slot_s=lim.slot_s, w_max=lim.w_max)
+        px, py = px.ravel(), py.ravel()
+        if not soft:
+            inside = zone.contains(px, py)
+            px, py = px[inside], py[inside]
+        return np.concatenate([gx, px]), np.concatenate([gy, py])
+
+    def _relax(self, prev: _Labels, cand_x: FloatArray, cand_y: FloatArray, zone: Zone, tracking: bool,
+               soft: bool, counts: dict[str, list[int]]) -> _Labels | None:
+        """One DP stage (15): best label per (candidate, heading bin) over all feasible transitions."""
+        if len(cand_x) == 0:
+            return None
+        lim, cfg = self.limits, self.config
+        # cheap exact pre-filter: in front, inside the bearing cone, within Vmax*delta
+        dx = cand_x[None, :] - prev.x[:, None]
+        dy = cand_y[None, :] - prev.y[:, None]
+        cos_h, sin_h = np.cos(prev.heading)[:, None], np.sin(prev.heading)[:, None]
+        ahead = dx * cos_h + dy * sin_h
+        left = dy * cos_h - dx * sin_h
+        tan_half = math.tan(self._total_turn / 2.0 - _BEARING_MARGIN_RAD)
+        reach = lim.v_max * lim.slot_s
+        mask = (ahead > 0.0) & (np.abs(left) <= tan_half * ahead) & (dx * dx + dy * dy <= reach * reach)
+        li, mj = np.nonzero(mask)
+        counts["transitions"][0] += len(li)
+        sol = solve_slots(prev.x[li], prev.y[li], prev.heading[li], cand_x[mj], cand_y[mj],
+                          slot_s=lim.slot_s, v_max=lim.v_max * (1.0 - _SPEED_MARGIN), w_max=lim.w_max)
+        ok = sol.feasible
+        if not ok.any():
+            return None
+        li, mj = li[ok], mj[ok]
+        speed, final_heading = sol.speed[ok], sol.final_heading[ok]
+        alpha_c, dist_c = _relative(zone, cand_x, cand_y)
+        lam = self.disguise.lam if tracking else 0.0
+        length_w = 1.0 if tracking else 0.0
+        disguise = self.disguise.eta * np.abs(wrap_angle(alpha_c[mj] - prev.alpha[li])) + np.abs(dist_c[mj] - prev.dist[li])
+        cost = prev.cost[li] + length_w * speed * lim.slot_s - lam * disguise
+        if soft:
+            cost = cost + cfg.recovery_penalty_per_m * zone.violation_m(cand_x, cand_y)[mj]
+        heading_bin = np.floor((wrap_angle(final_heading) + math.pi) / (2.0 * math.pi) * self._bins).astype(np.int64)
+        heading_bin = np.minimum(heading_bin, self._bins - 1)
+        chosen = argmin_per_key(mj * self._bins + heading_bin, cost, len(cand_x) * self._bins)
+        paper_pairs = np.flatnonzero(prev.paper[li])
+        paper_chosen = paper_pairs[argmin_per_key(mj[paper_pairs], cost[paper_pairs], len(cand_x))]
+        chosen = np.union1d(chosen, paper_chosen)
+        is_paper = np.isin(chosen, paper_chosen)
+        beam = cfg.beam if tracking else max(cfg.beam // 4, 1)  # look-ahead only has to stay viable
+        if len(chosen) > beam:  # keep the cheapest labels, and every paper-chain label
+            order = np.argsort(cost[chosen], kind="stable")
+            keep = np.zeros(len(chosen), dtype=bool)
+            keep[order[:beam]] = True
+            keep |= is_paper
+            chosen, is_paper = chosen[keep], is_paper[keep]
+        return _Labels(cand_x[mj[chosen]], cand_y[mj[chosen]], wrap_angle(final_heading[chosen]), cost[chosen],
+                       alpha_c[mj[chosen]], dist_c[mj[chosen]], li[chosen], is_paper)
+
+    @staticmethod
+    def _backtrack(stages: list[_Labels]) -> tuple[FloatArray, FloatArray]:
+        """Waypoints of stages 1..K along the parents of the cheapest final label (16)."""
+        idx = int(np.argmin(stages[-1].cost))
+        xs, ys = [], []
+        for labels in reversed(stages[1:]):
+            xs.append(labels.x[idx])
+            ys.append(labels.y[idx])
+            idx = int(labels.parent[idx])
+        return np.array(xs[::-1]), np.array(ys[::-1])

@@ -1,0 +1,128 @@
+"""Planner interface: the UAV state, the plan a planner returns, and its diagnostics.
+
+Every planner (the DP variants and the baselines) has ``plan(start, zones) -> Plan``,
+where ``zones[0]`` is the zone at the current slot (around the measured target) and
+``zones[k]``, k >= 1, the zone of predicted slot k. A plan always holds at least one
+flyable slot; ``Plan.phase`` says per slot whether it tracks the zone or is an
+approach/recovery manoeuvre that ends outside its zone.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from ..geometry import relative_angle, wrap_angle
+from ..kinematics import solve_slots
+from ..config import UavLimits
+from ..zones import Zone
+
+FloatArray = npt.NDArray[np.float64]
+
+TRACK, APPROACH, RECOVERY = "track", "approach", "recovery"
+
+
+@dataclass(frozen=True)
+class UavState:
+    """UAV position [m] and heading [rad] at the start of a slot."""
+
+    x: float
+    y: float
+    heading: float
+
+
+@dataclass(frozen=True)
+class PlanDiagnostics:
+    """How a plan was found: outcome flags, set sizes per stage, time spent."""
+
+    planner: str
+    feasible: bool  # every planned slot lands in its zone
+    recovery_used: bool  # the hard-constrained search found no plan; the soft one was flown
+    approach: bool  # the start was outside the current zone
+    empty_zones: int  # stages whose zone is empty (uncertainty too large)
+    candidates: tuple[int, ...] = ()  # candidate points per stage
+    labels: tuple[int, ...] = ()  # labels kept per stage
+    transitions: int = 0  # one-slot manoeuvres solved
+    time_ms: float = 0.0
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Waypoints (slot 0 = start) and the arc+line control of every slot.
+
+    Arrays of length n+1: x, y [m], heading [rad]. Arrays of length n: speed nu [m/s],
+    turn_sign (+1 left, -1 right, 0 straight), arc_angle tau [rad], tangent point
+    [m], phase. lookahead_x/y: viability tail beyond the horizon [m] (not flown).
+    """
+
+    x: FloatArray
+    y: FloatArray
+    heading: FloatArray
+    speed: FloatArray
+    turn_sign: FloatArray
+    arc_angle: FloatArray
+    tangent_x: FloatArray
+    tangent_y: FloatArray
+    phase: tuple[str, ...]
+    objective: float  # (11) over the planned horizon
+    diagnostics: PlanDiagnostics
+    lookahead_x: FloatArray = field(default_factory=lambda: np.empty(0))
+    lookahead_y: FloatArray = field(default_factory=lambda: np.empty(0))
+
+    @property
+    def n_slots(self) -> int:
+        return len(self.speed)
+
+    def turn_rate(self) -> FloatArray:
+        """omega during the arc part of each slot [rad/s]: +-Wmax or 0 (straight); the line part has 0."""
+        return self.turn_sign * np.where(self.arc_angle > 0, 1.0, 0.0)
+
+
+def plan_from_waypoints(
+    start: UavState,
+    xs: FloatArray,
+    ys: FloatArray,
+    zones: list[Zone],
+    limits: UavLimits,
+    lam_eta: tuple[float, float],
+    diagnostics: PlanDiagnostics,
+    lookahead: tuple[FloatArray, FloatArray] | None = None,
+) -> Plan:
+    """Re-solve the manoeuvres along waypoints xs, ys (slots 1..n) and assemble a :class:`Plan`.
+
+    Waypoints must be reachable in sequence (they come from a search that checked it).
+    """
+    n = len(xs)
+    x = np.concatenate([[start.x], xs])
+    y = np.concatenate([[start.y], ys])
+    heading = np.empty(n + 1)
+    heading[0] = start.heading
+    parts = {k: np.empty(n) for k in ("speed", "turn_sign", "arc_angle", "tangent_x", "tangent_y")}
+    for k in range(n):  # sequential: each slot starts with the previous final heading
+        sol = solve_slots(x[k], y[k], heading[k], x[k + 1], y[k + 1],
+                          slot_s=limits.slot_s, v_max=limits.v_max, w_max=limits.w_max)
+        for name in parts:
+            parts[name][k] = float(getattr(sol, name))
+        heading[k + 1] = float(wrap_angle(sol.final_heading))
+    if not np.all(np.isfinite(parts["speed"])):
+        raise RuntimeError("plan_from_waypoints: a waypoint is not reachable from its predecessor")
+    in_zone = [bool(zones[k + 1].contains(x[k + 1], y[k + 1])) for k in range(n)]
+    off_phase = APPROACH if diagnostics.approach else RECOVERY
+    phase = tuple(TRACK if inside else off_phase for inside in in_zone)
+    lam, eta = lam_eta
+    objective = float(np.sum(parts["speed"] * limits.slot_s)) - lam * disguise_sum(x, y, zones[: n + 1], eta)
+    la_x, la_y = lookahead if lookahead is not None else (np.empty(0), np.empty(0))
+    return Plan(x=x, y=y, heading=heading, phase=phase, objective=objective, diagnostics=diagnostics,
+                lookahead_x=la_x, lookahead_y=la_y, **parts)
+
+
+def disguise_sum(x: FloatArray, y: FloatArray, zones: list[Zone], eta: float) -> float:
+    """Sum over slots of eta*|d alpha| + |d d| along points x, y relative to each zone's target pose."""
+    p = np.stack([x, y], axis=-1)
+    q = np.array([[z.qx, z.qy] for z in zones])
+    phi = np.array([z.heading for z in zones])
+    alpha = relative_angle(p, q, phi)
+    dist = np.hypot(p[:, 0] - q[:, 0], p[:, 1] - q[:, 1])
+    return float(np.sum(eta * np.abs(wrap_angle(np.diff(alpha))) + np.abs(np.diff(dist))))

@@ -1,0 +1,379 @@
+"""Map pipeline: OpenStreetMap extract -> cached SUMO ``.net.xml`` -> sumolib network.
+
+:func:`build_network` converts an OSM extract (``.osm``, ``.osm.gz``, ``.osm.bz2`` or,
+with the optional ``osmium`` package, ``.osm.pbf``) with the ``netconvert`` binary of the
+``eclipse-sumo`` wheel, using exactly the options documented in ``networks/README.md``
+(the shipped route edge IDs are only valid for those options and SUMO version). Results
+are cached under a key made of the input bytes, the option list and the SUMO version, and
+written atomically, so a second call returns the cached file without running netconvert.
+:func:`load_network` reads a ``.net.xml`` with sumolib; :func:`resolve_network` accepts
+either an OSM extract or a ready network.
+"""
+
+from __future__ import annotations
+
+import bz2
+import gzip
+import hashlib
+import os
+import subprocess
+import tempfile
+import xml.etree.ElementTree as ET
+import zlib
+from importlib.metadata import version
+from pathlib import Path
+from typing import IO
+
+import sumo
+import sumolib
+
+from covert_sumo.errors import ConfigError, InputFileError, NetworkError
+
+SUMO_HOME = Path(sumo.SUMO_HOME)
+SUMO_VERSION = version("eclipse-sumo")
+NETCONVERT = SUMO_HOME / "bin" / "netconvert"
+NETWORKS_DIR = Path(__file__).resolve().parents[2] / "networks"
+OSM_TYPEMAP = SUMO_HOME / "data" / "typemap" / "osmNetconvert.typ.xml"
+PASSENGER = "passenger"
+NETCONVERT_TIMEOUT_S = 600.0
+
+# Options of networks/README.md (plus output-only flags that keep edge IDs unchanged).
+OSM_NETCONVERT_OPTIONS: tuple[str, ...] = (
+    "--geometry.remove",
+    "--ramps.guess",
+    "--junctions.join",
+    "--tls.guess-signals",
+    "--tls.discard-simple",
+    "--tls.join",
+    "--remove-edges.isolated",
+    "--keep-edges.by-vclass", PASSENGER,
+    "--output.street-names",
+    "--output.original-names",
+    "--no-warnings",
+)
+
+_OSM_SUFFIXES = (".osm", ".osm.gz", ".osm.bz2", ".osm.pbf")
+_CHUNK_BYTES = 1 << 20
+_PBF_HINT = "install the optional extra `pip install covert_sumo[pbf]` (osmium) or convert to .osm"
+
+
+def netconvert_env() -> dict[str, str]:
+    """Environment for netconvert: the wheel's ``SUMO_HOME`` and, if shipped, its ``PROJ_LIB``."""
+    env = dict(os.environ, SUMO_HOME=str(SUMO_HOME))
+    proj_dir = SUMO_HOME / "data" / "proj"
+    if proj_dir.is_dir():
+        env["PROJ_LIB"] = str(proj_dir)
+    return env
+
+
+def run_netconvert(args: list[str], source: Path, cwd: Path | None = None) -> None:
+    """Run the wheel's netconvert with ``args``; raise :class:`NetworkError` naming ``source`` on failure.
+
+    Parameters
+    ----------
+    args : list of str
+        Command-line arguments (without the binary).
+    source : Path
+        Input file named in error messages.
+    cwd : Path, optional
+        Working directory for relative file names.
+    """
+    try:
+        result = subprocess.run(
+            [str(NETCONVERT), *args], capture_output=True, text=True, env=netconvert_env(),
+            cwd=cwd, timeout=NETCONVERT_TIMEOUT_S, check=False,
+        )
+    except subprocess.TimeoutExpired as exc:
+        raise NetworkError(f"{source}: netconvert did not finish within {NETCONVERT_TIMEOUT_S:.0f} s; "
+                           "expected a small city-scale extract") from exc
+    if result.returncode != 0:
+        raise NetworkError(_netconvert_failure(source, result))
+
+
+def _netconvert_failure(source: Path, result: subprocess.CompletedProcess[str]) -> str:
+    """One-line error message for a failed netconvert run."""
+    lines = [line.strip() for line in (result.stderr + result.stdout).splitlines() if line.strip()]
+    errors = [line for line in lines if line.startswith("Error:")]
+    detail = (errors or lines or ["no output"])[0][:300]
+    if any("No edges loaded" in line or "No nodes loaded" in line for line in lines):
+        return (f"{source}: no drivable roads (netconvert: {detail}); "
+                "expected an OSM extract containing roads open to passenger cars")
+    return f"{source}: netconvert failed with exit code {result.returncode} ({detail}); expected a valid input"
+
+
+def default_cache_dir() -> Path:
+    """``networks/.cache`` under the repository root if writable, else ``~/.cache/covert_sumo``."""
+    if NETWORKS_DIR.is_dir() and os.access(NETWORKS_DIR, os.W_OK):
+        return NETWORKS_DIR / ".cache"
+    return Path.home() / ".cache" / "covert_sumo"
+
+
+def _prepare_cache_dir(cache_dir: str | os.PathLike[str] | None) -> Path:
+    """Create and return the cache directory (``cache_dir`` or the default)."""
+    path = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ConfigError(f"cache_dir={str(path)!r}: cannot create directory ({exc.strerror}); "
+                          "expected a writable directory") from exc
+    if not os.access(path, os.W_OK):
+        raise ConfigError(f"cache_dir={str(path)!r}: directory is not writable; expected a writable directory")
+    return path
+
+
+def _existing_file(path: str | os.PathLike[str], what: str) -> Path:
+    """Return ``path`` as a Path, raising :class:`InputFileError` if it is not a readable file."""
+    file = Path(path)
+    if not file.is_file():
+        raise InputFileError(f"{file}: {what} not found (or not a regular file); expected an existing file")
+    if not os.access(file, os.R_OK):
+        raise InputFileError(f"{file}: {what} is not readable; expected a file with read permission")
+    return file
+
+
+def _osm_suffix(source: Path) -> str:
+    """The recognised OSM suffix of ``source`` (longest match), else :class:`InputFileError`."""
+    name = source.name.lower()
+    matches = [suffix for suffix in _OSM_SUFFIXES if name.endswith(suffix)]
+    if not matches:
+        raise InputFileError(f"{source}: unsupported map file type; expected one of {', '.join(_OSM_SUFFIXES)}")
+    return max(matches, key=len)
+
+
+def _stem(source: Path, suffix: str) -> str:
+    """File name of ``source`` without its OSM ``suffix``."""
+    return source.name[: -len(suffix)] or "network"
+
+
+def _cache_key(source: Path) -> str:
+    """sha256 over the input bytes, the netconvert options, the type map name and the SUMO version."""
+    digest = hashlib.sha256()
+    with source.open("rb") as stream:
+        for chunk in iter(lambda: stream.read(_CHUNK_BYTES), b""):
+            digest.update(chunk)
+    settings = "\0".join((*OSM_NETCONVERT_OPTIONS, OSM_TYPEMAP.name, SUMO_VERSION))
+    digest.update(settings.encode())
+    return digest.hexdigest()
+
+
+def _require_root(stream: IO[bytes], source: Path, root: str, expected: str) -> None:
+    """Check that the XML in ``stream`` has root element ``root``; else :class:`InputFileError`."""
+    try:
+        _, element = next(ET.iterparse(stream, events=("start",)))
+    except ET.ParseError as exc:
+        raise InputFileError(f"{source}: not XML ({exc}); expected {expected}") from exc
+    except StopIteration as exc:
+        raise InputFileError(f"{source}: empty XML document; expected {expected}") from exc
+    if element.tag != root:
+        raise InputFileError(f"{source}: XML root element is <{element.tag}>, not <{root}>; expected {expected}")
+
+
+def _check_gzip_osm(source: Path) -> None:
+    """Check that a ``.osm.gz`` holds OSM XML and that the whole gzip stream is intact."""
+    try:
+        with gzip.open(source, "rb") as stream:
+            _require_root(stream, source, "osm", "gzip-compressed OSM XML")
+            while stream.read(_CHUNK_BYTES):
+                pass
+    except InputFileError:
+        raise
+    except (OSError, EOFError, zlib.error) as exc:
+        raise InputFileError(f"{source}: corrupt gzip file ({exc}); expected gzip-compressed OSM XML") from exc
+
+
+def _check_plain_osm(osm_xml: Path, source: Path) -> None:
+    """Check that ``osm_xml`` (derived from ``source``) is OSM XML."""
+    with osm_xml.open("rb") as stream:
+        _require_root(stream, source, "osm", "OSM XML (<osm> root element)")
+
+
+def _decompress_bz2(source: Path, out_dir: Path) -> Path:
+    """Decompress a ``.osm.bz2`` into ``out_dir``; corrupt data raises :class:`InputFileError`."""
+    target = out_dir / "input.osm"
+    try:
+        with bz2.open(source, "rb") as stream, target.open("wb") as out:
+            for chunk in iter(lambda: stream.read(_CHUNK_BYTES), b""):
+                out.write(chunk)
+    except (OSError, EOFError) as exc:
+        raise InputFileError(f"{source}: corrupt bz2 file ({exc}); expected bzip2-compressed OSM XML") from exc
+    return target
+
+
+def _convert_pbf(source: Path, out_dir: Path) -> Path:
+    """Convert a ``.osm.pbf`` to OSM XML in ``out_dir`` with the optional ``osmium`` package."""
+    try:
+        import osmium
+    except ImportError as exc:
+        raise InputFileError(f"{source}: cannot read .osm.pbf without osmium; {_PBF_HINT}") from exc
+
+    class _Copy(osmium.SimpleHandler):
+        """Copy every node, way and relation to ``writer`` (works with pyosmium 3 and 4)."""
+
+        def __init__(self, writer: osmium.SimpleWriter) -> None:
+            super().__init__()
+            self._writer = writer
+
+        def node(self, node: osmium.osm.Node) -> None:
+            self._writer.add_node(node)
+
+        def way(self, way: osmium.osm.Way) -> None:
+            self._writer.add_way(way)
+
+        def relation(self, relation: osmium.osm.Relation) -> None:
+            self._writer.add_relation(relation)
+
+    target = out_dir / "input.osm"
+    writer = osmium.SimpleWriter(str(target))
+    try:
+        _Copy(writer).apply_file(str(source))
+    except RuntimeError as exc:
+        raise InputFileError(f"{source}: unreadable PBF ({exc}); expected a valid .osm.pbf, {_PBF_HINT}") from exc
+    finally:
+        writer.close()
+    return target
+
+
+def _netconvert_input(source: Path, suffix: str, work_dir: Path) -> Path:
+    """Validate ``source`` and return an OSM file netconvert can read (``.osm`` or ``.osm.gz``)."""
+    if suffix == ".osm.gz":
+        _check_gzip_osm(source)
+        return source
+    if suffix == ".osm.bz2":
+        osm_xml = _decompress_bz2(source, work_dir)
+    elif suffix == ".osm.pbf":
+        osm_xml = _convert_pbf(source, work_dir)
+    else:
+        osm_xml = source
+    _check_plain_osm(osm_xml, source)
+    return osm_xml
+
+
+def _passenger_edge_count(net: sumolib.net.Net) -> int:
+    """Number of non-internal edges with a lane open to passenger cars."""
+    return sum(1 for edge in net.getEdges(withInternal=False) if edge.allows(PASSENGER))
+
+
+def _convert_osm(osm_xml: Path, source: Path, target: Path) -> None:
+    """Run netconvert on ``osm_xml`` into a temp file next to ``target``, check it, then rename."""
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".tmp.net.xml", dir=target.parent)
+    os.close(fd)
+    tmp_net = Path(tmp_name)
+    try:
+        run_netconvert(["--osm-files", str(osm_xml), "--output-file", str(tmp_net),
+                        "--type-files", str(OSM_TYPEMAP), *OSM_NETCONVERT_OPTIONS], source)
+        if _passenger_edge_count(sumolib.net.readNet(str(tmp_net))) == 0:
+            raise NetworkError(f"{source}: no drivable roads (no edge allows passenger cars); "
+                               "expected an OSM extract containing roads open to passenger cars")
+        os.replace(tmp_net, target)
+    finally:
+        tmp_net.unlink(missing_ok=True)
+
+
+def build_network(osm_path: str | os.PathLike[str], cache_dir: str | os.PathLike[str] | None = None) -> Path:
+    """Build (or fetch from the cache) the SUMO network of an OSM extract.
+
+    Parameters
+    ----------
+    osm_path : path-like
+        ``.osm``, ``.osm.gz``, ``.osm.bz2`` or ``.osm.pbf`` (the latter needs ``osmium``).
+    cache_dir : path-like, optional
+        Cache directory; default :func:`default_cache_dir`.
+
+    Returns
+    -------
+    Path
+        The cached ``.net.xml``, named ``<stem>-<key[:16]>.net.xml``.
+
+    Raises
+    ------
+    InputFileError
+        Missing, unsupported, corrupt or non-OSM input.
+    NetworkError
+        netconvert failed or the network has no road open to passenger cars.
+    """
+    source = _existing_file(osm_path, "OSM file")
+    suffix = _osm_suffix(source)
+    cache = _prepare_cache_dir(cache_dir)
+    target = cache / f"{_stem(source, suffix)}-{_cache_key(source)[:16]}.net.xml"
+    if target.is_file():
+        return target
+    with tempfile.TemporaryDirectory(prefix="covert_sumo_osm_") as work_dir:
+        osm_xml = _netconvert_input(source, suffix, Path(work_dir))
+        _convert_osm(osm_xml, source, target)
+    return target
+
+
+def _check_net_root(net_path: Path) -> None:
+    """Check that ``net_path`` (optionally gzip-compressed) is SUMO network XML."""
+    expected = "a SUMO network (.net.xml with <net> root element)"
+    with net_path.open("rb") as raw:
+        gzipped = raw.read(2) == b"\x1f\x8b"
+    try:
+        with (gzip.open(net_path, "rb") if gzipped else net_path.open("rb")) as stream:
+            _require_root(stream, net_path, "net", expected)
+    except InputFileError:
+        raise
+    except (OSError, EOFError, zlib.error) as exc:
+        raise InputFileError(f"{net_path}: corrupt gzip file ({exc}); expected {expected}") from exc
+
+
+def load_network(net_path: str | os.PathLike[str]) -> sumolib.net.Net:
+    """Read a SUMO network with sumolib, including internal (junction) edges.
+
+    Parameters
+    ----------
+    net_path : path-like
+        ``.net.xml`` (or ``.net.xml.gz``).
+
+    Returns
+    -------
+    sumolib.net.Net
+
+    Raises
+    ------
+    InputFileError
+        Missing, unreadable or non-SUMO-network file.
+    NetworkError
+        The network has no edge open to passenger cars.
+    """
+    path = _existing_file(net_path, "SUMO network")
+    _check_net_root(path)
+    try:
+        net = sumolib.net.readNet(str(path), withInternal=True)
+    except Exception as exc:  # sumolib raises SAX/KeyError/ValueError variants on malformed nets
+        raise InputFileError(f"{path}: unreadable SUMO network ({type(exc).__name__}: {exc}); "
+                             "expected a .net.xml written by netconvert") from exc
+    if _passenger_edge_count(net) == 0:
+        raise NetworkError(f"{path}: no drivable roads (no edge allows passenger cars); "
+                           "expected a network with roads open to passenger cars")
+    return net
+
+
+def resolve_network(osm: str | os.PathLike[str] | None = None, net: str | os.PathLike[str] | None = None,
+                    *, cache_dir: str | os.PathLike[str] | None = None) -> Path:
+    """Return a ``.net.xml`` path from exactly one of an OSM extract or a ready network.
+
+    Parameters
+    ----------
+    osm : path-like, optional
+        OSM extract, built with :func:`build_network`.
+    net : path-like, optional
+        Existing SUMO network.
+    cache_dir : path-like, optional
+        Passed to :func:`build_network`.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ConfigError
+        Both or neither of ``osm`` and ``net`` given.
+    """
+    if (osm is None) == (net is None):
+        raise ConfigError(f"osm={osm!r}, net={net!r}: give exactly one; "
+                          "expected an OSM extract (osm=) or a SUMO .net.xml (net=)")
+    if net is not None:
+        return _existing_file(net, "SUMO network")
+    return build_network(osm, cache_dir=cache_dir)
