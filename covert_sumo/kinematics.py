@@ -194,6 +194,20 @@ def primitive_endpoints(
     return x + ex * cos_h - ey * sin_h, y + ex * sin_h + ey * cos_h, heading + tau_signed
 
 
+def primitive_fan(v_max: float, total_turn: float, n_speeds: int, n_arcs: int,
+                  min_speed_fraction: float = 0.02) -> tuple[FloatArray, FloatArray]:
+    """Speeds [m/s] (geometric from min_speed_fraction*Vmax to Vmax) x signed arc angles [rad] in [-T, T].
+
+    Returned flattened, every combination once. Both ends are pulled in by 0.1 %, so the
+    exact solver re-solves every primitive as feasible despite rounding (near tau = T the
+    bearing is flat in tau, so a 1e-6 margin in tau is only ~1e-12 rad in bearing).
+    """
+    speeds = np.geomspace(min_speed_fraction, 1.0, n_speeds) * v_max * (1.0 - 1e-3)
+    arcs = np.linspace(-1.0, 1.0, n_arcs) * total_turn * (1.0 - 1e-3)
+    sp, ar = np.meshgrid(speeds, arcs)
+    return sp.ravel(), ar.ravel()
+
+
 def sample_manoeuvre(
     x: float,
     y: float,

@@ -56,7 +56,7 @@ class CovertTracker:
     _plan: Plan | None = None
     _step: int = 0
     _prediction: Prediction | None = None
-    recovery_replans: int = 0
+    recovery_replans: int = 0  # replans that found no feasible plan from inside the zone
 
     def __post_init__(self) -> None:
         if self.replan_mode not in REPLAN_MODES:
@@ -110,7 +110,8 @@ class CovertTracker:
                 self._plan = self.planner.plan(self.state, zones)
             self._step = 0
             ms = self._plan.diagnostics.time_ms
-            self.recovery_replans += int(self._plan.diagnostics.recovery_used)
+            diag = self._plan.diagnostics
+            self.recovery_replans += int(diag.recovery_used and not diag.approach)
         plan, k = self._plan, self._step
         assert plan is not None
         self.state = UavState(float(plan.x[k + 1]), float(plan.y[k + 1]), float(plan.heading[k + 1]))

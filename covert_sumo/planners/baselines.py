@@ -14,13 +14,14 @@ slots that end outside their zone are flagged like the DP's (approach / recovery
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 
 import numpy as np
 
 from ..config import Disguise, PlannerConfig, UavLimits
-from ..kinematics import primitive_endpoints, solve_slots
+from ..kinematics import primitive_endpoints, primitive_fan, solve_slots
 from ..zones import Zone
 from .plan import Plan, PlanDiagnostics, UavState, plan_from_waypoints
 
@@ -41,14 +42,11 @@ class _ReferenceFollower:
     def _step_towards(self, state: UavState, goal: tuple[float, float]) -> tuple[float, float, float]:
         lim = self.limits
         sol = solve_slots(state.x, state.y, state.heading, goal[0], goal[1],
-                          slot_s=lim.slot_s, v_max=lim.v_max, w_max=lim.w_max)
-        if np.isfinite(sol.speed):
+                          slot_s=lim.slot_s, v_max=lim.v_max * (1.0 - 1e-9), w_max=lim.w_max)
+        if np.isfinite(sol.speed) and float(sol.arc_angle) < lim.w_max * lim.slot_s * (1.0 - 1e-3):
             return goal[0], goal[1], float(sol.final_heading)
-        total_turn = lim.w_max * lim.slot_s
-        speeds = np.linspace(0.02, 1.0, _FAN_SPEEDS) * lim.v_max * (1 - 1e-6)
-        arcs = np.linspace(-1.0, 1.0, _FAN_ARCS) * total_turn * (1 - 1e-6)
-        sp, ar = np.meshgrid(speeds, arcs)
-        ex, ey, eh = primitive_endpoints(state.x, state.y, state.heading, sp.ravel(), ar.ravel(),
+        speeds, arcs = primitive_fan(lim.v_max, lim.w_max * lim.slot_s, _FAN_SPEEDS, _FAN_ARCS)
+        ex, ey, eh = primitive_endpoints(state.x, state.y, state.heading, speeds, arcs,
                                          slot_s=lim.slot_s, w_max=lim.w_max)
         best = int(np.argmin(np.hypot(ex - goal[0], ey - goal[1])))
         return float(ex[best]), float(ey[best]), float(eh[best])
@@ -56,19 +54,20 @@ class _ReferenceFollower:
     def plan(self, start: UavState, zones: list[Zone]) -> Plan:
         t0 = time.perf_counter()
         n = min(self.config.horizon_slots, len(zones) - 1)
-        state, xs, ys = start, [], []
+        state, xs, ys, hs = start, [], [], []
         for k in range(1, n + 1):
             x, y, h = self._step_towards(state, self.reference_point(k, zones[k], state))
             xs.append(x)
             ys.append(y)
+            hs.append(h)
             state = UavState(x, y, h)
         inside = [bool(z.contains(x, y)) for z, x, y in zip(zones[1:], xs, ys)]
         diag = PlanDiagnostics(self.name, all(inside), not all(inside),
                                not bool(zones[0].contains(start.x, start.y)), sum(z.empty for z in zones[1:]))
-        plan = plan_from_waypoints(start, np.array(xs), np.array(ys), zones, self.limits,
+        plan = plan_from_waypoints(start, np.array(xs), np.array(ys), np.array(hs), zones, self.limits,
                                    (self.disguise.lam, self.disguise.eta), diag)
-        plan.diagnostics.__dict__["time_ms"] = (time.perf_counter() - t0) * 1e3  # frozen: set once, here
-        return plan
+        elapsed_ms = (time.perf_counter() - t0) * 1e3
+        return dataclasses.replace(plan, diagnostics=dataclasses.replace(diag, time_ms=elapsed_ms))
 
 
 class FollowMe(_ReferenceFollower):

@@ -35,7 +35,7 @@ import numpy.typing as npt
 
 from ..config import Disguise, PlannerConfig, UavLimits
 from ..geometry import relative_angle, wrap_angle
-from ..kinematics import max_turn_per_slot, primitive_endpoints, solve_slots
+from ..kinematics import max_turn_per_slot, primitive_endpoints, primitive_fan, solve_slots
 from ..zones import Zone
 from .plan import Plan, PlanDiagnostics, UavState, plan_from_waypoints
 
@@ -44,6 +44,7 @@ IntArray = npt.NDArray[np.int64]
 
 _BEARING_MARGIN_RAD = 1e-9  # transitions this close to the one-slot bearing limit count as infeasible
 _SPEED_MARGIN = 1e-9  # relative margin below Vmax, so re-solving a plan never flips feasibility
+_RECOVERY_PARENTS = 8  # fewest labels per stage expanded by primitives in the soft search
 
 
 @dataclass(frozen=True)
@@ -127,7 +128,7 @@ class ForwardDP:
             counts = {"candidates": [], "labels": [], "transitions": counts["transitions"]}
             stages = self._search(start, zones, n_track, soft=True, counts=counts, warm_start=warm_start)
             assert stages is not None  # the soft search always has primitive successors
-        xs, ys = self._backtrack(stages)
+        xs, ys, hs = self._backtrack(stages)
         diagnostics = PlanDiagnostics(
             planner=self.name,
             feasible=not recovery,
@@ -139,7 +140,7 @@ class ForwardDP:
             transitions=counts["transitions"][0],
             time_ms=0.0,
         )
-        plan = plan_from_waypoints(start, xs[:n_track], ys[:n_track], zones, self.limits,
+        plan = plan_from_waypoints(start, xs[:n_track], ys[:n_track], hs[:n_track], zones, self.limits,
                                    (self.disguise.lam, self.disguise.eta), diagnostics,
                                    lookahead=(xs[n_track:], ys[n_track:]))
         elapsed_ms = (time.perf_counter() - t0) * 1e3
@@ -175,17 +176,16 @@ class ForwardDP:
         if soft and zone.empty:  # no safe set: aim at the nominal zone
             grid_zone = dataclasses.replace(zone, uncertainty_m=0.0, heading_uncertainty_rad=0.0)
         gx, gy = grid_zone.polar_grid(n_r, n_a)
-        if self.mode == "paper" or cfg.primitive_parents == 0:
+        if not soft and (self.mode == "paper" or cfg.primitive_parents == 0):
             return gx, gy
-        n_par = min(cfg.primitive_parents, len(prev))
+        # the soft (recovery) search always uses primitives: they guarantee successors
+        n_par = min(max(cfg.primitive_parents, _RECOVERY_PARENTS if soft else 0), len(prev))
         ranks = np.unique(np.linspace(0, len(prev) - 1, n_par).round().astype(int))
         parents = np.argsort(prev.cost, kind="stable")[ranks]  # spread over the cost order, best first
         lim = self.limits
-        speeds = np.geomspace(0.02, 1.0, cfg.primitive_speeds) * lim.v_max * (1.0 - 1e-6)
-        arcs = np.linspace(-1.0, 1.0, cfg.primitive_arcs) * self._total_turn * (1.0 - 1e-6)
-        sp, ar = np.meshgrid(speeds, arcs)
+        speeds, arcs = primitive_fan(lim.v_max, self._total_turn, cfg.primitive_speeds, cfg.primitive_arcs)
         px, py, _ = primitive_endpoints(prev.x[parents, None], prev.y[parents, None],
-                                        prev.heading[parents, None], sp.ravel()[None, :], ar.ravel()[None, :],
+                                        prev.heading[parents, None], speeds[None, :], arcs[None, :],
                                         slot_s=lim.slot_s, w_max=lim.w_max)
         px, py = px.ravel(), py.ravel()
         if not soft:
@@ -242,12 +242,12 @@ class ForwardDP:
                        alpha_c[mj[chosen]], dist_c[mj[chosen]], li[chosen], is_paper)
 
     @staticmethod
-    def _backtrack(stages: list[_Labels]) -> tuple[FloatArray, FloatArray]:
-        """Waypoints of stages 1..K along the parents of the cheapest final label (16)."""
+    def _backtrack(stages: list[_Labels]) -> tuple[FloatArray, FloatArray, FloatArray]:
+        """Waypoints and headings of stages 1..K along the parents of the cheapest final label (16)."""
         idx = int(np.argmin(stages[-1].cost))
-        xs, ys = [], []
+        path = []
         for labels in reversed(stages[1:]):
-            xs.append(labels.x[idx])
-            ys.append(labels.y[idx])
+            path.append((labels.x[idx], labels.y[idx], labels.heading[idx]))
             idx = int(labels.parent[idx])
-        return np.array(xs[::-1]), np.array(ys[::-1])
+        xs, ys, hs = np.array(path[::-1]).T
+        return xs, ys, hs

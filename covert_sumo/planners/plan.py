@@ -84,30 +84,31 @@ def plan_from_waypoints(
     start: UavState,
     xs: FloatArray,
     ys: FloatArray,
+    headings: FloatArray,
     zones: list[Zone],
     limits: UavLimits,
     lam_eta: tuple[float, float],
     diagnostics: PlanDiagnostics,
     lookahead: tuple[FloatArray, FloatArray] | None = None,
 ) -> Plan:
-    """Re-solve the manoeuvres along waypoints xs, ys (slots 1..n) and assemble a :class:`Plan`.
+    """Solve the manoeuvre of every slot along waypoints xs, ys with their headings (slots 1..n).
 
-    Waypoints must be reachable in sequence (they come from a search that checked it).
+    The headings are those the search reached each waypoint with; each slot is solved from
+    the searched heading at its start, so rounding cannot accumulate along the plan (near
+    the bearing limit the inverse amplifies a heading error ~1/b'(tau)). Waypoints must be
+    reachable in sequence: the searches check it.
     """
     n = len(xs)
     x = np.concatenate([[start.x], xs])
     y = np.concatenate([[start.y], ys])
-    heading = np.empty(n + 1)
-    heading[0] = start.heading
-    parts = {k: np.empty(n) for k in ("speed", "turn_sign", "arc_angle", "tangent_x", "tangent_y")}
-    for k in range(n):  # sequential: each slot starts with the previous final heading
-        sol = solve_slots(x[k], y[k], heading[k], x[k + 1], y[k + 1],
-                          slot_s=limits.slot_s, v_max=limits.v_max, w_max=limits.w_max)
-        for name in parts:
-            parts[name][k] = float(getattr(sol, name))
-        heading[k + 1] = float(wrap_angle(sol.final_heading))
-    if not np.all(np.isfinite(parts["speed"])):
+    heading = wrap_angle(np.concatenate([[start.heading], headings]))
+    sol = solve_slots(x[:-1], y[:-1], heading[:-1], x[1:], y[1:],
+                      slot_s=limits.slot_s, v_max=limits.v_max, w_max=limits.w_max)
+    if not np.all(sol.feasible):
         raise RuntimeError("plan_from_waypoints: a waypoint is not reachable from its predecessor")
+    if np.max(np.abs(wrap_angle(sol.final_heading - heading[1:]))) > 1e-6:
+        raise RuntimeError("plan_from_waypoints: headings do not match the manoeuvres")
+    parts = {k: getattr(sol, k) for k in ("speed", "turn_sign", "arc_angle", "tangent_x", "tangent_y")}
     in_zone = [bool(zones[k + 1].contains(x[k + 1], y[k + 1])) for k in range(n)]
     off_phase = APPROACH if diagnostics.approach else RECOVERY
     phase = tuple(TRACK if inside else off_phase for inside in in_zone)

@@ -1,0 +1,55 @@
+"""Online loop on synthetic roads with the paper's parameters, 90 slots, perfect prediction (issue: SPEC §5)."""
+
+import numpy as np
+import pytest
+
+from covert_sumo.energy import RotorcraftModel
+from covert_sumo.experiments import synthetic_mission
+from covert_sumo.metrics import CAUSE_PHYSICS, CAUSE_PLANNING
+
+
+@pytest.mark.parametrize("road", ["straight", "road1"])
+@pytest.mark.parametrize("lam", [0.1, 0.5, 1.0, 5.0, 15.0])
+def test_uav_stays_in_zone_for_every_lambda(road, lam):
+    res = synthetic_mission(road, lam, slots=90)
+    s = res.summary
+    assert s["approach_slots"] < 15  # the paper's start (60, 0), heading pi, is outside the first zone
+    assert s["in_zone_share"] >= 0.99
+    assert s["recovery_replans"] <= 0.01 * s["replans"]
+    assert s["mean_disguise"] > (3.0 if lam >= 5 else 1.0)  # not near zero: the candidate set is dense enough
+
+
+@pytest.mark.parametrize("lam", [0.1, 1.0, 5.0, 15.0])
+def test_sharp_turn_out_of_zone_slots_are_physics_not_planning(lam):
+    res = synthetic_mission("turn90", lam, slots=90)
+    m, s = res.metrics, res.summary
+    assert s["zone_faster_than_vmax_slots"] >= 1  # the zone really swings faster than Vmax at the turn
+    first = s["approach_slots"]
+    out = [k for k in range(first, len(m.in_zone)) if not m.in_zone[k]]
+    planning = [k for k in out if m.out_cause[k] == CAUSE_PLANNING]
+    assert len(planning) <= 0.01 * (len(m.in_zone) - first)
+    assert all(m.out_cause[k] in (CAUSE_PHYSICS, CAUSE_PLANNING) for k in out)
+
+
+def test_disguise_grows_with_lambda_at_the_low_end():
+    low = synthetic_mission("road1", 0.2, slots=90).summary
+    high = synthetic_mission("road1", 5.0, slots=90).summary
+    assert high["mean_disguise"] > low["mean_disguise"] and high["mean_speed"] > low["mean_speed"]
+
+
+def test_receding_horizon_replans_every_slot_and_stays_feasible():
+    res = synthetic_mission("road1", 5.0, slots=40, replan_mode="receding")
+    reasons = [d.replan_reason for d in res.decisions]
+    assert all(reasons)
+    assert res.summary["in_zone_share"] >= 0.99
+
+
+def test_metrics_are_consistent_with_the_flown_track():
+    res = synthetic_mission("road2", 5.0, slots=60)
+    m = res.metrics
+    assert np.allclose(m.disguise, 50.0 * m.abs_dalpha + m.abs_dd)
+    assert np.allclose(m.objective, m.speed - 5.0 * m.disguise)
+    steps = np.hypot(*np.diff(res.uav_pose[:, :2], axis=0).T)
+    assert np.all(steps <= m.speed + 1e-9)  # chord never longer than the flown arc+line
+    assert np.all((m.speed > 0) & (m.speed <= 20.0))
+    assert np.allclose(m.energy_j, RotorcraftModel().power_w(m.speed) * 1.0)  # 1 s slots
