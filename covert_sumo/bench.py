@@ -1,0 +1,84 @@
+"""``covert-sumo bench``: throughput of the one-slot solvers and replan latency of the DP planner.
+
+Measures, in one run on this machine (single process; the numpy kernels are single-threaded):
+transitions per second of the fast batch solver and of the brentq reference, their
+ratio, and the replan latency (median, p95) of the ``heading`` DP in the default and a
+fine configuration, over the replans of a 90-slot mission on the paper's Road 1.
+Prints figures only; nothing here asserts a timing.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+
+import numpy as np
+
+from . import __version__
+from .config import FINE_PLANNER, PlannerConfig, UavLimits
+from .experiments import synthetic_mission
+from .kinematics import solve_slot_reference, solve_slots
+
+
+def _random_transitions(n: int, seed: int) -> tuple[np.ndarray, ...]:
+    rng = np.random.default_rng(seed)
+    x, y, h = rng.uniform(-50, 50, n), rng.uniform(-50, 50, n), rng.uniform(-np.pi, np.pi, n)
+    dist, bearing = rng.uniform(0, 25, n), h + rng.uniform(-0.75, 0.75, n)
+    return x, y, h, x + dist * np.cos(bearing), y + dist * np.sin(bearing)
+
+
+def solver_throughput(n_fast: int = 1_000_000, n_ref: int = 3_000, repeats: int = 3) -> dict[str, float]:
+    """Transitions per second of the fast solver (best of ``repeats``) and of the reference."""
+    lim = UavLimits()
+    kw = dict(slot_s=lim.slot_s, v_max=lim.v_max, w_max=lim.w_max)
+    args = _random_transitions(n_fast, 0)
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        solve_slots(*args, **kw)
+        best = min(best, time.perf_counter() - t0)
+    ref_args = _random_transitions(n_ref, 1)
+    t0 = time.perf_counter()
+    for i in range(n_ref):
+        solve_slot_reference(*(float(a[i]) for a in ref_args), **kw)
+    ref_s = time.perf_counter() - t0
+    fast_rate, ref_rate = n_fast / best, n_ref / ref_s
+    return {"fast_transitions_per_s": fast_rate, "reference_transitions_per_s": ref_rate,
+            "fast_over_reference": fast_rate / ref_rate}
+
+
+def replan_latency(config: PlannerConfig, lam: float = 5.0) -> dict[str, float]:
+    """Median and p95 planner time [ms] over the replans of a 90-slot Road 1 mission."""
+    res = synthetic_mission("road1", lam, slots=90, config=config)
+    ms = np.array([d.planner_ms for d in res.decisions if d.replan_reason])
+    transitions = [d.plan.diagnostics.transitions for d in res.decisions if d.replan_reason]
+    candidates = [max(d.plan.diagnostics.candidates[: config.horizon_slots]) for d in res.decisions if d.replan_reason]
+    return {"replans": int(len(ms)), "median_ms": float(np.median(ms)), "p95_ms": float(np.percentile(ms, 95)),
+            "transitions_per_replan": float(np.mean(transitions)), "max_candidates_per_stage": float(np.mean(candidates)),
+            "in_zone_share": float(res.summary["in_zone_share"])}  # type: ignore[arg-type]
+
+
+def run_bench(as_json: bool = False) -> int:
+    """Run all measurements and print them (text or JSON)."""
+    result = {
+        "covert_sumo": __version__, "python": platform.python_version(), "numpy": np.__version__,
+        "machine": platform.machine(), "solver": solver_throughput(),
+        "replan_default": replan_latency(PlannerConfig()), "replan_fine": replan_latency(FINE_PLANNER),
+        "fine_config": {"grid": f"{FINE_PLANNER.grid_radial}x{FINE_PLANNER.grid_angular}",
+                        "heading_bins": FINE_PLANNER.heading_bins, "horizon_slots": FINE_PLANNER.horizon_slots,
+                        "lookahead_slots": FINE_PLANNER.lookahead_slots, "beam": FINE_PLANNER.beam},
+    }
+    if as_json:
+        print(json.dumps(result, indent=2))
+        return 0
+    s = result["solver"]
+    print(f"one-slot solver: fast {s['fast_transitions_per_s']:,.0f} transitions/s, "
+          f"reference {s['reference_transitions_per_s']:,.0f} transitions/s, ratio {s['fast_over_reference']:,.0f}x")
+    for name in ("replan_default", "replan_fine"):
+        r = result[name]
+        print(f"{name}: median {r['median_ms']:.1f} ms, p95 {r['p95_ms']:.1f} ms over {r['replans']} replans "
+              f"({r['transitions_per_replan']:,.0f} transitions/replan, ~{r['max_candidates_per_stage']:.0f} "
+              f"candidates/stage, in zone {100 * r['in_zone_share']:.1f} %)")
+    print(f"fine config: {result['fine_config']}")
+    return 0
