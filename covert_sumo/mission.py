@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 from .config import Disguise, UavLimits
+from .errors import ConfigError
 from .metrics import SlotMetrics, slot_metrics, summarise
 from .planners.plan import TRACK, Plan, UavState
 from .prediction import OraclePredictor, Prediction, Predictor, TargetObservation
@@ -47,7 +49,7 @@ class SlotDecision:
 class CovertTracker:
     """Per-slot decision logic around a planner and a predictor."""
 
-    planner: object  # anything with plan(start, zones) -> Plan and a horizon-sized config
+    planner: Any  # anything with plan(start, zones, warm_start=None) -> Plan
     predictor: Predictor
     shape: ZoneShape
     state: UavState
@@ -60,7 +62,6 @@ class CovertTracker:
 
     def __post_init__(self) -> None:
         if self.replan_mode not in REPLAN_MODES:
-            from .errors import ConfigError
             raise ConfigError(f"replan_mode = {self.replan_mode!r}: accepted are {', '.join(REPLAN_MODES)}")
 
     def zones_for(self, observation: TargetObservation, prediction: Prediction) -> list[Zone]:
@@ -103,11 +104,7 @@ class CovertTracker:
         if reason:
             self._prediction = self.predictor.predict(observation, self.horizon_slots)
             zones = self.zones_for(observation, self._prediction)
-            tail = self._unflown_waypoints()
-            if tail is not None and hasattr(self.planner, "mode"):  # the DP planners take a warm start
-                self._plan = self.planner.plan(self.state, zones, warm_start=tail)
-            else:
-                self._plan = self.planner.plan(self.state, zones)
+            self._plan = self.planner.plan(self.state, zones, warm_start=self._unflown_waypoints())
             self._step = 0
             ms = self._plan.diagnostics.time_ms
             diag = self._plan.diagnostics
@@ -145,7 +142,7 @@ def finish_mission(target_pose: FloatArray, start: UavState, decisions: list[Slo
 
 def fly_track(
     track: FloatArray,
-    planner: object,
+    planner: Any,
     horizon_slots: int,
     limits: UavLimits,
     disguise: Disguise,

@@ -127,7 +127,7 @@ def test_sampled_manoeuvre_is_continuous_and_ends_on_the_waypoint(speed, arc, h)
     assert xs[-1] == pytest.approx(float(ex), abs=1e-9) and ys[-1] == pytest.approx(float(ey), abs=1e-9)
     assert hs[-1] == pytest.approx(float(eh), abs=1e-12)
     steps = np.hypot(np.diff(xs), np.diff(ys))
-    assert np.allclose(steps, speed * 0.005, rtol=1e-6, atol=1e-9)  # constant speed along the path
+    assert np.allclose(steps, speed * 0.005, rtol=1e-5, atol=1e-9)  # constant speed (chord of a 0.005 rad arc)
 
 
 def test_turn_larger_than_half_a_circle_per_slot_is_rejected():

@@ -51,7 +51,8 @@ class _ReferenceFollower:
         best = int(np.argmin(np.hypot(ex - goal[0], ey - goal[1])))
         return float(ex[best]), float(ey[best]), float(eh[best])
 
-    def plan(self, start: UavState, zones: list[Zone]) -> Plan:
+    def plan(self, start: UavState, zones: list[Zone], warm_start: object = None) -> Plan:
+        """Fly towards each slot's reference point; ``warm_start`` is accepted and ignored."""
         t0 = time.perf_counter()
         n = min(self.config.horizon_slots, len(zones) - 1)
         state, xs, ys, hs = start, [], [], []
