@@ -62,11 +62,12 @@ import sumolib
 from covert_sumo.config import Disguise, PlannerConfig, UavLimits
 from covert_sumo.errors import ConfigError, RouteError
 from covert_sumo.geometry import sumo_angle_to_heading, wrap_angle
+from covert_sumo.metrics import CAUSE_APPROACH
 from covert_sumo.mission import REPLAN_MODES, CovertTracker, MissionResult, SlotDecision, finish_mission
 from covert_sumo.planners import PLANNERS, UavState, make_planner
 from covert_sumo.prediction import ConstantVelocityPredictor, OraclePredictor, TargetObservation
 from covert_sumo.sim.network import NETWORKS_DIR, SUMO_HOME, load_network, resolve_network
-from covert_sumo.sim.predictor import RouteAwarePredictor
+from covert_sumo.sim.predictor import SPEED_MODELS, RouteAwarePredictor
 from covert_sumo.sim.routes import DEFAULT_ROUTE, KNOWN_ROUTE_OSM, KNOWN_ROUTES, auto_route, parse_route
 from covert_sumo.zones import Zone, ZoneShape, feasible_zone
 
@@ -117,6 +118,7 @@ class RunConfig:
     prediction_base_m: float = 0.5  # e_1 = base + growth [m]
     prediction_growth_m_per_slot: float = 1.0
     prediction_heading_uncertainty_rad: float = 0.0
+    prediction_speed_model: str = "constant"  # route-aware predictor: constant | signals
     cache_dir: str | None = None  # network cache (default: networks/.cache)
 
     def __post_init__(self) -> None:
@@ -162,6 +164,9 @@ class RunConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
                 raise ConfigError(f"{name} = {value!r}: accepted is a finite number >= 0")
+        if self.prediction_speed_model not in SPEED_MODELS:
+            raise ConfigError(f"prediction_speed_model = {self.prediction_speed_model!r}: accepted are "
+                              f"{', '.join(SPEED_MODELS)}")
         Disguise(self.eta, self.lam)  # validates eta
 
     @property
@@ -250,6 +255,7 @@ class _Drive:
     """What one SUMO run recorded (poses K+1 rows; decisions K)."""
 
     poses: list[tuple[float, float, float]] = field(default_factory=list)
+    observations: list[TargetObservation] = field(default_factory=list)
     columns: dict[str, list[Any]] = field(default_factory=dict)
     decisions: list[SlotDecision] = field(default_factory=list)
     uav_lonlat: list[tuple[float, float]] = field(default_factory=list)
@@ -273,12 +279,14 @@ class _Session:
         self.route, self.route_aware, self.gui = route, route_aware, gui
         self.geo = net.hasGeoProj()
         self.error = getattr(conn, "TraCIException", RuntimeError)
+        self.max_accel: float | None = None
+        self.max_decel: float | None = None
 
     def command(self) -> list[str]:
         binary = SUMO_GUI_BINARY if self.gui else SUMO_BINARY
         cmd = [str(binary), "--net-file", self.net_path, "--step-length", repr(float(self.config.limits.slot_s)),
                "--no-step-log", "--seed", str(self.config.seed), "--no-warnings", "--begin", "0"]
-        if self.gui:
+        if self.gui and binary.name.startswith("sumo-gui"):
             cmd += ["--start", "--quit-on-end"]
         return cmd
 
@@ -308,6 +316,8 @@ class _Session:
         conn.vehicle.add(TARGET_ID, TARGET_ROUTE_ID, typeID=TARGET_TYPE, depart="now", departLane="best",
                          departSpeed="0")
         drive.background = self._add_background()
+        self.max_accel = float(conn.vehicletype.getAccel(TARGET_TYPE))
+        self.max_decel = float(conn.vehicletype.getDecel(TARGET_TYPE))
 
     def _add_background(self) -> int:
         """``background_traffic`` cars on seeded random shortest-path routes, departing over the first minute."""
@@ -339,8 +349,14 @@ class _Session:
         x, y = v.getPosition(c)
         z = float(v.getPosition3D(c)[2])
         heading = float(sumo_angle_to_heading(v.getAngle(c)))
-        extra = {"edge": v.getRoadID(c), "lane": v.getLaneID(c), "lane_pos": float(v.getLanePosition(c)),
-                 "route_index": int(v.getRouteIndex(c)), "z": z}
+        extra: dict[str, Any] = {"edge": v.getRoadID(c), "lane": v.getLaneID(c),
+                                 "lane_pos": float(v.getLanePosition(c)), "route_index": int(v.getRouteIndex(c)),
+                                 "z": z}
+        if self.config.prediction_speed_model == "signals":  # what the "signals" speed model reads
+            signals = v.getNextTLS(c)
+            extra.update(accel=float(v.getAcceleration(c)), allowed_speed=float(v.getAllowedSpeed(c)),
+                         max_accel=self.max_accel, max_decel=self.max_decel,
+                         next_signal=(float(signals[0][2]), str(signals[0][3])) if signals else None)
         return TargetObservation(k, float(x), float(y), heading, float(v.getSpeed(c)), extra)
 
     def _record(self, drive: _Drive, obs: TargetObservation) -> None:
@@ -351,6 +367,7 @@ class _Session:
         for name, value in zip(_TARGET_COLUMNS, row):
             drive.columns.setdefault(name, []).append(value)
         drive.poses.append((obs.x, obs.y, obs.heading))
+        drive.observations.append(obs)
 
     def _gui_init(self, state: UavState, zone: Zone) -> None:
         try:
@@ -424,6 +441,27 @@ def _default_connection(gui: bool) -> ModuleType:
     return libsumo
 
 
+def _prepare(config: RunConfig) -> tuple[str, str, sumolib.net.Net, list[str], RouteAwarePredictor]:
+    """(osm or None, net path, network, route edges, route-aware predictor) of a config."""
+    osm, net_file = config.network_source()
+    net_path = os.fspath(resolve_network(osm, net_file, cache_dir=config.cache_dir))
+    net = cached_network(net_path)
+    route = resolve_route(net, config.route, config.seed)
+    route_aware = RouteAwarePredictor(net, route, config.limits.slot_s, config.prediction_base_m,
+                                      config.prediction_growth_m_per_slot, config.prediction_heading_uncertainty_rad,
+                                      config.prediction_speed_model)
+    return osm, net_path, net, route, route_aware
+
+
+def record_target(config: RunConfig, connection: ModuleType | None = None
+                  ) -> tuple[np.ndarray, list[TargetObservation], dict[str, list[Any]]]:
+    """Drive the target alone (no UAV, no GUI): its track (K+1, 3), the observations and the per-step columns."""
+    _, net_path, net, route, route_aware = _prepare(config)
+    conn = connection if connection is not None else _default_connection(False)
+    drive = _Session(conn, config, net, net_path, route, route_aware, gui=False).run(None)
+    return np.array(drive.poses), drive.observations, drive.columns
+
+
 def run_mission(config: RunConfig, connection: ModuleType | None = None) -> tuple[MissionResult, dict[str, list[Any]]]:
     """Co-simulate one mission; returns the result and per-step columns (K+1 rows, poses' times).
 
@@ -434,14 +472,9 @@ def run_mission(config: RunConfig, connection: ModuleType | None = None) -> tupl
     oracle's recording run included), network, from_osm, route, route_length_m, ...
     """
     wall0 = time.perf_counter()
-    osm, net_file = config.network_source()
-    net_path = os.fspath(resolve_network(osm, net_file, cache_dir=config.cache_dir))
-    net = cached_network(net_path)
-    route = resolve_route(net, config.route, config.seed)
-    conn = connection if connection is not None else _default_connection(config.gui)
     cfg = config
-    route_aware = RouteAwarePredictor(net, route, cfg.limits.slot_s, cfg.prediction_base_m,
-                                      cfg.prediction_growth_m_per_slot, cfg.prediction_heading_uncertainty_rad)
+    osm, net_path, net, route, route_aware = _prepare(cfg)
+    conn = connection if connection is not None else _default_connection(cfg.gui)
     recorded = None
     if cfg.predictor == "oracle":
         recorded = _Session(conn, cfg, net, net_path, route, route_aware, gui=False).run(None)
@@ -476,8 +509,11 @@ def run_mission(config: RunConfig, connection: ModuleType | None = None) -> tupl
         if len(recorded.poses) != len(drive.poses):
             deviation = math.inf
     speeds = np.array(columns["target_speed"])
+    first_in = int(np.argmax(result.metrics.in_zone)) if result.metrics.in_zone.any() else k_slots
+    reapproach = sum(c == CAUSE_APPROACH for c in result.metrics.out_cause[first_in:])
     run_info: dict[str, Any] = {
         "end_reason": drive.end_reason,
+        "out_of_zone_reapproach": reapproach,  # out of zone after the first approach, in a re-approach plan
         "sim_seconds": k_slots * cfg.limits.slot_s,
         "wall_s": wall_s,
         "real_time_factor": (k_slots * cfg.limits.slot_s) / wall_s if wall_s > 0 else math.inf,
@@ -488,6 +524,7 @@ def run_mission(config: RunConfig, connection: ModuleType | None = None) -> tupl
         "route_length_m": route_aware.route_length_m,
         "planner": cfg.planner,
         "predictor": cfg.predictor,
+        "prediction_speed_model": cfg.prediction_speed_model if cfg.predictor == "route-aware" else None,
         "replan_mode": cfg.replan,
         "seed": cfg.seed,
         "lambda": cfg.lam,

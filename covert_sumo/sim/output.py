@@ -233,6 +233,9 @@ def write_results(out_dir: str | os.PathLike[str], result: MissionResult, column
     final = Path(out_dir)
     final.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(stage, 0o777 & ~umask)  # mkdtemp creates 0700; the result folder gets the usual permissions
     try:
         (stage / "steps.csv").write_text(steps_csv_text(result, columns, w_max, shape), encoding="utf-8")
         (stage / "uav_fcd.xml").write_text(fcd_xml_text(result, columns), encoding="utf-8")
