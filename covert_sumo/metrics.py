@@ -5,7 +5,8 @@ nu, |d alpha|, |d d|, kappa = eta|d alpha| + |d d| (per slot; per second = per s
 the objective term nu*delta - lam*kappa, trajectory length, propulsion energy [J],
 whether p[k] lies in the nominal zone Phi(q[k]), and how fast the zone's centre moves,
 which classifies every out-of-zone slot as physics (the zone swung faster than Vmax
-within the last U-turn time) or a planning/prediction failure.
+within the last U-turn time) or a planning/prediction failure; a stretch of slots out
+of zone keeps the cause of its first slot (the way back in is part of the same event).
 """
 
 from __future__ import annotations
@@ -68,12 +69,14 @@ def slot_metrics(
     zone_speed = np.hypot(*np.diff(centres, axis=0).T) / limits.slot_s
     u_turn = math.ceil(math.pi / (limits.w_max * limits.slot_s))  # slots a half turn takes
     fast = zone_speed > limits.v_max
-    causes = []
+    causes: list[str] = []
     for k, inside in enumerate(in_zone):
         if inside:
             causes.append(CAUSE_NONE)
         elif phase[k] == "approach":
             causes.append(CAUSE_APPROACH)
+        elif k > 0 and causes[-1] in (CAUSE_PHYSICS, CAUSE_PLANNING):
+            causes.append(causes[-1])  # a stretch out of zone keeps the cause of its first slot
         elif fast[max(0, k - u_turn): k + 1].any():
             causes.append(CAUSE_PHYSICS)
         else:

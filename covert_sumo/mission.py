@@ -21,7 +21,7 @@ import numpy.typing as npt
 from .config import Disguise, UavLimits
 from .errors import ConfigError
 from .metrics import SlotMetrics, slot_metrics, summarise
-from .planners.plan import TRACK, Plan, UavState
+from .planners.plan import APPROACH, RECOVERY, TRACK, Plan, UavState
 from .prediction import OraclePredictor, Prediction, Predictor, TargetObservation
 from .zones import Zone, ZoneShape, feasible_zone
 
@@ -59,6 +59,7 @@ class CovertTracker:
     _step: int = 0
     _prediction: Prediction | None = None
     recovery_replans: int = 0  # replans that found no feasible plan from inside the zone
+    _tracked: bool = False  # some slot has ended in its zone: later approach slots are recoveries
 
     def __post_init__(self) -> None:
         if self.replan_mode not in REPLAN_MODES:
@@ -108,13 +109,17 @@ class CovertTracker:
             self._step = 0
             ms = self._plan.diagnostics.time_ms
             diag = self._plan.diagnostics
-            self.recovery_replans += int(diag.recovery_used and not diag.approach)
+            self.recovery_replans += int(diag.recovery_used and (self._tracked or not diag.approach))
         plan, k = self._plan, self._step
         assert plan is not None
         self.state = UavState(float(plan.x[k + 1]), float(plan.y[k + 1]), float(plan.heading[k + 1]))
         self._step += 1
+        phase = plan.phase[k]
+        if phase == APPROACH and self._tracked:  # once it has tracked, leaving the zone is a recovery
+            phase = RECOVERY
+        self._tracked |= phase == TRACK
         return SlotDecision(self.state, float(plan.speed[k]), float(plan.turn_sign[k]), float(plan.arc_angle[k]),
-                            plan.phase[k], reason, ms, err, plan)
+                            phase, reason, ms, err, plan)
 
 
 @dataclass(frozen=True)

@@ -62,7 +62,6 @@ import sumolib
 from covert_sumo.config import Disguise, PlannerConfig, UavLimits
 from covert_sumo.errors import ConfigError, RouteError
 from covert_sumo.geometry import sumo_angle_to_heading, wrap_angle
-from covert_sumo.metrics import CAUSE_APPROACH
 from covert_sumo.mission import REPLAN_MODES, CovertTracker, MissionResult, SlotDecision, finish_mission
 from covert_sumo.planners import PLANNERS, UavState, make_planner
 from covert_sumo.prediction import ConstantVelocityPredictor, OraclePredictor, TargetObservation
@@ -509,11 +508,8 @@ def run_mission(config: RunConfig, connection: ModuleType | None = None) -> tupl
         if len(recorded.poses) != len(drive.poses):
             deviation = math.inf
     speeds = np.array(columns["target_speed"])
-    first_in = int(np.argmax(result.metrics.in_zone)) if result.metrics.in_zone.any() else k_slots
-    reapproach = sum(c == CAUSE_APPROACH for c in result.metrics.out_cause[first_in:])
     run_info: dict[str, Any] = {
         "end_reason": drive.end_reason,
-        "out_of_zone_reapproach": reapproach,  # out of zone after the first approach, in a re-approach plan
         "sim_seconds": k_slots * cfg.limits.slot_s,
         "wall_s": wall_s,
         "real_time_factor": (k_slots * cfg.limits.slot_s) / wall_s if wall_s > 0 else math.inf,

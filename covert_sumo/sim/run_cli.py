@@ -153,7 +153,7 @@ def summary_lines(result_summary: dict[str, Any], slot_s: float, out_dir: Path |
         f"approach {s['approach_slots']} slots; target stopped in {s['target_stopped_slots']} slots",
         f"in zone after approach: {_pct(share)} ({inside} of {tracked} slots)",
         f"out of zone after approach: {s['out_of_zone_physics']} physics (zone faster than Vmax), "
-        f"{s['out_of_zone_planning']} planning, {s.get('out_of_zone_reapproach', 0)} re-approach after those; "
+        f"{s['out_of_zone_planning']} planning/prediction; "
         f"zone faster than Vmax in {s['zone_faster_than_vmax_slots']} slots",
         f"replans: {s['replans']} ({reasons}); recovery plans {s['recovery_replans']}, "
         f"recovery slots {s['recovery_slots']}",

@@ -16,21 +16,12 @@ import sumolib
 from covert_sumo.config import PlannerConfig
 from covert_sumo.errors import ConfigError
 from covert_sumo.geometry import heading_to_sumo_angle
-from covert_sumo.sim import synthetic
 from covert_sumo.sim.cosim import RunConfig, run_mission, uav_start
 from covert_sumo.sim.output import NONDETERMINISTIC_COLUMNS, STEP_COLUMNS, write_run
 from covert_sumo.sim.run_cli import add_run_arguments, config_from_args, run_command
 
 U_TURN_SLOTS = 4  # ceil(pi / (Wmax * delta)) with the paper's Wmax = 1 rad/s, delta = 1 s
 SMALL = PlannerConfig(grid_radial=8, grid_angular=10)
-
-
-@pytest.fixture(scope="module")
-def nets(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, list[str]]]:
-    base = tmp_path_factory.mktemp("cosim-nets")
-    return {"straight": synthetic.straight_road(base / "straight", 300.0),
-            "t": synthetic.t_intersection(base / "t"),
-            "tls": synthetic.four_way(base / "tls", traffic_light=True)}
 
 
 def _config(nets, name: str, **kw) -> RunConfig:

@@ -11,20 +11,12 @@ import sumolib
 
 from covert_sumo.errors import ConfigError, RouteError
 from covert_sumo.prediction import ConstantVelocityPredictor, TargetObservation
-from covert_sumo.sim import network, synthetic
+from covert_sumo.sim import network
 from covert_sumo.sim.cosim import RunConfig, record_target
 from covert_sumo.sim.predictor import RouteAwarePredictor, build_route_path
 from covert_sumo.sim.routes import KNOWN_ROUTES
 
 H = 10
-
-
-@pytest.fixture(scope="module")
-def nets(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, list[str]]]:
-    base = tmp_path_factory.mktemp("predictor-nets")
-    return {"straight": synthetic.straight_road(base / "straight", 300.0),
-            "t": synthetic.t_intersection(base / "t"),
-            "tls": synthetic.four_way(base / "tls", traffic_light=True)}
 
 
 @pytest.fixture(scope="session")
