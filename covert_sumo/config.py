@@ -30,9 +30,9 @@ class UavLimits:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and value > 0.0 and math.isfinite(value)):
                 raise ConfigError(f"{name} = {value!r}: accepted is a finite number > 0")
-        if self.w_max * self.slot_s > math.pi:
+        if self.w_max * self.slot_s >= math.pi:
             raise ConfigError(
-                f"w_max * slot_s = {self.w_max * self.slot_s!r} rad: accepted is <= pi (one slot turns at most a half turn)"
+                f"w_max * slot_s = {self.w_max * self.slot_s!r} rad: accepted is < pi (one slot turns less than a half turn)"
             )
 
 

@@ -14,8 +14,11 @@ rises strictly from 0 to T/2 when T <= pi, because
 db/dtau = (T - tau)(sin tau + T - tau) / |C|^2 > 0. Hence a point at bearing beta
 and distance D from the heading is reachable in one slot iff |beta| <= T/2, with
 tau = b^-1(|beta|), nu = w_max * D / |C(tau)|, final heading theta + sign(beta) tau,
-and feasible iff 0 < nu <= v_max. The inverse b^-1 is tabulated once per T in the
-well-conditioned variable w = sqrt(T/2 - b) and polished by two Newton steps.
+and feasible iff 0 < nu <= v_max. With T < pi the bearing limit is |left| <= tan(T/2) *
+ahead, and tau and 1/|C(tau)| are tabulated once per T on a uniform grid of
+v = sqrt(tan(T/2) - |left|/ahead), in which both are smooth up to the limit: the
+compiled solver (``_kernels``, numba) is two table look-ups, no root finding and no
+transcendental call, exact to ~1e-10 (measured against the reference).
 
 :func:`solve_slot_reference` is the slow, obvious solver of (25) by root finding,
 kept as the test reference for :func:`solve_slots`.
@@ -31,19 +34,20 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import brentq
 
+from . import _kernels
 from .errors import ConfigError
 
 FloatArray = npt.NDArray[np.float64]
 
-_TABLE_SIZE = 2049  # entries of the tabulated inverse bearing
+_TABLE_SIZE = 65537  # nodes of the tabulated inverse bearing
 
 
 def max_turn_per_slot(slot_s: float, w_max: float) -> float:
     """T = w_max * slot_s [rad]: the largest arc angle, and heading change, in one slot."""
     total_turn = w_max * slot_s
-    if not (0.0 < total_turn <= math.pi):
+    if not (0.0 < total_turn < math.pi):
         raise ConfigError(
-            f"w_max * slot_s = {total_turn!r} rad: accepted is 0 < w_max * slot_s <= pi "
+            f"w_max * slot_s = {total_turn!r} rad: accepted is 0 < w_max * slot_s < pi "
             "(the one-slot arc must not exceed a half turn)"
         )
     return total_turn
@@ -57,33 +61,27 @@ def arc_line_endpoint(arc_angle: npt.ArrayLike, total_turn: float) -> tuple[Floa
 
 
 @functools.lru_cache(maxsize=16)
-def _inverse_bearing_table(total_turn: float) -> tuple[FloatArray, FloatArray]:
-    """Tabulate tau against w = sqrt(T/2 - b(tau)) on a uniform grid of w."""
-    tau_dense = np.linspace(0.0, total_turn, 20 * _TABLE_SIZE)
+def _table(total_turn: float) -> tuple[float, float, FloatArray, FloatArray]:
+    """Inverse-bearing table for the compiled solver: (tan(T/2), v step, tau grid, 1/|C| grid).
+
+    Uniform in v = sqrt(tan(T/2) - tan(b)) for b in [0, T/2]: tau(v) is smooth at both
+    ends (tau ~ T - c*v at the bearing limit), so linear interpolation on 2^16 + 1 nodes
+    is exact to ~1e-11. Built from a dense sampling of tau, interpolated onto the grid.
+    """
+    tau_dense = np.linspace(0.0, total_turn, 50 * _TABLE_SIZE)
     cx, cy = arc_line_endpoint(tau_dense, total_turn)
-    w_dense = np.sqrt(np.maximum(total_turn / 2.0 - np.arctan2(cy, cx), 0.0))
-    w_grid = np.linspace(0.0, math.sqrt(total_turn / 2.0), _TABLE_SIZE)
-    # w decreases with tau; interpolate on the reversed (increasing) arrays
-    tau_grid = np.interp(w_grid, w_dense[::-1], tau_dense[::-1])
-    return w_grid, tau_grid
+    tan_half = math.tan(total_turn / 2.0)
+    v_dense = np.sqrt(np.maximum(tan_half - cy / cx, 0.0))  # decreasing in tau
+    v_grid = np.linspace(0.0, math.sqrt(tan_half), _TABLE_SIZE)
+    tau_grid = np.interp(v_grid, v_dense[::-1], tau_dense[::-1])
+    cx, cy = arc_line_endpoint(tau_grid, total_turn)
+    return tan_half, float(v_grid[1]), tau_grid, 1.0 / np.hypot(cx, cy)
 
 
-def _inverse_bearing(abs_bearing: FloatArray, total_turn: float) -> FloatArray:
-    """tau = b^-1(|beta|) for |beta| in [0, T/2], exact to ~1e-12 rad."""
-    w_grid, tau_grid = _inverse_bearing_table(total_turn)
-    half = total_turn / 2.0
-    w_target = np.sqrt(np.clip(half - abs_bearing, 0.0, half))
-    tau = np.interp(w_target, w_grid, tau_grid)
-    for _ in range(2):  # Newton on g(tau) = sqrt(T/2 - b(tau)) - w_target; g' -> -sqrt(k) at tau = T
-        cx, cy = arc_line_endpoint(tau, total_turn)
-        gap = np.maximum(half - np.arctan2(cy, cx), 0.0)
-        w_now = np.sqrt(gap)
-        db = (total_turn - tau) * (np.sin(tau) + total_turn - tau) / (cx * cx + cy * cy)
-        dw = np.where(w_now > 1e-300, -db / (2.0 * np.maximum(w_now, 1e-300)), -1.0)
-        safe_dw = np.where(np.abs(dw) > 1e-12, dw, 1.0)
-        step = np.where(np.abs(dw) > 1e-12, (w_now - w_target) / safe_dw, 0.0)
-        tau = np.clip(tau - step, 0.0, total_turn)
-    return tau
+def _solver_args(total_turn: float, v_max: float, w_max: float) -> tuple:
+    """Trailing arguments of the compiled solver kernels."""
+    tan_half, v_step, tau_grid, inv_c_grid = _table(total_turn)
+    return tan_half, v_max, w_max, v_step, tau_grid, inv_c_grid
 
 
 @dataclass(frozen=True)
@@ -123,28 +121,18 @@ def solve_slots(
     x, y, heading, x_next, y_next = np.broadcast_arrays(
         *(np.asarray(a, dtype=float) for a in (x, y, heading, x_next, y_next))
     )
-    dx, dy = x_next - x, y_next - y
+    flat = [np.ascontiguousarray(a).ravel() for a in (x, y, heading, x_next, y_next)]
+    kernel_out = _kernels.solve_many(*flat, *_solver_args(total_turn, v_max, w_max))
+    speed, sign, tau = (a.reshape(x.shape) for a in kernel_out)
     cos_h, sin_h = np.cos(heading), np.sin(heading)
-    ahead = dx * cos_h + dy * sin_h  # [m] along the heading
-    left = -dx * sin_h + dy * cos_h  # [m] to the left of the heading
-    dist = np.hypot(dx, dy)
-    bearing = np.arctan2(left, ahead)
-    abs_bearing = np.abs(bearing)
-    reachable = (abs_bearing <= total_turn / 2.0) & (dist > 0.0)
-    tau = _inverse_bearing(np.minimum(abs_bearing, total_turn / 2.0), total_turn)
-    cx, cy = arc_line_endpoint(tau, total_turn)
-    speed = w_max * dist / np.hypot(cx, cy)
-    ok = reachable & (speed <= v_max)
-    speed = np.where(ok, speed, np.nan)
-    sign = np.where(tau > 0.0, np.sign(bearing), 0.0)
     radius = speed / w_max
     # tangent point z: arc end in the heading frame, rotated back
     zx_h, zy_h = radius * np.sin(tau), sign * radius * (1.0 - np.cos(tau))
     return SlotSolution(
         speed=speed,
-        turn_sign=np.where(ok, sign, np.nan),
-        arc_angle=np.where(ok, tau, np.nan),
-        final_heading=np.where(ok, heading + sign * tau, np.nan),
+        turn_sign=sign,
+        arc_angle=tau,
+        final_heading=heading + sign * tau,
         tangent_x=x + zx_h * cos_h - zy_h * sin_h,
         tangent_y=y + zx_h * sin_h + zy_h * cos_h,
     )

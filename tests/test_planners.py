@@ -135,3 +135,26 @@ def test_random_benchmark_is_seeded():
     c = make_planner("random", LIMITS, Disguise(), PlannerConfig(), seed=4).plan(UavState(-65.0, 0.0, 0.0), zones)
     assert np.array_equal(a.x, b.x) and not np.array_equal(a.x, c.x)
     assert a.diagnostics.feasible
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_compiled_transition_search_matches_dense_reference(seed):
+    from covert_sumo.planners.dp import _Labels, cone_pairs, cone_pairs_reference
+
+    rng = np.random.default_rng(seed)
+    n_l, n_c = int(rng.integers(1, 300)), int(rng.integers(1, 600))
+    spread = float(rng.uniform(5, 120))
+    labels = _Labels(rng.uniform(-spread, spread, n_l), rng.uniform(-spread, spread, n_l),
+                     rng.uniform(-math.pi, math.pi, n_l), np.zeros(n_l), np.zeros(n_l), np.zeros(n_l),
+                     np.zeros(n_l, dtype=np.int64), np.ones(n_l, dtype=bool))
+    cx, cy = rng.uniform(-spread, spread, n_c), rng.uniform(-spread, spread, n_c)
+    limits = UavLimits(slot_s=float(rng.choice([0.5, 1.0])), v_max=float(rng.uniform(5, 30)),
+                       w_max=float(rng.uniform(0.3, 2.5)))
+    total_turn = limits.w_max * limits.slot_s
+    fast = cone_pairs(labels, cx, cy, total_turn, limits)
+    ref = cone_pairs_reference(labels, cx, cy, total_turn, limits)
+    key_fast, key_ref = fast[0] * n_c + fast[1], ref[0] * n_c + ref[1]
+    assert np.array_equal(np.sort(key_fast), np.sort(key_ref))
+    order_fast, order_ref = np.argsort(key_fast), np.argsort(key_ref)
+    assert np.allclose(fast[2][order_fast], ref[2][order_ref], atol=1e-12)
+    assert np.allclose(fast[3][order_fast], ref[3][order_ref], atol=1e-12)

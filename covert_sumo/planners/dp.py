@@ -35,7 +35,8 @@ import numpy.typing as npt
 
 from ..config import Disguise, PlannerConfig, UavLimits
 from ..geometry import relative_angle, wrap_angle
-from ..kinematics import max_turn_per_slot, primitive_endpoints, primitive_fan, solve_slots
+from .. import _kernels
+from ..kinematics import _solver_args, max_turn_per_slot, primitive_endpoints, primitive_fan, solve_slots
 from ..zones import Zone
 from .plan import Plan, PlanDiagnostics, UavState, plan_from_waypoints
 
@@ -89,6 +90,37 @@ def argmin_per_key_reference(key: IntArray, cost: FloatArray) -> IntArray:
         if k not in best or c < cost[best[k]]:
             best[k] = i
     return np.array(sorted(best.values()), dtype=np.int64)
+
+
+def _search_args(total_turn: float, limits: UavLimits) -> tuple[float, float, float]:
+    """tan of the bearing cut-off, reach [m] and speed limit [m/s] of the transition search (with margins)."""
+    return (math.tan(total_turn / 2.0 - _BEARING_MARGIN_RAD), limits.v_max * limits.slot_s,
+            limits.v_max * (1.0 - _SPEED_MARGIN))
+
+
+def cone_pairs(prev: _Labels, cand_x: FloatArray, cand_y: FloatArray, total_turn: float,
+               limits: UavLimits) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+    """Feasible transitions label i -> candidate j: (i, j, speed [m/s], final heading [rad]), compiled."""
+    tan_cut, reach, v_cap = _search_args(total_turn, limits)
+    return _kernels.cone_pairs(prev.x, prev.y, prev.heading, cand_x, cand_y, tan_cut, reach,
+                               *_solver_args(total_turn, v_cap, limits.w_max))
+
+
+def cone_pairs_reference(prev: _Labels, cand_x: FloatArray, cand_y: FloatArray, total_turn: float,
+                         limits: UavLimits) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+    """Slow obvious version of :func:`cone_pairs`: dense numpy over all pairs, then the batch solver."""
+    tan_half, reach, v_cap = _search_args(total_turn, limits)
+    dx = cand_x[None, :] - prev.x[:, None]
+    dy = cand_y[None, :] - prev.y[:, None]
+    cos_h, sin_h = np.cos(prev.heading)[:, None], np.sin(prev.heading)[:, None]
+    ahead = dx * cos_h + dy * sin_h
+    left = dy * cos_h - dx * sin_h
+    mask = (ahead > 0.0) & (np.abs(left) <= tan_half * ahead) & (dx * dx + dy * dy <= reach * reach)
+    li, mj = np.nonzero(mask)
+    sol = solve_slots(prev.x[li], prev.y[li], prev.heading[li], cand_x[mj], cand_y[mj],
+                      slot_s=limits.slot_s, v_max=v_cap, w_max=limits.w_max)
+    ok = sol.feasible
+    return li[ok], mj[ok], sol.speed[ok], sol.final_heading[ok]
 
 
 class ForwardDP:
@@ -199,33 +231,19 @@ class ForwardDP:
         if len(cand_x) == 0:
             return None
         lim, cfg = self.limits, self.config
-        # cheap exact pre-filter: in front, inside the bearing cone, within Vmax*delta
-        dx = cand_x[None, :] - prev.x[:, None]
-        dy = cand_y[None, :] - prev.y[:, None]
-        cos_h, sin_h = np.cos(prev.heading)[:, None], np.sin(prev.heading)[:, None]
-        ahead = dx * cos_h + dy * sin_h
-        left = dy * cos_h - dx * sin_h
-        tan_half = math.tan(self._total_turn / 2.0 - _BEARING_MARGIN_RAD)
-        reach = lim.v_max * lim.slot_s
-        mask = (ahead > 0.0) & (np.abs(left) <= tan_half * ahead) & (dx * dx + dy * dy <= reach * reach)
-        li, mj = np.nonzero(mask)
+        li, mj, speed, final_heading = cone_pairs(prev, cand_x, cand_y, self._total_turn, lim)
         counts["transitions"][0] += len(li)
-        sol = solve_slots(prev.x[li], prev.y[li], prev.heading[li], cand_x[mj], cand_y[mj],
-                          slot_s=lim.slot_s, v_max=lim.v_max * (1.0 - _SPEED_MARGIN), w_max=lim.w_max)
-        ok = sol.feasible
-        if not ok.any():
+        if len(li) == 0:
             return None
-        li, mj = li[ok], mj[ok]
-        speed, final_heading = sol.speed[ok], sol.final_heading[ok]
         alpha_c, dist_c = _relative(zone, cand_x, cand_y)
         lam = self.disguise.lam if tracking else 0.0
         length_w = 1.0 if tracking else 0.0
-        disguise = self.disguise.eta * np.abs(wrap_angle(alpha_c[mj] - prev.alpha[li])) + np.abs(dist_c[mj] - prev.dist[li])
+        dalpha = np.abs(alpha_c[mj] - prev.alpha[li])  # both in (-pi, pi]: wrapped |d alpha| = min(x, 2pi - x)
+        disguise = self.disguise.eta * np.minimum(dalpha, 2.0 * math.pi - dalpha) + np.abs(dist_c[mj] - prev.dist[li])
         cost = prev.cost[li] + length_w * speed * lim.slot_s - lam * disguise
         if soft:
             cost = cost + cfg.recovery_penalty_per_m * zone.violation_m(cand_x, cand_y)[mj]
-        heading_bin = np.floor((wrap_angle(final_heading) + math.pi) / (2.0 * math.pi) * self._bins).astype(np.int64)
-        heading_bin = np.minimum(heading_bin, self._bins - 1)
+        heading_bin = np.floor((final_heading + math.pi) * (self._bins / (2.0 * math.pi))).astype(np.int64) % self._bins
         chosen = argmin_per_key(mj * self._bins + heading_bin, cost, len(cand_x) * self._bins)
         paper_pairs = np.flatnonzero(prev.paper[li])
         paper_chosen = paper_pairs[argmin_per_key(mj[paper_pairs], cost[paper_pairs], len(cand_x))]
