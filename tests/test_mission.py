@@ -8,8 +8,11 @@ from covert_sumo.experiments import synthetic_mission
 from covert_sumo.metrics import CAUSE_PHYSICS, CAUSE_PLANNING
 
 
+LAMBDAS = [0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 15.0]
+
+
 @pytest.mark.parametrize("road", ["straight", "road1"])
-@pytest.mark.parametrize("lam", [0.1, 0.5, 1.0, 5.0, 15.0])
+@pytest.mark.parametrize("lam", LAMBDAS)
 def test_uav_stays_in_zone_for_every_lambda(road, lam):
     res = synthetic_mission(road, lam, slots=90)
     s = res.summary
@@ -19,7 +22,7 @@ def test_uav_stays_in_zone_for_every_lambda(road, lam):
     assert s["mean_disguise"] > (3.0 if lam >= 5 else 1.0)  # not near zero: the candidate set is dense enough
 
 
-@pytest.mark.parametrize("lam", [0.1, 1.0, 5.0, 15.0])
+@pytest.mark.parametrize("lam", LAMBDAS)
 def test_sharp_turn_out_of_zone_slots_are_physics_not_planning(lam):
     res = synthetic_mission("turn90", lam, slots=90)
     m, s = res.metrics, res.summary
