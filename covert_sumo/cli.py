@@ -1,4 +1,4 @@
-"""Command line: ``covert-sumo run | sweep | bench``.
+"""Command line: ``covert-sumo run | sweep | bench | batch | plot | report``.
 
 User errors (``CovertSumoError``) become one line on stderr and exit code 2; a bug
 keeps its traceback and exits 1.
@@ -32,6 +32,52 @@ def _sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _batch(args: argparse.Namespace) -> int:
+    from .batch import load_scenario, run_batch
+
+    if args.jobs is not None and args.jobs < 1:
+        raise ConfigError(f"--jobs {args.jobs}: accepted is an integer >= 1")
+    scenario = load_scenario(args.scenario)
+    if args.list:
+        from .batch import RunStore, batch_folder
+
+        store = RunStore(batch_folder(scenario, args.out))
+        try:
+            for run in scenario.runs:
+                labels = " ".join(f"{k}={v}" for k, v in run.labels.items())
+                print(f"{run.key}  {store.state(run.key):8s} {labels}")
+        except BrokenPipeError:  # e.g. piped into head
+            sys.stderr.close()
+        return 0
+    result = run_batch(scenario, args.out, jobs=args.jobs, scheduler=args.scheduler, progress=not args.quiet)
+    done = result.total - result.failed
+    print(f"{result.name}: {result.total} runs, {done} done, {result.failed} failed; this session ran {result.ran} "
+          f"({result.skipped} already done) in {result.wall_s:.1f} s wall")
+    for path in result.aggregate_paths:
+        print(f"output: {path}")
+    if result.failed:
+        print(f"covert-sumo: batch {result.name}: {result.failed} of {result.total} runs failed (errors in "
+              f"{result.folder / 'runs.csv'}); run the batch again to retry them", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _plot(args: argparse.Namespace) -> int:
+    from .plots import plot_command
+
+    for path in plot_command(args.path, kinds=args.kind, where=args.where, out_dir=args.out):
+        print(f"output: {path}")
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from .report import write_report
+
+    path = write_report(args.results, args.out)
+    print(f"output: {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="covert-sumo", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -45,6 +91,25 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--planner", default="heading")
     bench = sub.add_parser("bench", help="solver throughput and replan latency")
     bench.add_argument("--json", action="store_true", help="print JSON instead of text")
+    batch = sub.add_parser("batch", help="run a scenario grid (scenarios/*.toml), resumable, locally or on Dask")
+    batch.add_argument("scenario", metavar="SCENARIO.toml")
+    batch.add_argument("--out", metavar="DIR", help="batch output root (default results/batch); runs go to DIR/<name>/")
+    batch.add_argument("--jobs", "-j", type=int, metavar="N", help="worker processes (default: number of CPUs)")
+    batch.add_argument("--scheduler", metavar="ADDR",
+                       help="run on Dask: 'local' starts a LocalCluster of --jobs worker processes; "
+                            "tcp://HOST:PORT uses an existing scheduler")
+    batch.add_argument("--quiet", action="store_true", help="no progress bar")
+    batch.add_argument("--list", action="store_true", help="list the runs (key, state, grid values) and exit")
+    plot = sub.add_parser("plot", help="figures from a batch folder or a run folder")
+    plot.add_argument("path", metavar="DIR", help="results/batch/<name> (a batch) or a run folder")
+    plot.add_argument("--kind", action="append", choices=("trajectories", "timeseries", "bars"),
+                      help="figure kinds (repeatable; default all that apply)")
+    plot.add_argument("--where", action="append", metavar="KEY=VALUE", default=[],
+                      help="only runs whose grid value KEY equals VALUE (repeatable)")
+    plot.add_argument("--out", metavar="DIR", help="output folder (default DIR/figures)")
+    report = sub.add_parser("report", help="write results/REPORT.md from the batch outputs, next to the paper's numbers")
+    report.add_argument("--results", metavar="DIR", default="results", help="results folder (default results)")
+    report.add_argument("--out", metavar="FILE", help="report file (default <results>/REPORT.md)")
     return parser
 
 
@@ -57,6 +122,12 @@ def main(argv: list[str] | None = None) -> int:
             return run_command(args)
         if args.command == "sweep":
             return _sweep(args)
+        if args.command == "batch":
+            return _batch(args)
+        if args.command == "plot":
+            return _plot(args)
+        if args.command == "report":
+            return _report(args)
         from .bench import run_bench
 
         return run_bench(as_json=args.json)

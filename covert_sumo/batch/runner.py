@@ -1,0 +1,412 @@
+"""Run a scenario's grid: skip finished runs, run the others in parallel, write each as it arrives.
+
+Schedulers:
+
+- ``None`` (default): a pool of worker processes on this machine (``jobs`` of them, default
+  the number of CPUs), started with the *spawn* method so no state (libsumo, open files, the
+  batch lock) is inherited; libsumo runs one simulation per process and a process runs one run
+  at a time. Workers ignore SIGINT: Ctrl-C stops the batch process, which terminates them.
+  (A script that calls :func:`run_batch` needs the usual ``if __name__ == "__main__":`` guard.)
+- ``"local"``: a Dask ``LocalCluster`` of ``jobs`` worker processes, one thread each.
+- ``"tcp://HOST:PORT"``: an existing Dask distributed scheduler. Its workers need
+  ``covert_sumo`` installed (and, for sumo runs with ``osm``/``net`` files, the same paths);
+  give them one thread each (``dask worker --nthreads 1``) because of libsumo.
+
+Only the batch process writes to the batch folder (workers return the files, see
+:mod:`covert_sumo.batch.execute`), through :class:`~covert_sumo.batch.store.RunStore`, so
+an interrupted batch loses at most the runs in flight and a restart runs exactly those that are
+not done. Runs are submitted in key order (a stable, well-mixed order), which also makes the
+ETA representative early on.
+
+Progress: one line on stderr, rewritten in place on a terminal and printed every
+``progress_every_s`` seconds otherwise: finished/total, failures, elapsed time, and an ETA
+from the mean wall time of the runs finished so far per (planner, slots) class.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import multiprocessing
+import os
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterator
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any, TextIO
+
+from ..errors import ConfigError
+from .aggregate import write_aggregate
+from .execute import execute, failed_outcome
+from .scenario import RunSpec, Scenario
+from .store import DONE, FAILED, MISSING, PARTIAL, RunStore, write_text_atomic
+
+DEFAULT_OUT = Path("results") / "batch"
+
+
+def _fmt_duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "--:--"
+    s = int(round(seconds))
+    h, rem = divmod(s, 3600)
+    m, s = divmod(rem, 60)
+    return f"{h}:{m:02d}:{s:02d}" if h else f"{m:02d}:{s:02d}"
+
+
+def _cost_class(spec: RunSpec) -> tuple[Any, ...]:
+    c = spec.config
+    return (spec.kind, c.get("planner"), c.get("slots", c.get("slots_to_finish")))
+
+
+class Progress:
+    """Progress bar with ETA on a text stream (see the module docstring)."""
+
+    def __init__(self, name: str, todo: list[RunSpec], already_done: int, total: int, workers: int,
+                 stream: TextIO | None = None, enabled: bool = True, every_s: float = 10.0) -> None:
+        self.name, self.total, self.workers = name, total, max(1, workers)
+        self.done0 = already_done
+        self.finished = 0
+        self.failed = 0
+        self.stream = stream if stream is not None else sys.stderr
+        self.enabled = enabled
+        self.tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.every_s = every_s
+        self.t0 = time.monotonic()
+        self._last = -1e9
+        self._printed = ""
+        self.remaining: dict[tuple[Any, ...], int] = {}
+        for spec in todo:
+            self.remaining[_cost_class(spec)] = self.remaining.get(_cost_class(spec), 0) + 1
+        self.wall: dict[tuple[Any, ...], list[float]] = {}
+        self._classes = {spec.key: _cost_class(spec) for spec in todo}
+
+    def eta_s(self) -> float:
+        if not any(self.remaining.values()):
+            return 0.0
+        if self.finished == 0:
+            return float("nan")
+        all_walls = [w for ws in self.wall.values() for w in ws]
+        overall = sum(all_walls) / len(all_walls)
+        work = sum(n * (sum(self.wall[c]) / len(self.wall[c]) if self.wall.get(c) else overall)
+                   for c, n in self.remaining.items())
+        elapsed = time.monotonic() - self.t0
+        # calibrate the per-run wall times to the observed throughput (parallelism, contention)
+        done_work = sum(all_walls)
+        rate = elapsed / done_work if done_work > 0 else 1.0 / self.workers
+        return work * rate
+
+    def line(self) -> str:
+        n = self.done0 + self.finished
+        frac = n / self.total if self.total else 1.0
+        width = 24
+        bar = "#" * int(round(frac * width)) + "." * (width - int(round(frac * width)))
+        fails = f", {self.failed} failed" if self.failed else ""
+        skipped = f", {self.done0} already done" if self.done0 else ""
+        return (f"batch {self.name}: [{bar}] {n}/{self.total} {100 * frac:5.1f} %{skipped}{fails}  "
+                f"elapsed {_fmt_duration(time.monotonic() - self.t0)}  ETA {_fmt_duration(self.eta_s())}")
+
+    def update(self, key: str, status: str, wall_s: float) -> None:
+        cls = self._classes.get(key)
+        if cls is not None:
+            self.remaining[cls] = max(0, self.remaining.get(cls, 0) - 1)
+            self.wall.setdefault(cls, []).append(max(wall_s, 1e-6))
+        self.finished += 1
+        self.failed += status != "ok"
+        self.show()
+
+    def show(self, force: bool = False) -> None:
+        if not self.enabled:
+            return
+        now = time.monotonic()
+        if self.tty:
+            self.stream.write("\r" + self.line() + "\x1b[K")
+            self.stream.flush()
+        elif force or now - self._last >= self.every_s:
+            self._print(self.line())
+            self._last = now
+
+    def _print(self, text: str) -> None:
+        if text != self._printed:
+            self.stream.write(text + "\n")
+            self.stream.flush()
+            self._printed = text
+
+    def close(self) -> None:
+        if not self.enabled:
+            return
+        if self.tty:
+            self.stream.write("\r" + self.line() + "\x1b[K\n")
+            self.stream.flush()
+        else:
+            self._print(self.line())
+
+
+@dataclass
+class BatchResult:
+    """What a batch session did."""
+
+    name: str
+    folder: Path
+    total: int
+    skipped: int  # already done before this session
+    ran: int  # finished in this session (ok or failed)
+    failed: int  # runs whose latest outcome is failed (this session or earlier)
+    wall_s: float
+    interrupted: bool = False
+    aggregate_paths: list[Path] = field(default_factory=list)
+
+
+def _worker_init() -> None:
+    """Local pool worker: ignore Ctrl-C (the batch process stops the pool) and exit if the batch process dies.
+
+    A SIGKILLed batch cannot terminate its workers, and they would wait for work forever (each holds
+    both ends of the pool's queue); a daemon thread notices that the parent is gone and exits.
+    """
+    import threading
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
+
+    def watch() -> None:
+        while True:
+            time.sleep(0.5)
+            if os.getppid() != parent:
+                os._exit(3)
+
+    threading.Thread(target=watch, name="covert-sumo-parent-watch", daemon=True).start()
+
+
+@contextlib.contextmanager
+def _single_threaded_children() -> Iterator[None]:
+    """Workers inherit one BLAS/OpenMP thread each (the parallelism is across runs)."""
+    names = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+    saved = {n: os.environ.get(n) for n in names}
+    for n in names:
+        os.environ.setdefault(n, "1")
+    try:
+        yield
+    finally:
+        for n, v in saved.items():
+            if v is None:
+                os.environ.pop(n, None)
+            else:
+                os.environ[n] = v
+
+
+Sink = Callable[[dict[str, Any]], None]
+
+
+def _run_local(payloads: list[dict[str, Any]], jobs: int, sink: Sink,
+               worker: Callable[[dict[str, Any]], dict[str, Any]]) -> None:
+    ctx = multiprocessing.get_context("spawn")
+    with _single_threaded_children():
+        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init)
+    procs: list[Any] = []
+    clean = False
+    try:
+        pending: dict[Future[dict[str, Any]], dict[str, Any]] = {pool.submit(worker, p): p for p in payloads}
+        procs = list(getattr(pool, "_processes", {}).values())
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            procs = list(getattr(pool, "_processes", {}).values()) or procs
+            for fut in finished:
+                payload = pending.pop(fut)
+                try:
+                    outcome = fut.result()
+                except BrokenProcessPool:
+                    raise
+                except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result: record and go on
+                    outcome = failed_outcome(payload, exc)
+                sink(outcome)
+        clean = True
+    except BrokenProcessPool:
+        raise RuntimeError("a batch worker process died (killed, or crashed in native code); the runs finished "
+                           "so far are saved; run the batch again to resume") from None
+    finally:
+        if clean:
+            pool.shutdown(wait=True)
+        else:  # interrupted or broken: stop now; the runs in flight are lost and rerun on the next start
+            procs = list(getattr(pool, "_processes", {}).values()) or procs
+            pool.shutdown(wait=False, cancel_futures=True)
+            for p in procs:
+                if p.is_alive():
+                    p.terminate()
+            for p in procs:
+                p.join(timeout=5)
+
+
+def _run_dask(payloads: list[dict[str, Any]], jobs: int, scheduler: str, sink: Sink,
+              worker: Callable[[dict[str, Any]], dict[str, Any]]) -> None:
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise ConfigError(f"--scheduler {scheduler}: Dask is not installed; install the batch extra "
+                          "(pip install 'covert_sumo[batch]')") from None
+    import logging
+    import uuid
+
+    cluster = None
+    with _single_threaded_children():
+        if scheduler == "local":
+            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
+                                   silence_logs=logging.ERROR)
+            client = Client(cluster)
+        else:
+            try:
+                client = Client(scheduler, timeout="20s")
+            except (OSError, TimeoutError) as exc:
+                raise ConfigError(f"--scheduler {scheduler}: cannot connect to a Dask scheduler ({exc}); "
+                                  "expected tcp://HOST:PORT of a running scheduler, or 'local'") from None
+    session = uuid.uuid4().hex[:8]
+    try:
+        by_key = {f"covert-run-{p['key']}-{session}": p for p in payloads}
+        futures = client.map(worker, list(by_key.values()), key=list(by_key), pure=False, retries=0)
+        for fut in as_completed(futures):
+            payload = by_key[fut.key]
+            try:
+                outcome = fut.result()
+            except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker: record as failed
+                outcome = failed_outcome(payload, exc)
+            sink(outcome)
+            fut.release()
+    finally:
+        with contextlib.suppress(Exception):
+            client.close(timeout=10)
+        if cluster is not None:
+            with contextlib.suppress(Exception):
+                cluster.close(timeout=10)
+
+
+def _prepare_networks(todo: list[RunSpec]) -> None:
+    """Build (cache) each OSM network once here, not concurrently in every worker."""
+    sources = set()
+    for spec in todo:
+        if spec.kind == "sumo":
+            osm = spec.config.get("osm")
+            net = spec.config.get("net")
+            if osm is None and net is None:
+                from ..sim.cosim import RunConfig
+
+                route = spec.config.get("route")
+                osm = RunConfig(route=tuple(route) if isinstance(route, list) else route).network_source()[0]
+            if osm is not None and net is None:
+                sources.add(osm)
+    if sources:
+        from ..sim.network import build_network
+
+        for osm in sorted(sources):
+            build_network(osm)
+
+
+def code_version() -> dict[str, Any]:
+    """Where ``covert_sumo`` was imported from and, in a git checkout, its commit and modified files."""
+    import subprocess
+
+    import covert_sumo
+
+    package = Path(covert_sumo.__file__).resolve().parent
+    info: dict[str, Any] = {"covert_sumo": covert_sumo.__version__, "path": str(package)}
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=package, capture_output=True, text=True, timeout=10,
+                              check=False)
+        if head.returncode == 0:
+            info["git_commit"] = head.stdout.strip()
+            status = subprocess.run(["git", "status", "--porcelain", "--", "."], cwd=package, capture_output=True,
+                                    text=True, timeout=10, check=False)
+            info["git_modified"] = [line[3:] for line in status.stdout.splitlines() if line.strip()]
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return info
+
+
+def manifest(scenario: Scenario) -> dict[str, Any]:
+    return {"name": scenario.name, "kind": scenario.kind, "description": scenario.description,
+            "scenario_file": str(scenario.path), "axes": list(scenario.axes), "group_by": list(scenario.group_by),
+            "runs": [{"key": r.key, "labels": r.labels} for r in scenario.runs]}
+
+
+def batch_folder(scenario: Scenario, out: str | os.PathLike[str] | None = None) -> Path:
+    return Path(out if out is not None else DEFAULT_OUT) / scenario.name
+
+
+def run_batch(scenario: Scenario, out: str | os.PathLike[str] | None = None, *, jobs: int | None = None,
+              scheduler: str | None = None, progress: bool = True, stream: TextIO | None = None,
+              worker: Callable[[dict[str, Any]], dict[str, Any]] = execute) -> BatchResult:
+    """Run every run of ``scenario`` that is not done into ``<out>/<name>/`` and aggregate (see module docstring)."""
+    jobs = jobs or os.cpu_count() or 1
+    if jobs < 1:
+        raise ConfigError(f"--jobs {jobs}: accepted is an integer >= 1")
+    if scheduler is not None and scheduler != "local" and "://" not in scheduler:
+        raise ConfigError(f"--scheduler {scheduler!r}: accepted are 'local' or a scheduler address tcp://HOST:PORT")
+    folder = batch_folder(scenario, out)
+    store = RunStore(folder)
+    t0 = time.monotonic()
+    started = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    code = code_version()
+    with store.lock():
+        store.clean()
+        write_text_atomic(folder / "batch.json", json.dumps(manifest(scenario), indent=1) + "\n")
+        write_text_atomic(folder / "scenario.toml", scenario.text)
+        states = {spec.key: store.state(spec.key) for spec in scenario.runs}
+        todo = [spec for spec in sorted(scenario.runs, key=lambda s: s.key) if states[spec.key] != DONE]
+        skipped = len(scenario.runs) - len(todo)
+        bar = Progress(scenario.name, todo, skipped, len(scenario.runs), jobs, stream, progress)
+        if progress and stream is None:
+            counts = {s: sum(v == s for v in states.values()) for s in (DONE, FAILED, PARTIAL, MISSING)}
+            where = "this machine" if scheduler is None else f"Dask {scheduler}"
+            print(f"batch {scenario.name}: {len(scenario.runs)} runs ({counts[DONE]} done, {counts[FAILED]} failed "
+                  f"before, {counts[PARTIAL]} partial, {counts[MISSING]} new); {len(todo)} to run on {where} with "
+                  f"{jobs} worker(s); output {folder}", file=sys.stderr)
+        bar.show(force=True)
+        ran = 0
+
+        def sink(outcome: dict[str, Any]) -> None:
+            nonlocal ran
+            store.write(outcome["key"], outcome["files"])
+            ran += 1
+            bar.update(outcome["key"], outcome["status"], float(outcome.get("wall_s") or 0.0))
+
+        interrupted = False
+        try:
+            if todo:
+                _prepare_networks(todo)
+                payloads = [spec.payload(scenario.name) for spec in todo]
+                if scheduler is None:
+                    _run_local(payloads, jobs, sink, worker)
+                else:
+                    _run_dask(payloads, jobs, scheduler, sink, worker)
+        except KeyboardInterrupt:
+            interrupted = True
+            raise
+        finally:
+            bar.close()
+            wall = time.monotonic() - t0
+            failed = sum(store.state(spec.key) == FAILED for spec in scenario.runs)
+            session = {"started_utc": started, "wall_s": round(wall, 3), "total": len(scenario.runs),
+                       "skipped": skipped, "ran": ran, "failed": failed, "interrupted": interrupted,
+                       "scheduler": scheduler or "processes", "jobs": jobs, "host": os.uname().nodename,
+                       "code": code}
+            with open(folder / "sessions.jsonl", "a", encoding="utf-8") as log:
+                log.write(json.dumps(session) + "\n")
+        result = write_aggregate(folder)
+    return BatchResult(scenario.name, folder, len(scenario.runs), skipped, ran, failed, wall, False, result["paths"])
+
+
+def sessions(folder: str | os.PathLike[str]) -> list[dict[str, Any]]:
+    """The session log of a batch folder (oldest first)."""
+    path = Path(folder) / "sessions.jsonl"
+    if not path.exists():
+        return []
+    out = []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        try:
+            out.append(json.loads(line))
+        except ValueError:
+            continue  # a line cut short by a kill
+    return out
