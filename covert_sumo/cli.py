@@ -1,4 +1,4 @@
-"""Command line: ``covert-sumo run | sweep | bench | batch | plot | report``.
+"""Command line: ``covert-sumo run | sweep | bench | batch | plot | report | osm fetch | export``.
 
 User errors (``CovertSumoError``) become one line on stderr and exit code 2; a bug
 keeps its traceback and exits 1.
@@ -107,6 +107,13 @@ def build_parser() -> argparse.ArgumentParser:
     plot.add_argument("--where", action="append", metavar="KEY=VALUE", default=[],
                       help="only runs whose grid value KEY equals VALUE (repeatable)")
     plot.add_argument("--out", metavar="DIR", help="output folder (default DIR/figures)")
+    osm = sub.add_parser("osm", help="OpenStreetMap extracts").add_subparsers(dest="osm_command", required=True)
+    from .sim.fetch import add_fetch_arguments
+
+    add_fetch_arguments(osm.add_parser("fetch", help="download a drivable extract by --place or --bbox (osmnx)"))
+    from .export import add_export_arguments
+
+    add_export_arguments(sub.add_parser("export", help="GeoJSON, KML, GPX and an HTML replay of a run folder"))
     report = sub.add_parser("report", help="write results/REPORT.md from the batch outputs, next to the paper's numbers")
     report.add_argument("--results", metavar="DIR", default="results", help="results folder (default results)")
     report.add_argument("--out", metavar="FILE", help="report file (default <results>/REPORT.md)")
@@ -128,6 +135,14 @@ def main(argv: list[str] | None = None) -> int:
             return _plot(args)
         if args.command == "report":
             return _report(args)
+        if args.command == "osm":
+            from .sim.fetch import fetch_command
+
+            return fetch_command(args)
+        if args.command == "export":
+            from .export import export_command
+
+            return export_command(args)
         from .bench import run_bench
 
         return run_bench(as_json=args.json)
