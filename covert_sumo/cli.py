@@ -1,15 +1,30 @@
 """Command line: ``covert-sumo run | sweep | bench | batch | plot | report | osm fetch | export``.
 
-User errors (``CovertSumoError``) become one line on stderr and exit code 2; a bug
-keeps its traceback and exits 1.
+User errors (``CovertSumoError``, and command-line syntax errors found by argparse) become one
+line ``covert-sumo: error: ...`` on stderr and exit code 2; a bug (any other exception) prints
+its traceback and exits 1; Ctrl-C exits 130. Output folders given with ``--out`` are checked
+before any work starts, so a run never computes results it cannot write.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
+import traceback
+from pathlib import Path
+from typing import NoReturn
 
+from .config import check_output_dir, check_output_file
 from .errors import ConfigError, CovertSumoError
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose usage errors are one line on stderr (exit 2), like every other user error."""
+
+    def error(self, message: str) -> NoReturn:
+        command = self.prog.removeprefix("covert-sumo").strip()
+        where = f"{command}: " if command else ""
+        self.exit(2, f"covert-sumo: error: {where}{message}; see {self.prog} --help\n")
 
 
 def _floats(text: str) -> list[float]:
@@ -62,8 +77,25 @@ def _batch(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run(args: argparse.Namespace) -> int:
+    from .sim.output import default_run_name
+    from .sim.run_cli import config_from_args, run_command
+
+    config = config_from_args(args)  # every value checked before SUMO starts
+    if args.out:
+        check_output_dir(args.out, "--out")
+    elif config.out:
+        check_output_dir(config.out, f"{args.config}: out")
+    else:
+        check_output_dir(Path("results") / default_run_name(config), "output folder")
+    return run_command(args)
+
+
 def _plot(args: argparse.Namespace) -> int:
     from .plots import plot_command
+
+    if args.out:
+        check_output_dir(args.out, "--out")
 
     for path in plot_command(args.path, kinds=args.kind, where=args.where, out_dir=args.out):
         print(f"output: {path}")
@@ -73,13 +105,15 @@ def _plot(args: argparse.Namespace) -> int:
 def _report(args: argparse.Namespace) -> int:
     from .report import write_report
 
+    if args.out:
+        check_output_file(args.out, "--out")
     path = write_report(args.results, args.out)
     print(f"output: {path}")
     return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="covert-sumo", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="covert-sumo", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
     from .sim.run_cli import add_run_arguments
 
@@ -121,12 +155,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
+    """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit code (see module docstring)."""
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # --help (0) or a usage error (2, already printed as one line)
+        return exc.code if isinstance(exc.code, int) else 2
     try:
         if args.command == "run":
-            from .sim.run_cli import run_command
-
-            return run_command(args)
+            return _run(args)
         if args.command == "sweep":
             return _sweep(args)
         if args.command == "batch":
@@ -142,16 +178,28 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "export":
             from .export import export_command
 
+            if args.out:
+                check_output_dir(args.out, "--out")
             return export_command(args)
         from .bench import run_bench
 
         return run_bench(as_json=args.json)
     except CovertSumoError as exc:
-        print(f"covert-sumo: error: {exc}", file=sys.stderr)
+        print(f"covert-sumo: error: {_one_line(str(exc))}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("covert-sumo: interrupted", file=sys.stderr)
         return 130
+    except Exception:  # a bug: keep the traceback
+        traceback.print_exc()
+        print("covert-sumo: internal error (a bug, not a problem with the input); please report it with the "
+              "traceback above", file=sys.stderr)
+        return 1
+
+
+def _one_line(text: str) -> str:
+    """``text`` with line breaks (e.g. from a tool's message) folded into spaces."""
+    return " ".join(part.strip() for part in text.splitlines() if part.strip())
 
 
 if __name__ == "__main__":

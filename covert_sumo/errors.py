@@ -1,4 +1,8 @@
-"""Named exceptions. The CLI turns every ``CovertSumoError`` into one line on stderr, exit 2."""
+"""Named exceptions. The CLI turns every ``CovertSumoError`` into one line on stderr, exit 2.
+
+Any other exception is a bug: the CLI prints its traceback and exits 1 (see ``covert_sumo.cli``
+and the README section "Errors and exit codes").
+"""
 
 
 class CovertSumoError(Exception):
@@ -19,3 +23,11 @@ class NetworkError(CovertSumoError, ValueError):
 
 class RouteError(CovertSumoError, ValueError):
     """A route is not in the network, not connected, or not drivable by the target."""
+
+
+class OutputError(CovertSumoError, OSError):
+    """An output file or folder cannot be written (under a regular file, no permission, ...)."""
+
+
+class SimulationError(CovertSumoError, RuntimeError):
+    """SUMO (or its TraCI connection) failed before the mission produced anything to keep."""

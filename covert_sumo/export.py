@@ -47,7 +47,8 @@ from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
 
-from covert_sumo.errors import ConfigError, InputFileError
+from covert_sumo.config import check_output_dir
+from covert_sumo.errors import ConfigError, InputFileError, OutputError
 
 OSM_ATTRIBUTION = "© OpenStreetMap contributors, ODbL 1.0"
 FORMATS = ("geojson", "kml", "gpx", "html")
@@ -299,10 +300,41 @@ def write_geojson(run: RunData, geo: NetGeo, path: Path) -> Path:
     return path
 
 
+def _staging_file(path: Path) -> Path:
+    """A fresh temporary file next to ``path`` (same folder: ``os.replace`` is atomic), with the usual permissions."""
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(name, 0o666 & ~mask)
+    return Path(name)
+
+
 def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
+    """Write ``text`` to ``path`` through a temporary file next to it and ``os.replace``."""
+    tmp = _staging_file(path)
+    try:
+        with open(tmp, "w", encoding="utf-8") as stream:
+            stream.write(text)
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _atomic_copy(source: Path, path: Path) -> None:
+    """Copy ``source`` (e.g. in a temporary folder on another file system) to ``path`` atomically."""
+    tmp = _staging_file(path)
+    try:
+        with open(source, "rb") as src, open(tmp, "wb") as dst:
+            for chunk in iter(lambda: src.read(1 << 20), b""):
+                dst.write(chunk)
+            dst.flush()
+            os.fsync(dst.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def geo_fcd_text(fcd_path: Path) -> str:
@@ -370,7 +402,7 @@ def _fix_gpx(path: Path, base: dt.datetime) -> None:
 
     copy(root, new_root)
     new_root.text = root.text
-    ET.ElementTree(new_root).write(path, encoding="UTF-8", xml_declaration=True)
+    ET.ElementTree(new_root).write(path, encoding="UTF-8", xml_declaration=True)  # path is a staging file
 
 
 def write_trace_exports(run: RunData, kml_path: Path | None, gpx_path: Path | None) -> list[Path]:
@@ -406,7 +438,8 @@ def write_trace_exports(run: RunData, kml_path: Path | None, gpx_path: Path | No
                 _fix_kml(tmp)
             else:
                 _fix_gpx(tmp, base)
-            os.replace(tmp, final)
+        for tmp, final in staged:  # the work folder may be on another file system: copy, then rename
+            _atomic_copy(tmp, final)
     return [final for _, final in staged]
 
 
@@ -495,7 +528,12 @@ def export_report(run_dir: str | os.PathLike[str], net_path: str | os.PathLike[s
     run = read_run(run_dir)
     net = resolve_net(run, net_path)
     out = Path(out_dir) if out_dir is not None else run.run_dir
-    out.mkdir(parents=True, exist_ok=True)
+    check_output_dir(out, "out_dir" if out_dir is not None else "run folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(f"{out}: cannot create the output folder ({exc.strerror or exc}); expected a folder "
+                          "path you can write to") from None
     report = ExportReport()
     geo_formats = [f for f in formats if f in ("geojson", "kml", "gpx")]
     geo = net_geo(net) if geo_formats else None

@@ -34,6 +34,10 @@ class ZoneShape:
     mu_rad: float = math.pi / 4.0
 
     def __post_init__(self) -> None:
+        for name, unit in (("r1_m", "m"), ("r2_m", "m"), ("mu_rad", "rad")):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)):
+                raise ConfigError(f"{name} = {value!r}: accepted is a finite number [{unit}]")
         if not self.r1_m >= 0.0:
             raise ConfigError(f"r1_m = {self.r1_m!r}: accepted is r1_m >= 0")
         if not self.r2_m > self.r1_m:
@@ -130,3 +134,41 @@ def feasible_zone(
         )
     return Zone(float(q_xy[0]), float(q_xy[1]), float(heading), shape, float(uncertainty_m),
                 float(heading_uncertainty_rad))
+
+
+def max_uncertainty_m(shape: ZoneShape, heading_uncertainty_rad: float = 0.0) -> float:
+    """Largest disc radius e [m] for which the zone of ``shape`` is not empty (-1 if none is).
+
+    The zone keeps radii R1 + e..R2 - e (needs e <= (R2 - R1) / 2) and, at the outer radius
+    R2 - e, a half-width mu/2 - asin(e / (R2 - e)) - sigma > 0 (needs e < R2 s / (1 + s),
+    s = sin(mu/2 - sigma)); the bound returned is the smaller of the two (the angular one is
+    strict).
+    """
+    radial = 0.5 * (shape.r2_m - shape.r1_m)
+    half = shape.mu_rad / 2.0 - heading_uncertainty_rad
+    if half <= 0.0:
+        return -1.0
+    if half >= math.pi / 2.0:
+        return radial
+    s = math.sin(half)
+    return min(radial, shape.r2_m * s / (1.0 + s))
+
+
+def check_uncertainty(shape: ZoneShape, uncertainty_m: float, heading_uncertainty_rad: float = 0.0,
+                      what: str = "e1") -> None:
+    """:class:`ConfigError` if a prediction disc of ``uncertainty_m`` [m] (and ``heading_uncertainty_rad``) empties the zone.
+
+    ``what`` names the uncertainty in the message (e.g. ``prediction_base_m + prediction_growth_m_per_slot``).
+    """
+    zone = feasible_zone((0.0, 0.0), 0.0, shape, uncertainty_m, heading_uncertainty_rad)
+    if not zone.empty:
+        return
+    why = (f"R1 + e1 = {zone.inner_m:g} m > R2 - e1 = {zone.outer_m:g} m" if zone.inner_m > zone.outer_m
+           else "the sector has no angular width left")
+    bound = max_uncertainty_m(shape, heading_uncertainty_rad)
+    accepted = (f"accepted is e1 up to about {bound:.3g} m for this zone and heading uncertainty" if bound > 0.0
+                else f"accepted is heading uncertainty < mu/2 = {shape.mu_rad / 2.0:.4g} rad")
+    raise ConfigError(
+        f"{what} = {uncertainty_m:g} m with zone r1_m = {shape.r1_m:g}, r2_m = {shape.r2_m:g}, "
+        f"mu_rad = {shape.mu_rad:.4g} and heading uncertainty {heading_uncertainty_rad:g} rad: every zone is empty "
+        f"({why}); {accepted}")

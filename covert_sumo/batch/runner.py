@@ -41,6 +41,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, TextIO
 
+from ..config import check_output_dir
 from ..errors import ConfigError
 from .aggregate import write_aggregate
 from .execute import execute, failed_outcome
@@ -345,6 +346,7 @@ def run_batch(scenario: Scenario, out: str | os.PathLike[str] | None = None, *, 
     if scheduler is not None and scheduler != "local" and "://" not in scheduler:
         raise ConfigError(f"--scheduler {scheduler!r}: accepted are 'local' or a scheduler address tcp://HOST:PORT")
     folder = batch_folder(scenario, out)
+    check_output_dir(folder, "--out" if out is not None else "batch folder")  # before anything is written
     store = RunStore(folder)
     t0 = time.monotonic()
     started = datetime.now(timezone.utc).isoformat(timespec="seconds")

@@ -164,13 +164,18 @@ def _read(path: Path) -> tuple[str, dict[str, Any]]:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
-        raise InputFileError(f"{path}: scenario file not found; expected an existing TOML file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputFileError(f"{path}: cannot read scenario file ({exc})") from None
+        raise InputFileError(f"{path}: scenario file not found; expected an existing TOML file "
+                             "(e.g. scenarios/paper-fig6.toml)") from None
+    except UnicodeDecodeError as exc:
+        raise InputFileError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); expected a TOML "
+                             "scenario file") from None
+    except OSError as exc:
+        raise InputFileError(f"{path}: cannot read scenario file ({exc.strerror or exc}); expected a readable "
+                             "TOML file") from None
     try:
         return text, tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+        raise ConfigError(f"{path}: not valid TOML ({exc}); expected a scenario file as in scenarios/*.toml") from None
 
 
 def _axis_values(where: str, key: str, value: Any) -> list[Any]:

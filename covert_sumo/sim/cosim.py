@@ -11,8 +11,13 @@ then, once per slot (SUMO step length = slot length δ):
    :func:`covert_sumo.geometry.sumo_angle_to_heading`, ``getSpeed``, ``getRoadID``,
    ``getLaneID``, ``getLanePosition``, ``getRouteIndex``, z of ``getPosition3D`` and, on
    geo-referenced networks, lon/lat from ``simulation.convertGeo``;
-3. builds a :class:`~covert_sumo.prediction.TargetObservation` (lane data in ``extra``) and
-   calls :meth:`covert_sumo.mission.CovertTracker.step`, which predicts, replans when needed
+3. builds a :class:`~covert_sumo.prediction.TargetObservation` with, in ``extra``, the lane
+   data, the traffic lights ahead on the route (``getNextTLS``: distance and state), the
+   measured speeds and lanes of the last 30 slots, the vehicle type's length, acceleration and
+   deceleration (and, with ``prediction_signal_timing``, the lights' switching times from their
+   programs) -- what :mod:`covert_sumo.sim.predictor` documents as the tracker's knowledge --
+   and calls :meth:`covert_sumo.sim.tracking.SumoTracker.step` (the core tracker plus the
+   ``deviation`` and ``signal-change`` replan triggers), which predicts, replans when needed
    and flies one slot.
 
 Slot k runs from the k-th observation of the target (SUMO time t_k = t_0 + k·δ; t_0 is the
@@ -68,6 +73,7 @@ from covert_sumo.prediction import ConstantVelocityPredictor, OraclePredictor, T
 from covert_sumo.sim.network import NETWORKS_DIR, SUMO_HOME, load_network, resolve_network
 from covert_sumo.sim.predictor import SPEED_MODELS, RouteAwarePredictor
 from covert_sumo.sim.routes import DEFAULT_ROUTE, KNOWN_ROUTE_OSM, KNOWN_ROUTES, auto_route, parse_route
+from covert_sumo.sim.tracking import DEFAULT_DEVIATION_SHARE, SumoTracker
 from covert_sumo.zones import Zone, ZoneShape, feasible_zone
 
 PREDICTORS = ("route-aware", "oracle", "constant-velocity")
@@ -79,6 +85,8 @@ ZONE_POLYGON_ID = "uav_zone"
 START_OFFSET_M = 60.0  # the paper's relative start, see module docstring
 STOPPED_SPEED_MPS = 0.1
 MAX_INSERTION_WAIT_SLOTS = 600
+SIGNAL_TIMING_S = 30.0  # how far ahead the lights' switching times are read (prediction_signal_timing)
+HISTORY_SLOTS = 30  # measured speeds and lanes of the target kept for the "driver" speed model
 SUMO_BINARY = Path(SUMO_HOME) / "bin" / "sumo"
 SUMO_GUI_BINARY = Path(SUMO_HOME) / "bin" / "sumo-gui"
 DEFAULT_OSM = NETWORKS_DIR / KNOWN_ROUTE_OSM[DEFAULT_ROUTE]
@@ -117,7 +125,11 @@ class RunConfig:
     prediction_base_m: float = 0.5  # e_1 = base + growth [m]
     prediction_growth_m_per_slot: float = 1.0
     prediction_heading_uncertainty_rad: float = 0.0
-    prediction_speed_model: str = "constant"  # route-aware predictor: constant | signals
+    prediction_speed_model: str = "driver"  # route-aware predictor: driver | signals | constant
+    prediction_heading_spread: bool = True  # heading uncertainty from the along-road position uncertainty
+    prediction_signal_timing: bool = False  # "driver": use the lights' switching times (SPaT-like)
+    replan_on_signal_change: bool = True  # replan when the nearest light ahead changes state
+    replan_deviation_share: float = DEFAULT_DEVIATION_SHARE  # replan when off the prediction by this share of e_k
     cache_dir: str | None = None  # network cache (default: networks/.cache)
 
     def __post_init__(self) -> None:
@@ -163,6 +175,13 @@ class RunConfig:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
                 raise ConfigError(f"{name} = {value!r}: accepted is a finite number >= 0")
+        if not (isinstance(self.replan_deviation_share, (int, float)) and not isinstance(self.replan_deviation_share, bool)
+                and math.isfinite(self.replan_deviation_share) and self.replan_deviation_share > 0.0):
+            raise ConfigError(f"replan_deviation_share = {self.replan_deviation_share!r}: accepted is a finite number > 0 "
+                              "(1 or more: only the left-prediction rule)")
+        for name in ("prediction_heading_spread", "prediction_signal_timing", "replan_on_signal_change"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name} = {getattr(self, name)!r}: accepted is true or false")
         if self.prediction_speed_model not in SPEED_MODELS:
             raise ConfigError(f"prediction_speed_model = {self.prediction_speed_model!r}: accepted are "
                               f"{', '.join(SPEED_MODELS)}")
@@ -280,6 +299,10 @@ class _Session:
         self.error = getattr(conn, "TraCIException", RuntimeError)
         self.max_accel: float | None = None
         self.max_decel: float | None = None
+        self.length: float | None = None
+        self._speeds: list[float] = []
+        self._lanes: list[str] = []
+        self._logics: dict[str, Any] = {}
 
     def command(self) -> list[str]:
         binary = SUMO_GUI_BINARY if self.gui else SUMO_BINARY
@@ -317,6 +340,7 @@ class _Session:
         drive.background = self._add_background()
         self.max_accel = float(conn.vehicletype.getAccel(TARGET_TYPE))
         self.max_decel = float(conn.vehicletype.getDecel(TARGET_TYPE))
+        self.length = float(conn.vehicletype.getLength(TARGET_TYPE))
 
     def _add_background(self) -> int:
         """``background_traffic`` cars on seeded random shortest-path routes, departing over the first minute."""
@@ -351,12 +375,43 @@ class _Session:
         extra: dict[str, Any] = {"edge": v.getRoadID(c), "lane": v.getLaneID(c),
                                  "lane_pos": float(v.getLanePosition(c)), "route_index": int(v.getRouteIndex(c)),
                                  "z": z}
+        speed = float(v.getSpeed(c))
+        self._speeds.append(speed)
+        self._lanes.append(extra["lane"])
+        del self._speeds[:-HISTORY_SLOTS], self._lanes[:-HISTORY_SLOTS]
+        signals = v.getNextTLS(c)
+        extra.update(next_signals=tuple((float(d), str(state)) for _, _, d, state in signals),
+                     speed_history=tuple(self._speeds), lane_history=tuple(self._lanes),
+                     max_accel=self.max_accel, max_decel=self.max_decel, vehicle_length=self.length)
+        if self.config.prediction_signal_timing:
+            extra["signal_timing"] = tuple((float(d), self._signal_changes(tls, link))
+                                           for tls, link, d, _ in signals)
         if self.config.prediction_speed_model == "signals":  # what the "signals" speed model reads
-            signals = v.getNextTLS(c)
             extra.update(accel=float(v.getAcceleration(c)), allowed_speed=float(v.getAllowedSpeed(c)),
-                         max_accel=self.max_accel, max_decel=self.max_decel,
                          next_signal=(float(signals[0][2]), str(signals[0][3])) if signals else None)
-        return TargetObservation(k, float(x), float(y), heading, float(v.getSpeed(c)), extra)
+        return TargetObservation(k, float(x), float(y), heading, speed, extra)
+
+    def _signal_changes(self, tls_id: str, link: int) -> tuple[tuple[float, str], ...]:
+        """The state of one light's link from now on: ((seconds from now, state), ...) over the next 30 s.
+
+        From SUMO's program of the light (``trafficlight.getAllProgramLogics``), its current phase
+        and ``getNextSwitch``: what a signal-phase-and-timing broadcast announces.
+        """
+        tl, now = self.conn.trafficlight, float(self.conn.simulation.getTime())
+        if tls_id not in self._logics:
+            current = tl.getProgram(tls_id)
+            self._logics[tls_id] = next(lg for lg in tl.getAllProgramLogics(tls_id) if lg.programID == current)
+        phases = self._logics[tls_id].phases
+        index = tl.getPhase(tls_id)
+        changes = [(0.0, phases[index].state[link])]
+        t = float(tl.getNextSwitch(tls_id)) - now
+        if sum(float(p.duration) for p in phases) <= 0.0:
+            return tuple(changes)
+        while t <= SIGNAL_TIMING_S:
+            index = (index + 1) % len(phases)
+            changes.append((t, phases[index].state[link]))
+            t += float(phases[index].duration)
+        return tuple(changes)
 
     def _record(self, drive: _Drive, obs: TargetObservation) -> None:
         lon, lat = self.lonlat(obs.x, obs.y)
@@ -448,7 +503,9 @@ def _prepare(config: RunConfig) -> tuple[str, str, sumolib.net.Net, list[str], R
     route = resolve_route(net, config.route, config.seed)
     route_aware = RouteAwarePredictor(net, route, config.limits.slot_s, config.prediction_base_m,
                                       config.prediction_growth_m_per_slot, config.prediction_heading_uncertainty_rad,
-                                      config.prediction_speed_model)
+                                      config.prediction_speed_model,
+                                      heading_spread=config.prediction_heading_spread,
+                                      signal_timing=config.prediction_signal_timing, zone_shape=config.shape)
     return osm, net_path, net, route, route_aware
 
 
@@ -486,7 +543,8 @@ def run_mission(config: RunConfig, connection: ModuleType | None = None) -> tupl
     horizon = cfg.planner_config.horizon_slots + cfg.planner_config.lookahead_slots
 
     def make_tracker(start: UavState) -> CovertTracker:
-        return CovertTracker(planner, predictor, cfg.shape, start, horizon, cfg.replan)
+        return SumoTracker(planner, predictor, cfg.shape, start, horizon, cfg.replan,
+                           deviation_share=cfg.replan_deviation_share, signal_trigger=cfg.replan_on_signal_change)
 
     drive = _Session(conn, cfg, net, net_path, route, route_aware, gui=cfg.gui).run(make_tracker)
     if len(drive.poses) < 2 or drive.tracker is None or drive.start is None:
@@ -521,6 +579,8 @@ def run_mission(config: RunConfig, connection: ModuleType | None = None) -> tupl
         "planner": cfg.planner,
         "predictor": cfg.predictor,
         "prediction_speed_model": cfg.prediction_speed_model if cfg.predictor == "route-aware" else None,
+        "prediction_signal_timing": (cfg.predictor == "route-aware" and cfg.prediction_speed_model == "driver"
+                                     and cfg.prediction_signal_timing),
         "replan_mode": cfg.replan,
         "seed": cfg.seed,
         "lambda": cfg.lam,

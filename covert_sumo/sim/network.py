@@ -66,7 +66,7 @@ def netconvert_env() -> dict[str, str]:
     return env
 
 
-def run_netconvert(args: list[str], source: Path, cwd: Path | None = None) -> None:
+def run_netconvert(args: list[str], source: Path, cwd: Path | None = None, expected: str = "a valid input") -> None:
     """Run the wheel's netconvert with ``args``; raise :class:`NetworkError` naming ``source`` on failure.
 
     Parameters
@@ -77,6 +77,8 @@ def run_netconvert(args: list[str], source: Path, cwd: Path | None = None) -> No
         Input file named in error messages.
     cwd : Path, optional
         Working directory for relative file names.
+    expected : str
+        What would have been accepted, for the error message.
     """
     try:
         result = subprocess.run(
@@ -87,10 +89,10 @@ def run_netconvert(args: list[str], source: Path, cwd: Path | None = None) -> No
         raise NetworkError(f"{source}: netconvert did not finish within {NETCONVERT_TIMEOUT_S:.0f} s; "
                            "expected a small city-scale extract") from exc
     if result.returncode != 0:
-        raise NetworkError(_netconvert_failure(source, result))
+        raise NetworkError(_netconvert_failure(source, result, expected))
 
 
-def _netconvert_failure(source: Path, result: subprocess.CompletedProcess[str]) -> str:
+def _netconvert_failure(source: Path, result: subprocess.CompletedProcess[str], expected: str = "a valid input") -> str:
     """One-line error message for a failed netconvert run."""
     lines = [line.strip() for line in (result.stderr + result.stdout).splitlines() if line.strip()]
     errors = [line for line in lines if line.startswith("Error:")]
@@ -98,7 +100,7 @@ def _netconvert_failure(source: Path, result: subprocess.CompletedProcess[str]) 
     if any("No edges loaded" in line or "No nodes loaded" in line for line in lines):
         return (f"{source}: no drivable roads (netconvert: {detail}); "
                 "expected an OSM extract containing roads open to passenger cars")
-    return f"{source}: netconvert failed with exit code {result.returncode} ({detail}); expected a valid input"
+    return f"{source}: netconvert failed with exit code {result.returncode} ({detail}); expected {expected}"
 
 
 def default_cache_dir() -> Path:
@@ -259,14 +261,41 @@ def _convert_osm(osm_xml: Path, source: Path, target: Path) -> None:
     os.close(fd)
     tmp_net = Path(tmp_name)
     try:
-        run_netconvert(["--osm-files", str(osm_xml), "--output-file", str(tmp_net),
-                        "--type-files", str(OSM_TYPEMAP), *OSM_NETCONVERT_OPTIONS], source)
+        try:
+            run_netconvert(["--osm-files", str(osm_xml), "--output-file", str(tmp_net),
+                            "--type-files", str(OSM_TYPEMAP), *OSM_NETCONVERT_OPTIONS], source,
+                           expected="a complete, well-formed OSM XML extract")
+        except NetworkError as exc:
+            if "no drivable roads" in str(exc):
+                _raise_if_disconnected(osm_xml, source, tmp_net)
+            raise
         if _passenger_edge_count(sumolib.net.readNet(str(tmp_net))) == 0:
+            _raise_if_disconnected(osm_xml, source, tmp_net)
             raise NetworkError(f"{source}: no drivable roads (no edge allows passenger cars); "
                                "expected an OSM extract containing roads open to passenger cars")
         os.replace(tmp_net, target)
     finally:
         tmp_net.unlink(missing_ok=True)
+
+
+def _raise_if_disconnected(osm_xml: Path, source: Path, tmp_net: Path) -> None:
+    """After a build without drivable roads: :class:`NetworkError` if the roads exist but are all isolated.
+
+    ``--remove-edges.isolated`` drops every road that joins no other road, so an extract whose
+    car roads are all disconnected comes out empty; converting again without that option tells
+    this case apart from an extract with no car roads at all.
+    """
+    options = [option for option in OSM_NETCONVERT_OPTIONS if option != "--remove-edges.isolated"]
+    try:
+        run_netconvert(["--osm-files", str(osm_xml), "--output-file", str(tmp_net),
+                        "--type-files", str(OSM_TYPEMAP), *options], source)
+        roads = _passenger_edge_count(sumolib.net.readNet(str(tmp_net)))
+    except (NetworkError, OSError):
+        return
+    if roads:
+        raise NetworkError(f"{source}: its {roads} road edge(s) open to passenger cars are all disconnected "
+                           "from each other (netconvert --remove-edges.isolated removed every one); "
+                           "expected an OSM extract with connected roads open to passenger cars")
 
 
 def build_network(osm_path: str | os.PathLike[str], cache_dir: str | os.PathLike[str] | None = None) -> Path:
@@ -346,6 +375,7 @@ def load_network(net_path: str | os.PathLike[str]) -> sumolib.net.Net:
     if _passenger_edge_count(net) == 0:
         raise NetworkError(f"{path}: no drivable roads (no edge allows passenger cars); "
                            "expected a network with roads open to passenger cars")
+    net.covert_sumo_path = str(path)  # named in route error messages (covert_sumo.sim.routes)
     return net
 
 

@@ -1,4 +1,5 @@
-"""Results of a co-simulated mission: ``steps.csv``, ``summary.json``, ``uav_fcd.xml``, ``tracks.png``.
+"""Results of a co-simulated mission: ``steps.csv``, ``summary.json``, ``uav_fcd.xml``, ``tracks.png``
+and, where pyarrow is importable, ``steps.parquet`` (the same table, typed; skipped silently otherwise).
 
 :func:`write_results` writes the files into a hidden staging folder next to the output
 folder and then moves them in with ``os.replace`` (the whole folder at once if it did not
@@ -17,6 +18,10 @@ exist yet, else file by file), so readers never see a half-written file.
   after a replan), ``planner_ms`` (wall clock; the only non-deterministic column),
   ``abs_dalpha`` [rad/slot], ``abs_dd`` [m/slot], ``disguise`` κ, ``objective_term`` (ν·δ − λκ),
   ``energy_j`` [J], ``zone_speed`` (zone centre speed over the slot [m/s]).
+
+``steps.parquet`` has the columns of ``steps.csv`` with types: ``slot`` int64; ``target_edge``,
+``target_lane``, ``out_cause``, ``phase``, ``replan_reason`` strings; ``in_zone``, ``replanned``
+booleans; all others float64. The slot columns of the last row, and NaN values, are null.
 
 ``uav_fcd.xml`` is SUMO FCD XML (``<fcd-export><timestep time=..><vehicle id="uav" .../>``)
 with the UAV and the target per timestep: x, y, z [m], angle (SUMO degrees, clockwise from
@@ -50,6 +55,7 @@ from covert_sumo.zones import ZoneShape, feasible_zone
 OSM_ATTRIBUTION = "© OpenStreetMap contributors, ODbL 1.0"
 UAV_TYPE = "uav"
 FILES = ("steps.csv", "summary.json", "uav_fcd.xml", "tracks.png")
+PARQUET_FILE = "steps.parquet"  # written too where pyarrow is importable
 STEP_COLUMNS = (
     "time_s", "slot",
     "target_x", "target_y", "target_z", "target_lon", "target_lat", "target_heading", "target_speed",
@@ -59,6 +65,9 @@ STEP_COLUMNS = (
     "in_zone", "out_cause", "phase", "replanned", "replan_reason", "prediction_error_m", "planner_ms", "zone_speed",
 )
 NONDETERMINISTIC_COLUMNS = ("planner_ms",)
+_STRING_COLUMNS = ("target_edge", "target_lane", "out_cause", "phase", "replan_reason")
+_BOOL_COLUMNS = ("in_zone", "replanned")
+_INT_COLUMNS = ("slot",)
 
 
 def _fmt(value: Any) -> str:
@@ -118,6 +127,43 @@ def steps_csv_text(result: MissionResult, columns: dict[str, list[Any]], w_max: 
     return buf.getvalue()
 
 
+def _parquet_value(name: str, value: Any) -> Any:
+    if value is None:
+        return None
+    if name in _STRING_COLUMNS:
+        return str(value)
+    if name in _BOOL_COLUMNS:
+        return bool(value)
+    if name in _INT_COLUMNS:
+        return int(value)
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def write_steps_parquet(path: str | os.PathLike[str], result: MissionResult, columns: dict[str, list[Any]],
+                        w_max: float, shape: ZoneShape) -> bool:
+    """Write the ``steps.csv`` table as Parquet (types in the module docstring); False if pyarrow is missing."""
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return False
+    rows = step_rows(result, columns, w_max, shape)
+
+    def kind(name: str) -> Any:
+        if name in _STRING_COLUMNS:
+            return pa.string()
+        if name in _BOOL_COLUMNS:
+            return pa.bool_()
+        return pa.int64() if name in _INT_COLUMNS else pa.float64()
+
+    schema = pa.schema([(name, kind(name)) for name in STEP_COLUMNS])
+    table = pa.table({name: [_parquet_value(name, row.get(name)) for row in rows] for name in STEP_COLUMNS},
+                     schema=schema)
+    pq.write_table(table, path)
+    return True
+
+
 def fcd_xml_text(result: MissionResult, columns: dict[str, list[Any]], target_type: str = "covert_target") -> str:
     """SUMO FCD XML of the UAV and the target, one timestep per observation."""
     target, uav, dec = result.target_pose, result.uav_pose, result.decisions
@@ -164,7 +210,7 @@ def _json_safe(value: Any) -> Any:
     return value
 
 
-def summary_dict(result: MissionResult, config_dict: dict[str, Any]) -> dict[str, Any]:
+def summary_dict(result: MissionResult, config_dict: dict[str, Any], files: list[str] | None = None) -> dict[str, Any]:
     """Content of ``summary.json``: config, versions, seed, metrics, timing."""
     s = dict(result.summary)
     return _json_safe({
@@ -177,7 +223,7 @@ def summary_dict(result: MissionResult, config_dict: dict[str, Any]) -> dict[str
         "wall_s": s.get("wall_s"),
         "sim_seconds": s.get("sim_seconds"),
         "metrics": s,
-        "files": list(FILES),
+        "files": list(FILES) if files is None else list(files),
         "steps_csv_rows": "one row per observation k = 0..K: state at t_k, and the slot [t_k, t_k+1] flown from it "
                           "(slot columns empty in the last row); see covert_sumo.sim.output",
     })
@@ -229,7 +275,7 @@ def tracks_png(path: Path, result: MissionResult, net: sumolib.net.Net | None, f
 def write_results(out_dir: str | os.PathLike[str], result: MissionResult, columns: dict[str, list[Any]],
                   config_dict: dict[str, Any], *, w_max: float, shape: ZoneShape, net: sumolib.net.Net | None = None,
                   title: str = "") -> Path:
-    """Write the four result files into ``out_dir`` (atomically, see module docstring); returns ``out_dir``."""
+    """Write the result files into ``out_dir`` (atomically, see module docstring); returns ``out_dir``."""
     final = Path(out_dir)
     final.parent.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent))
@@ -241,13 +287,18 @@ def write_results(out_dir: str | os.PathLike[str], result: MissionResult, column
         (stage / "uav_fcd.xml").write_text(fcd_xml_text(result, columns), encoding="utf-8")
         from_osm = bool(result.summary.get("from_osm", False))
         tracks_png(stage / "tracks.png", result, net, from_osm, title)
-        summary = summary_dict(result, config_dict)
+        files = list(FILES)
+        if write_steps_parquet(stage / PARQUET_FILE, result, columns, w_max, shape):
+            files.append(PARQUET_FILE)
+        summary = summary_dict(result, config_dict, files)
         (stage / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n", encoding="utf-8")
         if not final.exists():
             os.replace(stage, final)
             return final
-        for name in FILES:
+        for name in files:
             os.replace(stage / name, final / name)
+        if PARQUET_FILE not in files and (final / PARQUET_FILE).exists():
+            (final / PARQUET_FILE).unlink()  # a stale table of an earlier run
     finally:
         if stage.exists():
             shutil.rmtree(stage, ignore_errors=True)

@@ -13,10 +13,16 @@ arc length:
 
 - the driving distance is SUMO's lane position, i.e. each lane's geometric shape is scaled
   by ``lane.getLength() / shape length`` (netconvert lanes often differ by a few percent);
-- the target moves ``speed * slot_s`` per slot at the measured speed (no acceleration model);
-- the predicted heading is the tangent (segment direction) of the polyline at the point;
+- the target's position after k slots comes from the speed model (below);
+- the predicted heading is the direction from the vehicle's back to its front (the chord over
+  the vehicle's length ``extra["vehicle_length"]``, default 5 m), which is how SUMO reports a
+  vehicle's angle: on the six known routes the chord is within 0.002 rad of SUMO's angle, the
+  lane tangent at the front (used before) off by up to 1.0 rad in junctions;
 - uncertainty e_k = base_m + growth_m_per_slot * k, k = 1..H (bounded growth per slot), and a
-  constant heading uncertainty ``heading_uncertainty_rad``.
+  heading uncertainty ``heading_uncertainty_rad`` plus, with ``heading_spread`` (default), the
+  largest heading change within e_k of the predicted point along the road: the target is
+  somewhere in the disc of radius e_k, so on a bend its heading may be any of those, and the
+  zone (defined by the heading) must hold for all of them.
 
 Lane choice: at each lane end the connection to the next route edge is taken; among several,
 the one whose destination lane continues to the route edge after it, then the lowest lane
@@ -26,15 +32,42 @@ with zero driving distance, to the end of the nearest lane of the same edge that
 The first polyline (from the best lane of the first route edge) is built at construction;
 observations on other lanes build and cache their own.
 
-Speed model (``speed_model``): ``"constant"`` (default, as above) or ``"signals"``, which uses
-what SUMO's vehicle reports in ``extra`` (the co-simulation fills it): if the next traffic
-light (``next_signal`` = (distance [m], state)) is red or yellow and the target can still stop
-before it at ``max_decel``, the predicted distance is capped at the stop line minus 1 m (SUMO's
-Krauss driver keeps its speed and brakes late, stopping about 1 m before the line); and while
-the target is accelerating (``accel`` >= 0.5 m/s^2) it is predicted to keep accelerating at
-``max_accel`` up to ``allowed_speed``. Measured on Helsinki route 1 (one car, 250 slots, 10-slot
-horizon): mean error at k = 10 falls from 11.7 m to 5.8 m and the slots whose prediction leaves
-e_k somewhere in the horizon from 70 to 33 (constant velocity without the map: 19.1 m, 107).
+Speed models (``speed_model``):
+
+- ``"driver"`` (default): a car-following driver stepped once per slot along the path
+  (:func:`simulate_driver`): it accelerates at its estimated rate up to its cruise speed on the
+  current lane, slows down in time to the cruise speed of a slower lane ahead (junction
+  internal lanes are slower where the turn is sharp; netconvert sets their limits from the
+  turn radius) and stops 1 m before a red (or red-yellow) light, or a yellow one it can
+  still stop at, braking at the vehicle class's deceleration (:func:`free_speed_mps`). The
+  traffic lights' current states are assumed to hold over the horizon (the co-simulation
+  replans when one switches). The driver's cruise ratio to the speed limits, or its own top
+  speed, and its acceleration come from the measured speed history (:func:`estimate_driver`).
+  With ``signal_timing`` and ``extra["signal_timing"]`` the lights' announced switching times
+  are used instead of holding their states (off by default, see below).
+- ``"signals"``: constant speed, capped at a red or yellow light's stop line minus 1 m when the
+  target can still stop before it at ``max_decel``, and while the target accelerates
+  (``accel`` >= 0.5 m/s^2) further acceleration at ``max_accel`` up to ``allowed_speed``.
+- ``"constant"``: ``speed * slot_s`` per slot at the measured speed.
+
+What the prediction uses, and why a real tracker could have it (the co-simulation fills
+``extra`` each slot): the target's lane and lane position (map matching of the tracked
+position); its route (the premise of the route-aware predictor); the lane speed limits and
+junction geometry (the map: OSM ``maxspeed`` and the road network); the measured speeds and
+lanes of the last 30 slots (the tracker's own track of the target); the vehicle's length and
+its class's acceleration and deceleration (typical passenger-car values; the acceleration is
+re-estimated from the track); for each traffic light ahead on the route its distance and
+current state (``vehicle.getNextTLS``: the camera sees the light the car drives towards, the
+map gives its stop line). Not used: SUMO's per-vehicle speed factor or ``getAllowedSpeed``
+(the ``"signals"`` model reads these), the driver's random imperfection, anything about the
+simulation's future. The opt-in ``signal_timing`` also reads when each light will switch
+(SUMO's signal program and ``trafficlight.getNextSwitch``): what a signal-phase-and-timing
+(SPaT) broadcast of a connected intersection announces, or what a tracker that has watched a
+fixed-time light's cycle knows; a stronger assumption, hence not the default.
+
+Measured on Helsinki route 1 (SUMO run of the target alone, seed 1, a prediction every slot,
+10 slots ahead; mean error at k = 5 / k = 10): constant speed 3.8 / 11.7 m, "signals"
+2.2 / 6.3 m, "driver" 1.4 / 4.7 m, "driver" with signal timing 1.0 / 1.9 m.
 
 Observations without ``extra["lane"]``/``extra["lane_pos"]``/``extra["route_index"]``, or on a
 lane unknown to the network, fall back to constant-velocity extrapolation (counted in
@@ -44,23 +77,38 @@ lane unknown to the network, fall back to constant-velocity extrapolation (count
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 import sumolib
 
 from covert_sumo.errors import ConfigError, RouteError
+from covert_sumo.geometry import wrap_angle
 from covert_sumo.prediction import ConstantVelocityPredictor, Prediction, TargetObservation, growing_uncertainty
+from covert_sumo.zones import ZoneShape
 
 FloatArray = npt.NDArray[np.float64]
 Lane = sumolib.net.lane.Lane
 
 _MAX_PIECES = 10_000  # guard against malformed connection loops
-SPEED_MODELS = ("constant", "signals")
+SPEED_MODELS = ("constant", "signals", "driver")
 STOP_LINE_GAP_M = 1.0  # SUMO cars stop about this far before a red light's stop line
 ACCELERATING_MPS2 = 0.5  # measured acceleration above which the "signals" model keeps accelerating
 _STOP_STATES = frozenset("rRyYu")  # red, yellow, red-yellow
+_RED_STATES = frozenset("rRu")  # red, red-yellow: the driver stops
+_YELLOW_STATES = frozenset("yY")  # yellow: the driver stops if it comfortably can
+# "driver" model priors (SUMO's default passenger car; a tracker would use typical car values)
+DEFAULT_ACCEL_MPS2 = 2.6
+DEFAULT_DECEL_MPS2 = 4.5
+DEFAULT_VEHICLE_LENGTH_M = 5.0
+CRUISING_MIN_MPS = 2.0  # speed history: samples at least this fast ...
+CRUISING_STEP_MPS2 = 1.0  # ... whose speed changes by at most this per second are steady ...
+CRUISING_RUN = 3  # ... and a sample ending this many steady slots in a row under one limit is cruising
+FOLLOWS_LIMITS_RATIO = 0.85  # median cruise speed / limit below this: the driver keeps its own speed
+ACCELERATING_STEP_MPS2 = 0.5  # speed history: increments above this [m/s^2] ...
+SPEEDING_UP_SHARE = 0.9  # ... below this share of the cruise speed estimate the acceleration
+MIN_HALF_WIDTH_RAD = 0.05  # heading spread capped to leave the zone this half-width at its outer radius
 
 
 @dataclass(frozen=True)
@@ -71,10 +119,28 @@ class RoutePath:
     cum_m: FloatArray
     seg_heading: FloatArray  # (n-1,) heading of each segment [rad] (zero-length segments inherit)
     pieces: tuple[tuple[str, int, float], ...]  # (lane ID, route index, driving distance at lane start)
+    piece_speed_mps: FloatArray = field(default_factory=lambda: np.empty(0))  # speed limit of each piece's lane
 
     @property
     def length_m(self) -> float:
         return float(self.cum_m[-1])
+
+    def body_heading(self, s_m: npt.ArrayLike, length_m: float) -> FloatArray:
+        """Heading [rad] of a vehicle whose front is at ``s_m`` and back ``length_m`` behind it on the path.
+
+        SUMO's vehicle angle is the direction from the back to the front position (the chord
+        over the vehicle's length), not the lane tangent at the front; where the back lies
+        before the path's start, the tangent at the front is used.
+        """
+        s = np.asarray(s_m, dtype=float)
+        x1, y1, tangent = self.at(s)
+        if length_m <= 0.0:
+            return tangent
+        back = s - length_m
+        x0, y0, _ = self.at(back)
+        chord = np.arctan2(y1 - y0, x1 - x0)
+        ok = (back >= self.cum_m[0]) & (np.hypot(x1 - x0, y1 - y0) > 1e-6)
+        return np.where(ok, chord, tangent)
 
     def at(self, s_m: npt.ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
         """x [m], y [m], heading [rad] at driving distances s_m (clamped to the path)."""
@@ -171,7 +237,8 @@ def build_route_path(net: sumolib.net.Net, route: tuple[str, ...], lane_id: str,
         if moving[k]:
             last = float(raw[k])
         heading[k] = last
-    return RoutePath(points, cum, heading, tuple(pieces))
+    limits = np.array([net.getLane(lane_id).getSpeed() for lane_id, _, _ in pieces], dtype=float)
+    return RoutePath(points, cum, heading, tuple(pieces), limits)
 
 
 def _best_start_lane(net: sumolib.net.Net, route: tuple[str, ...]) -> str:
@@ -184,21 +251,156 @@ def _best_start_lane(net: sumolib.net.Net, route: tuple[str, ...]) -> str:
     return lanes[0].getID()
 
 
+@dataclass(frozen=True)
+class DriverEstimate:
+    """What the "driver" speed model assumes about the target's driver (see :func:`estimate_driver`)."""
+
+    speed_ratio: float  # cruise speed / lane speed limit [-]
+    accel_mps2: float  # acceleration while speeding up [m/s^2]
+    decel_mps2: float  # deceleration when braking for a lower limit or a stop line [m/s^2]
+    speed_cap_mps: float = math.inf  # the driver's own top speed [m/s]
+
+    def cruise_mps(self, limit_mps: npt.ArrayLike) -> FloatArray:
+        """Cruise speed [m/s] on lanes with these speed limits."""
+        return np.minimum(self.speed_ratio * np.asarray(limit_mps, dtype=float), self.speed_cap_mps)
+
+
+def free_speed_mps(gap_m: float, target_mps: float, decel_mps2: float, dt_s: float) -> float:
+    """Largest speed for the coming step from which braking reaches ``target_mps`` within ``gap_m``.
+
+    For a driver who sets its speed once per step of ``dt_s`` and then moves ``speed * dt_s``
+    (the explicit update SUMO uses by default), braking by ``decel_mps2 * dt_s`` per step: the
+    closed form of the step count y with (y^2 + y)/2 * b + y * v = gap (b = decel * dt^2,
+    v = target * dt), as in SUMO's ``MSCFModel::freeSpeed``. ``target_mps = 0`` is a stop.
+    """
+    v = target_mps * dt_s
+    if gap_m < v:
+        return target_mps
+    b = decel_mps2 * dt_s * dt_s
+    y = max(0.0, ((math.sqrt((b + 2.0 * v) ** 2 + 8.0 * b * gap_m) - b) * 0.5 - v) / b)
+    y_full = math.floor(y)
+    exact = (y_full * y_full + y_full) * 0.5 * b + y_full * v + (v if y > y_full else 0.0)
+    return max(0.0, gap_m - exact) / (y_full + 1.0) / dt_s + y_full * decel_mps2 * dt_s + target_mps
+
+
+def simulate_driver(path: RoutePath, s0_m: float, v0_mps: float, horizon: int, dt_s: float,
+                    driver: DriverEstimate, stop_m: float | npt.ArrayLike | None = None) -> FloatArray:
+    """Driving distance [m] after 1..H steps of a driver on ``path`` from (s0, v0).
+
+    Each step the driver takes the largest speed that (a) exceeds the last one by at most
+    ``accel * dt``, (b) is at most its cruise speed on the lane its front is on
+    (:meth:`DriverEstimate.cruise_mps` of the lane's limit), (c) still lets it slow to the cruise
+    speed of each slower lane ahead by that lane's start and
+    (d) to a standstill at ``stop_m`` (a red light's stop position; one per step, NaN for none,
+    when the light switches within the horizon), braking at ``decel``
+    (:func:`free_speed_mps`); then it moves ``speed * dt``. At the path's end (the route's end,
+    where SUMO removes the vehicle at speed) it stands.
+    """
+    starts = np.array([start for _, _, start in path.pieces])
+    limits = driver.cruise_mps(path.piece_speed_mps) if len(path.piece_speed_mps) == len(starts) \
+        else np.full(len(starts), driver.speed_cap_mps)
+    if stop_m is None or np.ndim(stop_m) == 0:
+        stops = np.full(horizon, math.inf if stop_m is None else float(stop_m))  # type: ignore[arg-type]
+    else:
+        stops = np.where(np.isnan(np.asarray(stop_m, dtype=float)), math.inf, np.asarray(stop_m, dtype=float))
+    s, v = float(s0_m), max(float(v0_mps), 0.0)
+    out = np.empty(horizon)
+    for k in range(horizon):
+        stop = float(stops[k])
+        i = max(int(np.searchsorted(starts, s, side="right")) - 1, 0)
+        cap = min(v + driver.accel_mps2 * dt_s, float(limits[i]))
+        reach = cap * cap / (2.0 * driver.decel_mps2) + 2.0 * cap * dt_s  # beyond this nothing binds yet
+        for j in range(i + 1, len(starts)):
+            gap = starts[j] - s
+            if gap > reach:
+                break
+            if limits[j] < cap:
+                cap = min(cap, free_speed_mps(gap, float(limits[j]), driver.decel_mps2, dt_s))
+        if stop - s <= reach:
+            cap = min(cap, free_speed_mps(max(stop - s, 0.0), 0.0, driver.decel_mps2, dt_s))
+        v = max(cap, 0.0)
+        s = min(s + v * dt_s, max(stop, s), path.length_m)
+        out[k] = s - s0_m
+    return out
+
+
+def estimate_driver(net: sumolib.net.Net, extra: dict[str, object]) -> DriverEstimate:
+    """The driver's cruise speeds and acceleration from the measured speed history (priors otherwise).
+
+    ``extra["speed_history"]``: the measured speeds [m/s] of the last slots, oldest first, the
+    current one last; ``extra["lane_history"]``: the lanes the target was on then (map matching,
+    for their speed limits). Cruising samples: the last of three slots in a row on lanes with the
+    same limit, each at least 2 m/s and changing by at most 1 m/s per second. A driver whose
+    median speed / limit ratio over them is at least 0.85 follows the limits at that ratio; one
+    well below the limits drives at its own speed (the median cruising speed) and at most at the
+    limit. Without samples: at the limit. The acceleration is the mean
+    of the speed increments above 0.5 m/s^2 below 90 % of the cruise speed (prior
+    ``extra["max_accel"]``, else 2.6 m/s^2); the deceleration is ``extra["max_decel"]`` (else
+    4.5 m/s^2), the vehicle class's comfortable braking.
+    """
+    accel_prior = float(extra.get("max_accel") or DEFAULT_ACCEL_MPS2)  # type: ignore[arg-type]
+    decel = float(extra.get("max_decel") or DEFAULT_DECEL_MPS2)  # type: ignore[arg-type]
+    dt = float(extra.get("slot_s") or 1.0)  # type: ignore[arg-type]
+    speeds = np.array([float(v) for v in extra.get("speed_history") or ()])  # type: ignore[union-attr]
+    limits = []
+    for lane_id in list(extra.get("lane_history") or ())[: len(speeds)]:  # type: ignore[call-overload]
+        try:
+            limits.append(net.getLane(str(lane_id)).getSpeed())
+        except KeyError:
+            limits.append(math.nan)
+    limit = np.array(limits, dtype=float)
+    speeds = speeds[: len(limit)]
+    step = np.concatenate([[0.0], np.diff(speeds) / dt]) if len(speeds) else speeds
+    steady = (speeds >= CRUISING_MIN_MPS) & (np.abs(step) <= CRUISING_STEP_MPS2) & (limit > 0.0)
+    cruising = steady.copy()  # steady for CRUISING_RUN slots in a row under the same limit
+    for lag in range(1, CRUISING_RUN):
+        cruising[lag:] &= steady[:-lag] & (limit[:-lag] == limit[lag:])
+        cruising[:lag] = False
+    ratio, cap = 1.0, math.inf
+    if cruising.any():
+        ratio = float(np.median(speeds[cruising] / limit[cruising]))
+        if ratio < FOLLOWS_LIMITS_RATIO:
+            ratio, cap = 1.0, float(np.median(speeds[cruising]))
+    cruise = np.minimum(ratio * limit, cap)
+    speeding_up = (step > ACCELERATING_STEP_MPS2) & (speeds < SPEEDING_UP_SHARE * cruise)
+    speeding_up[:1] = False
+    accel = float(np.mean(step[speeding_up])) if speeding_up.any() else accel_prior
+    return DriverEstimate(ratio, accel, decel, cap)
+
+
+def red_light_stop_m(extra: dict[str, object], speed_mps: float, decel_mps2: float) -> float | None:
+    """Distance ahead [m] where the driver will stand, from the traffic lights ahead, or None.
+
+    ``extra["next_signals"]``: (distance to the stop line [m], state) of the traffic lights ahead on
+    the route, nearest first (SUMO ``vehicle.getNextTLS``). The first red (or red-yellow) light, or
+    yellow light the driver can still stop at braking at ``decel``, is a stop 1 m before its line;
+    the states are assumed to hold over the horizon (a change triggers a replan, see cosim).
+    """
+    for distance, state in extra.get("next_signals") or ():  # type: ignore[union-attr]
+        d, c = float(distance), str(state)[:1]
+        if c in _RED_STATES or (c in _YELLOW_STATES and d >= speed_mps * speed_mps / (2.0 * decel_mps2)):
+            return max(d - STOP_LINE_GAP_M, 0.0)
+    return None
+
+
 class RouteAwarePredictor:
-    """Extrapolate the target along its route's lanes at the measured speed (see module docstring)."""
+    """Extrapolate the target along its route's lanes with a speed model (see module docstring)."""
 
     name = "route-aware"
 
     def __init__(self, net: sumolib.net.Net, route_edges: list[str] | tuple[str, ...], slot_s: float,
                  base_m: float = 0.5, growth_m_per_slot: float = 1.0, heading_uncertainty_rad: float = 0.0,
-                 speed_model: str = "constant") -> None:
+                 speed_model: str = "driver", vehicle_length_m: float = DEFAULT_VEHICLE_LENGTH_M,
+                 heading_spread: bool = True, signal_timing: bool = False,
+                 zone_shape: ZoneShape | None = None) -> None:
         if speed_model not in SPEED_MODELS:
             raise ConfigError(f"speed_model = {speed_model!r}: accepted are {', '.join(SPEED_MODELS)}")
         self.speed_model = speed_model
         if not route_edges:
             raise RouteError("route_edges is empty; expected at least one edge ID")
         for name, value in (("slot_s", slot_s), ("base_m", base_m), ("growth_m_per_slot", growth_m_per_slot),
-                            ("heading_uncertainty_rad", heading_uncertainty_rad)):
+                            ("heading_uncertainty_rad", heading_uncertainty_rad),
+                            ("vehicle_length_m", vehicle_length_m)):
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
                 raise ConfigError(f"{name} = {value!r}: accepted is a finite number >= 0")
         if slot_s <= 0.0:
@@ -212,6 +414,10 @@ class RouteAwarePredictor:
         self.base_m = float(base_m)
         self.growth_m_per_slot = float(growth_m_per_slot)
         self.heading_uncertainty_rad = float(heading_uncertainty_rad)
+        self.vehicle_length_m = float(vehicle_length_m)
+        self.heading_spread = bool(heading_spread)
+        self.zone_shape = zone_shape
+        self.signal_timing = bool(signal_timing)
         self.fallbacks = 0
         self._index: dict[tuple[str, int], tuple[RoutePath, float]] = {}
         self.main_path = self._path_from(_best_start_lane(net, self.route), 0)
@@ -244,12 +450,81 @@ class RouteAwarePredictor:
         except (KeyError, TypeError, ValueError, RouteError):
             self.fallbacks += 1
             return self._fallback.predict(observation, horizon)
-        x, y, heading = path.at(start + lane_pos + self.travel_m(observation, horizon))
+        s0 = start + lane_pos
+        s = s0 + self.travel_m(observation, horizon, path, s0)
+        x, y, _ = path.at(s)
+        length = float(extra.get("vehicle_length") or self.vehicle_length_m)
+        heading = path.body_heading(s, length)
+        e = growing_uncertainty(horizon, self.base_m, self.growth_m_per_slot)
         sigma = np.full(horizon, self.heading_uncertainty_rad)
-        return Prediction(np.stack([x, y, heading], axis=1),
-                          growing_uncertainty(horizon, self.base_m, self.growth_m_per_slot), sigma)
+        if self.heading_spread:
+            spread = self.heading_spread_rad(path, s, heading, e, length)
+            if self.zone_shape is not None:
+                spread = np.minimum(spread, self.spread_cap_rad(e))
+            sigma = sigma + spread
+        return Prediction(np.stack([x, y, heading], axis=1), e, sigma)
 
-    def travel_m(self, observation: TargetObservation, horizon: int) -> FloatArray:
+    def spread_cap_rad(self, e: FloatArray) -> FloatArray:
+        """Largest heading spread [rad] that leaves the zone of uncertainty e a half-width of ``MIN_HALF_WIDTH_RAD``.
+
+        Where no place is safe for every heading within e_k along the road (a sharp turn far
+        ahead in the horizon), the zone is kept non-empty around the predicted heading instead,
+        so the planner's hard-constrained search is not failed by an empty look-ahead stage.
+        """
+        shape = self.zone_shape
+        assert shape is not None
+        outer = np.maximum(shape.r2_m - e, 1e-9)
+        room = shape.mu_rad / 2.0 - np.arcsin(np.minimum(e / outer, 1.0)) - self.heading_uncertainty_rad
+        return np.maximum(room - MIN_HALF_WIDTH_RAD, 0.0)
+
+    def _timed_travel(self, extra: dict[str, object], path: RoutePath, s0_m: float, v: float, horizon: int,
+                      driver: DriverEstimate) -> FloatArray:
+        """The driver model with the lights' announced switching times (``extra["signal_timing"]``).
+
+        ``signal_timing``: per light ahead (distance [m], ((t [s], state), ...)) with the state
+        that holds from t seconds after the observation on (t = 0 first; SUMO's
+        ``trafficlight.getNextSwitch``: a switch due at t is made at the start of the step that
+        begins at t). In step k (from t = k*dt to (k+1)*dt) the driver sees the states at k*dt and
+        stops where :func:`red_light_stop_m` says; speeds are refined once with the predicted
+        speed at each step's start for the yellow rule.
+        """
+        timing = list(extra["signal_timing"])  # type: ignore[call-overload]
+        speeds = np.full(horizon, v)
+        travel = np.zeros(horizon)
+        for _ in range(2):
+            stops = np.full(horizon, np.nan)
+            for k in range(horizon):
+                t = k * self.slot_s
+                done = travel[k - 1] if k > 0 else 0.0
+                ahead = []
+                for distance, changes in timing:
+                    state = "G"
+                    for t_from, st in changes:
+                        if t_from <= t + 1e-9:
+                            state = str(st)
+                    if float(distance) - done >= -STOP_LINE_GAP_M:
+                        ahead.append((float(distance) - done, state))
+                stop = red_light_stop_m({"next_signals": ahead}, float(speeds[k]), driver.decel_mps2)
+                if stop is not None:
+                    stops[k] = s0_m + done + stop
+            travel = simulate_driver(path, s0_m, v, horizon, self.slot_s, driver, stops)
+            speeds = np.concatenate([[v], np.diff(np.concatenate([[0.0], travel])) / self.slot_s])[:horizon]
+        return travel
+
+    def heading_spread_rad(self, path: RoutePath, s: FloatArray, heading: FloatArray, e: FloatArray,
+                           length_m: float, samples: int = 9) -> FloatArray:
+        """Largest heading change [rad] between s_k and any point within e_k of it along the path.
+
+        The target is somewhere in the disc of radius e_k around the predicted point, so along
+        the road within e_k of s_k; on a bend its heading there differs from the predicted one.
+        """
+        offsets = np.linspace(-1.0, 1.0, samples)
+        around = s[:, None] + e[:, None] * offsets[None, :]
+        h = path.body_heading(around, length_m)
+        return np.max(np.abs(wrap_angle(h - heading[:, None])), axis=1)
+
+    def travel_m(self, observation: TargetObservation, horizon: int, path: RoutePath | None = None,
+                 s0_m: float = 0.0) -> FloatArray:
         """Predicted driving distance [m] after 1..H slots (see the speed models in the module docstring)."""
         t = np.arange(1, horizon + 1, dtype=float) * self.slot_s
         v = max(float(observation.speed), 0.0)
@@ -257,6 +532,16 @@ class RouteAwarePredictor:
         if self.speed_model == "constant":
             return s
         extra = observation.extra
+        if self.speed_model == "driver":
+            if path is None:
+                path, start = self.locate(str(extra["lane"]), int(extra["route_index"]))
+                s0_m = start + float(extra["lane_pos"])
+            driver = estimate_driver(self.net, {"slot_s": self.slot_s, **extra})
+            if self.signal_timing and extra.get("signal_timing") is not None:
+                return self._timed_travel(extra, path, s0_m, v, horizon, driver)
+            stop = red_light_stop_m(extra, v, driver.decel_mps2)
+            return simulate_driver(path, s0_m, v, horizon, self.slot_s, driver,
+                                   None if stop is None else s0_m + stop)
         accel, vmax, a_max = extra.get("accel"), extra.get("allowed_speed"), extra.get("max_accel")
         if accel is not None and vmax is not None and a_max and accel >= ACCELERATING_MPS2 and vmax > v:
             t_cap = (vmax - v) / a_max

@@ -59,11 +59,17 @@ _SPEC_FORMS = ('a list of edge IDs, "E1,E2,...", {"from": edge, "to": edge} '
                'or {"from_lonlat": (lon, lat), "to_lonlat": (lon, lat)}')
 
 
+def _network_name(net: Net) -> str:
+    """``the network <file>`` for messages (the file is known when it was read by ``load_network``)."""
+    path = getattr(net, "covert_sumo_path", None)
+    return f"the network {path}" if path else "the network"
+
+
 def _edge(net: Net, edge_id: str) -> Edge:
     """The non-internal edge ``edge_id``; :class:`RouteError` if it is not in ``net``."""
     if not net.hasEdge(edge_id) or net.getEdge(edge_id).getFunction() == "internal":
-        raise RouteError(f"route edge {edge_id!r} is not in the network; "
-                         "expected the ID of a non-internal edge of the loaded .net.xml")
+        raise RouteError(f"route edge {edge_id!r} is not in {_network_name(net)}; "
+                         "expected the ID of a non-internal edge of that .net.xml")
     return net.getEdge(edge_id)
 
 
@@ -71,8 +77,8 @@ def _drivable_edge(net: Net, edge_id: str) -> Edge:
     """Like :func:`_edge`, and the edge must allow passenger cars."""
     edge = _edge(net, edge_id)
     if not edge.allows(PASSENGER):
-        raise RouteError(f"route edge {edge_id!r} does not allow passenger cars; "
-                         "expected an edge with a lane open to vClass passenger")
+        raise RouteError(f"route edge {edge_id!r} does not allow passenger cars (the target's vehicle class) in "
+                         f"{_network_name(net)}; expected an edge with a lane open to vClass passenger")
     return edge
 
 
@@ -163,8 +169,8 @@ def _connect(net: Net, edges: list[Edge]) -> list[Edge]:
             continue
         path, _ = net.getShortestPath(previous, edge, vClass=PASSENGER)
         if path is None:
-            raise RouteError(f"route edges {previous.getID()!r} -> {edge.getID()!r} are not connected; "
-                             "expected a passenger-drivable path from the first to the second")
+            raise RouteError(f"route edges {previous.getID()!r} -> {edge.getID()!r} are not connected in "
+                             f"{_network_name(net)}; expected a passenger-drivable path from the first to the second")
         route.extend(path[1:])
     return route
 
@@ -325,7 +331,8 @@ def auto_route(net: Net, seed: int, min_length_m: float = 600.0, max_length_m: f
     candidates = sorted((edge for edge in net.getEdges(withInternal=False) if _is_drivable(edge)),
                         key=lambda edge: edge.getID())
     if len(candidates) < 2:
-        raise RouteError(f"auto_route: network has {len(candidates)} passenger-drivable edge(s); expected >= 2")
+        raise RouteError(f"route 'auto': {_network_name(net)} has {len(candidates)} passenger-drivable edge(s); "
+                         "expected >= 2")
     rng = random.Random(seed)
     for _ in range(max_tries):
         origin, destination = rng.sample(candidates, 2)
@@ -336,6 +343,6 @@ def auto_route(net: Net, seed: int, min_length_m: float = 600.0, max_length_m: f
         if (min_length_m <= route_length_m(net, edge_ids) <= max_length_m
                 and _qualifies(net, edge_ids, min_turn_deg, max_turn_deg)):
             return edge_ids
-    raise RouteError(f"auto_route(seed={seed!r}): no route of {min_length_m:.0f}-{max_length_m:.0f} m with a "
-                     f"turn > {min_turn_deg:.0f} deg and none > {max_turn_deg:.0f} deg in {max_tries} tries; "
-                     "expected a larger network or looser limits")
+    raise RouteError(f"route 'auto' (seed {seed!r}): no route of {min_length_m:.0f}-{max_length_m:.0f} m with a "
+                     f"turn > {min_turn_deg:.0f} deg and none > {max_turn_deg:.0f} deg in {max_tries} tries on "
+                     f"{_network_name(net)}; expected a larger, connected network, or give the route's edges")

@@ -7,9 +7,10 @@ planner and the route-aware predictor.
 ``--config FILE.toml`` (read with tomllib) sets the same options; its keys are the flag
 names with underscores (``osm``, ``net``, ``route`` (string or list of edge IDs), ``seed``,
 ``lambda``, ``planner``, ``predictor``, ``slots_to_finish``, ``replan``,
-``background_traffic``, ``gui``, ``out``, ``max_slots``, ``prediction_speed_model``), plus ``eta``,
-``prediction_base_m``, ``prediction_growth_m_per_slot``, ``prediction_heading_uncertainty_rad``
-and the tables ``[planner_config]`` (:class:`~covert_sumo.config.PlannerConfig`),
+``background_traffic``, ``gui``, ``out``, ``max_slots``, ``prediction_speed_model``,
+``prediction_signal_timing``), plus ``eta``, ``prediction_base_m``, ``prediction_growth_m_per_slot``,
+``prediction_heading_uncertainty_rad``, ``prediction_heading_spread``, ``replan_on_signal_change``,
+``replan_deviation_share`` and the tables ``[planner_config]`` (:class:`~covert_sumo.config.PlannerConfig`),
 ``[limits]`` (:class:`~covert_sumo.config.UavLimits`) and ``[zone]``
 (:class:`~covert_sumo.zones.ZoneShape`). Unknown keys raise :class:`ConfigError` naming the
 file and the key. Flags given on the command line override the file. Relative ``osm``/``net``
@@ -43,8 +44,10 @@ _FLAG_KEYS: dict[str, tuple[str, str]] = {
     "background_traffic": ("background_traffic", "background_traffic"), "gui": ("gui", "gui"),
     "out": ("out", "out"), "max_slots": ("max_slots", "max_slots"),
     "prediction_speed_model": ("prediction_speed_model", "prediction_speed_model"),
+    "prediction_signal_timing": ("prediction_signal_timing", "prediction_signal_timing"),
 }
-_EXTRA_KEYS = ("eta", "prediction_base_m", "prediction_growth_m_per_slot", "prediction_heading_uncertainty_rad")
+_EXTRA_KEYS = ("eta", "prediction_base_m", "prediction_growth_m_per_slot", "prediction_heading_uncertainty_rad",
+               "prediction_heading_spread", "replan_on_signal_change", "replan_deviation_share")
 _TABLES: dict[str, tuple[str, type]] = {"planner_config": ("planner_config", PlannerConfig),
                                         "limits": ("limits", UavLimits), "zone": ("shape", ZoneShape)}
 
@@ -68,8 +71,11 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--gui", action="store_const", const=True, default=None,
                         help="show the mission in sumo-gui (UAV as a POI, its zone as a polygon)")
     parser.add_argument("--prediction-speed-model", choices=SPEED_MODELS,
-                        help="route-aware predictor: constant speed (default) or signals (stop at red lights, "
-                             "keep accelerating)")
+                        help="route-aware predictor: driver (default: lane speed limits, red lights, speed "
+                             "history), signals (stop at red lights, keep accelerating) or constant speed")
+    parser.add_argument("--prediction-signal-timing", action="store_const", const=True, default=None,
+                        help="driver model: also use the traffic lights' announced switching times (SPaT-like; "
+                             "default: only their current state)")
     parser.add_argument("--max-slots", type=int, metavar="N", help="safety bound on the mission length (default 3600)")
     parser.add_argument("--out", metavar="DIR", help="output folder (default results/<auto name>)")
     parser.add_argument("--config", metavar="FILE.toml", help="options from a TOML file (flags override it)")
@@ -146,7 +152,9 @@ def summary_lines(result_summary: dict[str, Any], slot_s: float, out_dir: Path |
     lines = [
         f"route {s['route_label']} ({len(s['route'])} edges, {s['route_length_m']:.1f} m) on {Path(s['network']).name}; "
         f"planner {s['planner']}, predictor {s['predictor']}"
-        f"{' (' + s['prediction_speed_model'] + ' speed)' if s.get('prediction_speed_model') else ''}, "
+        f"{' (' + s['prediction_speed_model'] + ' speed' if s.get('prediction_speed_model') else ''}"
+        f"{', signal timing' if s.get('prediction_signal_timing') else ''}"
+        f"{')' if s.get('prediction_speed_model') else ''}, "
         f"replan {s['replan_mode']}, "
         f"lambda {s['lambda']:g}, seed {s['seed']}",
         f"mission: {s['slots']} slots ({s['sim_seconds']:.1f} s simulated), end: {s['end_reason']}; "

@@ -3,7 +3,8 @@
 Each generator writes plain-XML node and edge files into ``out_dir`` and runs the
 ``eclipse-sumo`` netconvert (``--no-turnarounds``, fixed ``--seed``, original coordinates
 kept with ``--offset.disable-normalization``), so the output is deterministic apart from
-the time stamp in the header comment. Every road is two-way, one lane per direction,
+the time stamp in the header comment. Every file is written under a temporary name and
+renamed into place, so an interrupted build never leaves a file that looks complete. Every road is two-way, one lane per direction,
 13.89 m/s (50 km/h). Edge IDs are ``<from>2<to>`` (e.g. ``W2C``). Each function returns
 ``(net_path, route_edge_ids)`` for the target's route.
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 
 import math
 import os
+import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -60,10 +62,25 @@ def _edge_elements(road: _Road) -> list[ET.Element]:
     return elements
 
 
+def _temp_name(path: Path) -> Path:
+    """A fresh temporary file next to ``path`` (same folder, so ``os.replace`` is atomic)."""
+    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    mask = os.umask(0)
+    os.umask(mask)
+    os.chmod(name, 0o666 & ~mask)  # mkstemp creates 0600; the file gets the usual permissions
+    return Path(name)
+
+
 def _write_xml(path: Path, root: ET.Element) -> None:
-    """Write ``root`` to ``path`` as indented UTF-8 XML."""
+    """Write ``root`` to ``path`` as indented UTF-8 XML (through a temporary file and ``os.replace``)."""
     ET.indent(root)
-    ET.ElementTree(root).write(path, encoding="UTF-8", xml_declaration=True)
+    tmp = _temp_name(path)
+    try:
+        ET.ElementTree(root).write(tmp, encoding="UTF-8", xml_declaration=True)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _build(out_dir: str | os.PathLike[str], name: str, nodes: dict[str, tuple[Point, str]],
@@ -84,11 +101,18 @@ def _build(out_dir: str | os.PathLike[str], name: str, nodes: dict[str, tuple[Po
     edge_root.extend(element for road in roads for element in _edge_elements(road))
     _write_xml(directory / f"{name}.nod.xml", node_root)
     _write_xml(directory / f"{name}.edg.xml", edge_root)
-    run_netconvert(["--node-files", f"{name}.nod.xml", "--edge-files", f"{name}.edg.xml",
-                    "--output-file", f"{name}.net.xml", "--no-turnarounds", "--seed", str(NETCONVERT_SEED),
-                    "--offset.disable-normalization", "--no-warnings"],
-                   directory / f"{name}.edg.xml", cwd=directory)
-    return directory / f"{name}.net.xml"
+    net = directory / f"{name}.net.xml"
+    tmp = directory / f".{name}.tmp.net.xml"  # a fixed name: netconvert records it in the file's header
+    try:
+        run_netconvert(["--node-files", f"{name}.nod.xml", "--edge-files", f"{name}.edg.xml",
+                        "--output-file", tmp.name, "--no-turnarounds", "--seed", str(NETCONVERT_SEED),
+                        "--offset.disable-normalization", "--no-warnings"],
+                       directory / f"{name}.edg.xml", cwd=directory,
+                       expected="valid SUMO plain-XML node and edge files")
+        os.replace(tmp, net)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return net
 
 
 def straight_road(out_dir: str | os.PathLike[str], length_m: float = 400.0) -> tuple[Path, list[str]]:

@@ -59,9 +59,18 @@ def test_straight_in_zone_after_approach(straight_run) -> None:
     assert np.allclose(columns["uav_z"], np.array(columns["target_z"]) + config.limits.altitude_m)
 
 
+def _has_pyarrow() -> bool:
+    try:
+        import pyarrow  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
 def test_output_files(straight_run) -> None:
     config, result, columns, out = straight_run
-    assert sorted(p.name for p in out.iterdir()) == ["steps.csv", "summary.json", "tracks.png", "uav_fcd.xml"]
+    expected = sorted(["steps.csv", "summary.json", "tracks.png", "uav_fcd.xml"] + (["steps.parquet"] if _has_pyarrow() else []))
+    assert sorted(p.name for p in out.iterdir()) == expected
     rows = _rows(out)
     assert list(rows[0]) == list(STEP_COLUMNS)
     assert len(rows) == result.summary["slots"] + 1
@@ -74,6 +83,33 @@ def test_output_files(straight_run) -> None:
     assert summary["metrics"]["in_zone_share"] == pytest.approx(result.summary["in_zone_share"])
     assert (out / "tracks.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not any(p.name.startswith(".") for p in out.parent.iterdir())  # staging folder gone
+
+
+def test_steps_parquet_matches_csv(straight_run) -> None:
+    """With pyarrow, steps.parquet holds the steps.csv table with types (null where the CSV is empty)."""
+    pq = pytest.importorskip("pyarrow.parquet")
+    config, result, columns, out = straight_run
+    table = pq.read_table(out / "steps.parquet")
+    assert table.column_names == list(STEP_COLUMNS)
+    assert str(table.schema.field("slot").type) == "int64"
+    assert str(table.schema.field("in_zone").type) == "bool"
+    assert str(table.schema.field("phase").type) == "string"
+    assert str(table.schema.field("uav_x").type) == "double"
+    data = table.to_pydict()
+    rows = _rows(out)
+    assert len(rows) == table.num_rows == result.summary["slots"] + 1
+    for name in STEP_COLUMNS:
+        for row, value in zip(rows, data[name]):
+            text = row[name]
+            if text == "":
+                assert value is None or value == "", (name, value)
+            elif isinstance(value, bool):
+                assert str(value) == text
+            elif isinstance(value, (int, float)):
+                assert value == pytest.approx(float(text), rel=1e-9, abs=1e-12), name
+            else:
+                assert value == text
+    assert "steps.parquet" in json.loads((out / "summary.json").read_text())["files"]
 
 
 def test_fcd_parses_with_sumolib(straight_run) -> None:
@@ -103,43 +139,82 @@ def test_deterministic_steps(nets, straight_run, tmp_path) -> None:
     assert strip(out_a) == strip(out_b)
 
 
-def test_turn_constant_velocity_replans_at_junction(nets) -> None:
-    """At the T junction's left turn the constant-velocity prediction breaks; the route-aware one holds."""
+def _uncertainty_in_force(result, base_m: float = 0.5, growth_m_per_slot: float = 1.0) -> np.ndarray:
+    """e_k of the pose predicted for each slot by the plan in force (NaN on replan slots)."""
+    out, since = [], 0
+    for d in result.decisions:
+        since = 0 if d.replan_reason else since + 1
+        out.append(math.nan if d.replan_reason else base_m + growth_m_per_slot * since)
+    return np.array(out)
+
+
+def test_turn_replans_at_junction(nets) -> None:
+    """A replan is triggered at the T junction's left turn, and at once once the target deviates.
+
+    The constant-velocity prediction runs straight on: on the first slot in the turn the measured
+    target is off it by more than a quarter of its uncertainty and the tracker replans
+    (``deviation``, then ``left-prediction``). The route-aware prediction follows the turn's
+    internal lanes, so it deviates much less there and the UAV is more often in its zone. Both
+    replan while the target is in the turn, and no slot is flown on a plan whose prediction the
+    target has left by more than a quarter of e_k.
+    """
     cv, cv_cols = run_mission(_config(nets, "t", slots_to_finish=45, predictor="constant-velocity"))
     ra, ra_cols = run_mission(_config(nets, "t", slots_to_finish=45))
 
-    def near_junction(result):
-        return np.array([math.hypot(x, y) < 40.0 for x, y, _ in result.target_pose[:-1]])
+    def in_turn(result) -> np.ndarray:  # the target is on the junction's internal lanes
+        columns = cv_cols if result is cv else ra_cols
+        return np.array([edge.startswith(":") for edge in columns["target_edge"][:-1]])
 
-    def at_junction(result, what):
-        return [getattr(d, what) for d, near in zip(result.decisions, near_junction(result)) if near]
-
-    cv_left = at_junction(cv, "replan_reason").count("left-prediction")
-    ra_left = at_junction(ra, "replan_reason").count("left-prediction")
-    assert cv_left >= 1 and ra_left < cv_left
-    assert np.nanmax(at_junction(ra, "prediction_error_m")) < np.nanmax(at_junction(cv, "prediction_error_m"))
-    assert ra.summary["in_zone_share"] >= cv.summary["in_zone_share"]
-    # (the offline comparison over the whole horizon is in test_predictor: much smaller error at the turn)
     for result in (cv, ra):
+        turn = in_turn(result)
+        assert turn.sum() >= 2
+        assert any(d.replan_reason for d, t in zip(result.decisions, turn) if t)
+        error = np.array([d.prediction_error_m for d in result.decisions])
+        flown_on = ~np.isnan(_uncertainty_in_force(result))
+        assert np.all(error[flown_on] <= 0.25 * _uncertainty_in_force(result)[flown_on] + 1e-9)
         assert result.summary["end_reason"] == "arrived"
-        assert any(edge == "C2N" for edge in (cv_cols if result is cv else ra_cols)["target_edge"])
+    cv_turn = [d.replan_reason for d, t in zip(cv.decisions, in_turn(cv)) if t]
+    assert cv_turn[0] in ("deviation", "left-prediction")  # the first slot in the turn
+    assert "left-prediction" in cv_turn
+    ra_turn_error = [d.prediction_error_m for d, t in zip(ra.decisions, in_turn(ra)) if t]
+    cv_turn_error = [d.prediction_error_m for d, t in zip(cv.decisions, in_turn(cv)) if t]
+    assert np.nanmax(ra_turn_error) < np.nanmax(cv_turn_error)
+    assert ra.summary["in_zone_share"] >= cv.summary["in_zone_share"]
+    assert any(edge == "C2N" for edge in ra_cols["target_edge"]) and any(edge == "C2N" for edge in cv_cols["target_edge"])
 
 
 def test_traffic_light_target_waits_uav_loiters(nets) -> None:
-    """The target stops at the red light; the UAV (nu > 0) loiters in the zone while it waits."""
+    """The target stops at the red light's stop line; the UAV (nu > 0) loiters in the zone while it waits.
+
+    SUMO's own traffic light (four-way junction, static program) holds the target for at
+    least 8 slots about 1 m before the stop line (the end of lane W2C_0). The UAV is in its zone
+    in every slot of the wait once it has had a U-turn's time to settle after the braking, no
+    slot of the wait is out of zone for a planning reason, it flies (cannot hover) and moves
+    while the target stands, and it replans on the first slot the target moves off.
+    """
+    path, _ = nets["tls"]
+    lane_end = sumolib.net.readNet(str(path)).getLane("W2C_0").getLength()
     result, columns = run_mission(_config(nets, "tls", slots_to_finish=50))
     speed = np.array(columns["target_speed"])
-    stopped = np.flatnonzero(speed[:-1] < 0.01)
+    assert result.summary["target_stopped_slots"] == np.sum(speed[:-1] < 0.01)  # the start and the wait
+    stopped = np.flatnonzero(speed[1:-1] < 0.01) + 1  # the wait (the start from rest excluded)
     assert len(stopped) >= 8
-    assert np.all(np.diff(stopped)[: len(stopped) - 1] >= 1)
+    assert np.all(np.diff(stopped) == 1)  # one wait
+    for k in stopped:
+        assert columns["target_lane"][k] == "W2C_0"
+        assert lane_end - 1.5 < columns["target_lane_pos"][k] < lane_end  # at the stop line
     waiting = stopped[U_TURN_SLOTS:]  # give the UAV a U-turn's time to settle after the braking
     in_zone = result.metrics.in_zone  # slot k ends at observation k+1
     assert all(in_zone[k - 1] for k in waiting if k >= 1)
+    assert all(result.metrics.out_cause[k] != "planning" for k in stopped)
     flown = np.array([d.speed for d in result.decisions])
     assert flown[stopped].min() > 0.0  # it cannot hover
     assert np.sum(flown[stopped]) > 20.0  # it moved while the target stood
-    assert result.summary["target_stopped_slots"] == len(stopped)
+    assert np.ptp(result.uav_pose[stopped, 0]) + np.ptp(result.uav_pose[stopped, 1]) > 5.0
+    start = stopped[-1] + 1  # first observation with the target moving again
+    assert speed[start] > 0.5 and result.decisions[start].replan_reason
     assert result.summary["end_reason"] == "arrived"
+    assert result.summary["in_zone_share"] >= 0.9
 
 
 def test_oracle_predictor_replays_the_recorded_track(nets) -> None:
@@ -166,7 +241,10 @@ def test_max_slots_bound(nets) -> None:
 def test_run_config_validation() -> None:
     for bad in ({"predictor": "psychic"}, {"replan": "sometimes"}, {"planner": "magic"}, {"seed": -1},
                 {"slots_to_finish": 0}, {"background_traffic": -2}, {"osm": "a.osm", "net": "b.net.xml"},
-                {"route": ""}, {"lam": math.nan}):
+                {"route": ""}, {"lam": math.nan}, {"prediction_speed_model": "psychic"},
+                {"prediction_heading_spread": 1}, {"prediction_signal_timing": "yes"},
+                {"replan_on_signal_change": None}, {"replan_deviation_share": 0.0},
+                {"replan_deviation_share": math.inf}):
         with pytest.raises(ConfigError):
             RunConfig(**bad)
     assert RunConfig(route=["a", "b"]).route == ("a", "b")
@@ -182,6 +260,10 @@ def test_cli_defaults_and_toml(tmp_path) -> None:
     default = config_from_args(_parse([]))
     assert default.route == "helsinki-1" and default.network_source()[0].endswith("Helsinki.osm.gz")
     assert (default.lam, default.seed, default.predictor, default.planner) == (5.0, 1, "route-aware", "heading")
+    assert (default.prediction_speed_model, default.prediction_heading_spread, default.prediction_signal_timing,
+            default.replan_on_signal_change, default.replan_deviation_share) == ("driver", True, False, True, 0.25)
+    timed = config_from_args(_parse(["--prediction-signal-timing", "--prediction-speed-model", "driver"]))
+    assert timed.prediction_signal_timing and timed.prediction_speed_model == "driver"
     toml = tmp_path / "run.toml"
     toml.write_text('net = "x.net.xml"\nroute = ["A", "B"]\nlambda = 10\nslots_to_finish = 40\n'
                     "[planner_config]\ngrid_radial = 8\n")
@@ -189,6 +271,11 @@ def test_cli_defaults_and_toml(tmp_path) -> None:
     assert config.net == str(tmp_path / "x.net.xml") and config.route == ("A", "B")
     assert (config.lam, config.seed, config.slots_to_finish, config.planner_config.grid_radial) == (10.0, 7, 40, 8)
     assert config_from_args(_parse(["--config", str(toml), "--lambda", "15"])).lam == 15.0
+    toml.write_text("prediction_heading_spread = false\nreplan_deviation_share = 1.0\nreplan_on_signal_change = false\n"
+                    "prediction_signal_timing = true\n")
+    config = config_from_args(_parse(["--config", str(toml)]))
+    assert (config.prediction_heading_spread, config.replan_deviation_share, config.replan_on_signal_change,
+            config.prediction_signal_timing) == (False, 1.0, False, True)
     toml.write_text('seed = 3\ncolour = "red"\n')
     with pytest.raises(ConfigError, match=r"run\.toml.*'colour'"):
         config_from_args(_parse(["--config", str(toml)]))

@@ -13,7 +13,16 @@ from covert_sumo.errors import ConfigError, RouteError
 from covert_sumo.prediction import ConstantVelocityPredictor, TargetObservation
 from covert_sumo.sim import network
 from covert_sumo.sim.cosim import RunConfig, record_target
-from covert_sumo.sim.predictor import RouteAwarePredictor, build_route_path
+from covert_sumo.geometry import wrap_angle
+from covert_sumo.sim.predictor import (
+    DriverEstimate,
+    RouteAwarePredictor,
+    build_route_path,
+    estimate_driver,
+    free_speed_mps,
+    red_light_stop_m,
+    simulate_driver,
+)
 from covert_sumo.sim.routes import KNOWN_ROUTES
 
 H = 10
@@ -44,7 +53,7 @@ def test_straight_lane_exact_at_constant_speed(nets) -> None:
     """On a straight lane at constant speed the prediction is the lane geometry at s + v*k*delta (< 1e-6 m)."""
     path, route = nets["straight"]
     net = network.load_network(path)
-    pred = RouteAwarePredictor(net, route, slot_s=1.0)
+    pred = RouteAwarePredictor(net, route, slot_s=1.0, speed_model="constant")
     lane = f"{route[0]}_0"
     shape = net.getLane(lane).getShape()
     obs = _obs(3, lane, 20.0, 7.3, net)
@@ -60,7 +69,7 @@ def test_straight_lane_exact_at_constant_speed(nets) -> None:
 def test_beyond_route_end_stands_still(nets) -> None:
     path, route = nets["straight"]
     net = network.load_network(path)
-    pred = RouteAwarePredictor(net, route, slot_s=1.0, base_m=1.0, growth_m_per_slot=2.0)
+    pred = RouteAwarePredictor(net, route, slot_s=1.0, base_m=1.0, growth_m_per_slot=2.0, speed_model="constant")
     lane = f"{route[0]}_0"
     end = net.getLane(lane).getShape()[-1]
     p = pred.predict(_obs(0, lane, net.getLane(lane).getLength() - 12.0, 10.0, net), 5)
@@ -151,3 +160,124 @@ def test_helsinki_route_path_is_continuous(shared_cache: Path) -> None:
     assert jumps.size == 0 or jumps.max() < 4.0  # only duplicate joints or sideways lane switches
     sumo_edges = sum(net.getEdge(e).getLength() for e in route)
     assert sumo_edges < pred.route_length_m < sumo_edges + 300.0  # plus the junction (internal) lanes
+
+
+def test_body_heading_is_sumos_vehicle_angle(nets) -> None:
+    """SUMO's vehicle angle is the back-to-front chord, not the lane tangent; the prediction uses the chord."""
+    path, route = nets["t"]
+    net = network.load_network(path)
+    track, observations, _ = record_target(RunConfig(net=str(path), route=tuple(route), slots_to_finish=45))
+    pred = RouteAwarePredictor(net, route, 1.0)
+    chord, tangent = [], []
+    for o in observations:
+        rp, start = pred.locate(o.extra["lane"], o.extra["route_index"])
+        s = start + o.extra["lane_pos"]
+        chord.append(abs(wrap_angle(rp.body_heading(np.array([s]), o.extra["vehicle_length"])[0] - o.heading)))
+        tangent.append(abs(wrap_angle(rp.at(np.array([s]))[2][0] - o.heading)))
+    assert max(chord) < 0.01
+    assert max(tangent) > 0.15  # in the turn the front's lane tangent is far off the body's heading
+
+
+def test_free_speed_is_the_braking_envelope() -> None:
+    """From free_speed_mps, braking by decel*dt per step covers at most the gap before reaching the target speed."""
+    rng = np.random.default_rng(3)
+
+    def distance(v0: float, target: float, decel: float, dt: float) -> float:
+        d, v = 0.0, v0
+        while v > target + 1e-12:
+            d, v = d + v * dt, v - decel * dt
+        return d
+
+    for _ in range(300):
+        gap, decel, dt = rng.uniform(0.0, 80.0), rng.uniform(1.0, 6.0), rng.choice([0.5, 1.0])
+        target = 0.0 if rng.random() < 0.5 else rng.uniform(0.0, 15.0)
+        v = free_speed_mps(gap, target, decel, dt)
+        assert v >= target
+        assert distance(v, target, decel, dt) <= gap + 1e-9
+        if v > target + 1e-6:
+            assert distance(1.01 * v + 0.01, target, decel, dt) > gap  # the largest such speed
+
+
+def test_driver_model_slows_for_the_turn_and_stops_at_red(nets) -> None:
+    """The driver model brakes to the slower internal lane of the left turn and stands 1 m before a red light."""
+    path, route = nets["tls"]
+    net = network.load_network(path)
+    rp = build_route_path(net, tuple(route), f"{route[0]}_0", 0)
+    driver = DriverEstimate(speed_ratio=1.0, accel_mps2=2.0, decel_mps2=4.5)
+    lane_end = net.getLane(f"{route[0]}_0").getLength()
+    s = simulate_driver(rp, lane_end - 60.0, 13.89, 12, 1.0, driver)
+    v = np.diff(np.concatenate([[0.0], s]))
+    turn_start = rp.pieces[1][2]  # the first internal lane of the turn
+    turn_limit = rp.piece_speed_mps[1]
+    assert turn_limit < 13.0
+    on_turn = lane_end - 60.0 + s >= turn_start
+    assert on_turn.any() and v[on_turn][0] <= turn_limit + 1e-9  # slowed down by the turn's start
+    assert np.all(np.abs(np.diff(v)) <= 4.5 + 1e-9)  # within the deceleration and acceleration limits
+    stop = red_light_stop_m({"next_signals": ((40.0, "r"),)}, 10.0, 4.5)
+    assert stop == pytest.approx(39.0)
+    s = simulate_driver(rp, lane_end - 40.0, 10.0, 10, 1.0, driver, lane_end - 40.0 + stop)
+    assert s[-1] == pytest.approx(39.0, abs=1e-6) and np.all(np.diff(s) >= 0.0)
+    assert red_light_stop_m({"next_signals": ((5.0, "y"),)}, 12.0, 4.5) is None  # too close to stop at yellow
+    assert red_light_stop_m({"next_signals": ((40.0, "G"), (90.0, "r"))}, 10.0, 4.5) == pytest.approx(89.0)
+
+
+def test_estimate_driver_from_speed_history(nets) -> None:
+    path, route = nets["t"]
+    net = network.load_network(path)
+    lanes = ("W2C_0",) * 12
+    dawdling = {"speed_history": (12.9, 12.6, 13.3, 12.8, 12.5, 13.0, 12.7, 13.1, 12.8, 12.9, 12.6, 12.8),
+                "lane_history": lanes}
+    d = estimate_driver(net, dawdling)
+    assert d.speed_ratio == pytest.approx(12.8 / 13.89, abs=0.01) and d.speed_cap_mps == math.inf
+    slow = {"speed_history": (8.9,) * 12, "lane_history": lanes}  # well below the limit: its own speed
+    d = estimate_driver(net, slow)
+    assert d.speed_cap_mps == pytest.approx(8.9) and d.cruise_mps(6.5) == pytest.approx(6.5)
+    starting = {"speed_history": (0.0, 0.0, 1.9, 3.9, 5.9, 7.9), "lane_history": lanes[:6], "max_accel": 2.6}
+    d = estimate_driver(net, starting)
+    assert d.accel_mps2 == pytest.approx(2.0, abs=0.05) and d.speed_ratio == 1.0  # no cruising sample yet
+    assert estimate_driver(net, {}).accel_mps2 == 2.6 and estimate_driver(net, {}).decel_mps2 == 4.5
+
+
+def test_driver_model_beats_constant_speed_at_a_traffic_light(nets) -> None:
+    """SUMO's default car on the traffic-light junction: braking, waiting, starting, turning."""
+    path, route = nets["tls"]
+    track, observations, _ = record_target(RunConfig(net=str(path), route=tuple(route)))
+    assert sum(o.speed < 0.01 for o in observations) >= 8
+    net = network.load_network(path)
+    driver = _errors(RouteAwarePredictor(net, route, 1.0), track, observations)
+    constant = _errors(RouteAwarePredictor(net, route, 1.0, speed_model="constant"), track, observations)
+    assert driver.mean() < 0.4 * constant.mean()
+    assert driver[:, 4].mean() < 0.4 * constant[:, 4].mean()
+
+
+def test_signal_timing_predicts_the_start(nets) -> None:
+    """With announced switching times, a target waiting at red is predicted to start when the light turns green."""
+    path, route = nets["tls"]
+    net = network.load_network(path)
+    lane = f"{route[0]}_0"
+    pos = net.getLane(lane).getLength() - 1.0
+    timing = {"next_signals": ((1.0, "r"),), "signal_timing": ((1.0, ((0.0, "r"), (3.0, "G"))),)}
+    obs = _obs(0, lane, pos, 0.0, net, **timing)
+    travel = RouteAwarePredictor(net, route, 1.0, signal_timing=True).travel_m(obs, 6)
+    assert np.allclose(travel[:3], 0.0)  # SUMO switches at the start of the step beginning at t = 3 s
+    assert travel[3] == pytest.approx(2.6) and np.all(np.diff(travel[3:]) > 0.0)
+    held = RouteAwarePredictor(net, route, 1.0).travel_m(obs, 6)  # without timing the red light holds
+    assert np.allclose(held, 0.0)
+
+
+def test_heading_spread(nets) -> None:
+    """The heading uncertainty covers the headings within e_k along the road: none on a straight, some at a turn."""
+    for name, expect_turn in (("straight", False), ("t", True)):
+        path, route = nets[name]
+        net = network.load_network(path)
+        pred = RouteAwarePredictor(net, route, 1.0, heading_uncertainty_rad=0.02)
+        lane = f"{route[0]}_0"
+        length = net.getLane(lane).getLength()
+        p = pred.predict(_obs(0, lane, length - 20.0, 8.0, net), H)
+        assert np.all(p.heading_uncertainty_rad >= 0.02)
+        if expect_turn:
+            assert p.heading_uncertainty_rad.max() > 0.3
+        else:
+            assert np.allclose(p.heading_uncertainty_rad, 0.02)
+        flat = RouteAwarePredictor(net, route, 1.0, heading_uncertainty_rad=0.02, heading_spread=False)
+        assert np.allclose(flat.predict(_obs(0, lane, length - 20.0, 8.0, net), H).heading_uncertainty_rad, 0.02)

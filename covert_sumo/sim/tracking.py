@@ -1,0 +1,80 @@
+"""Replanning policy of the co-simulation on top of the core tracker.
+
+:class:`SumoTracker` is :class:`~covert_sumo.mission.CovertTracker`, which replans when the
+measured target leaves its predicted region (``left-prediction``: off the predicted pose by
+more than the uncertainty radius e_k), at the horizon's end, after an off-zone slot, or every
+slot in receding mode, with two earlier triggers:
+
+- ``deviation``: the measured target is off the pose predicted for this slot by more than
+  ``deviation_share`` (default 1/4) of e_k. It is still inside its predicted region, so the
+  plan in force is still safe for this slot, but the prediction it rests on is going stale
+  (the target brakes, starts or turns earlier than predicted); replanning at once with the
+  fresh observation leaves more slots to react. 1/4 was chosen over 1 (the core rule alone),
+  1/2 and 1/10 on seeds 1-5 of the six known routes and confirmed against 1 on seeds 6-10
+  (README, "The default mission in SUMO").
+- ``signal-change``: the nearest traffic light ahead turns from stop to go or back (red /
+  red-yellow, yellow and green classes). The "driver" prediction assumes the light's state
+  holds, so a switch makes it stale before the target has even moved: a target waiting at a
+  red light starts about one slot after the light turns green.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from covert_sumo.errors import ConfigError
+from covert_sumo.mission import CovertTracker, SlotDecision
+from covert_sumo.prediction import TargetObservation
+
+DEVIATION, SIGNAL_CHANGE = "deviation", "signal-change"
+DEFAULT_DEVIATION_SHARE = 0.25
+
+
+def signal_class(state: str) -> str:
+    """``stop`` (red, red-yellow), ``yellow`` or ``go`` (green, off, ...) of a SUMO signal state character."""
+    c = state[:1]
+    if c in "rRu":
+        return "stop"
+    if c in "yY":
+        return "yellow"
+    return "go"
+
+
+def nearest_signal(observation: TargetObservation) -> str | None:
+    """Class of the nearest traffic light ahead (``extra["next_signals"]``), None without one."""
+    signals = observation.extra.get("next_signals") or ()
+    return signal_class(str(signals[0][1])) if signals else None
+
+
+@dataclass
+class SumoTracker(CovertTracker):
+    """The core tracker plus the ``deviation`` and ``signal-change`` replan triggers (see module docstring)."""
+
+    deviation_share: float = DEFAULT_DEVIATION_SHARE  # >= 1: only the core's left-prediction rule
+    signal_trigger: bool = True
+    _signal_at_plan: str | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not (math.isfinite(self.deviation_share) and self.deviation_share > 0.0):
+            raise ConfigError(f"deviation_share = {self.deviation_share!r}: accepted is a finite number > 0")
+
+    def _replan_reason(self, observation: TargetObservation) -> tuple[str, float]:
+        reason, err = super()._replan_reason(observation)
+        if reason:
+            return reason, err
+        k = self._step - 1  # predicted index of the current slot
+        prediction = self._prediction
+        if prediction is not None and 0 <= k < len(prediction.poses) and \
+                err > self.deviation_share * float(prediction.uncertainty_m[k]):
+            return DEVIATION, err
+        if self.signal_trigger and nearest_signal(observation) != self._signal_at_plan:
+            return SIGNAL_CHANGE, err
+        return reason, err
+
+    def step(self, observation: TargetObservation) -> SlotDecision:
+        decision = super().step(observation)
+        if decision.replan_reason:
+            self._signal_at_plan = nearest_signal(observation)
+        return decision

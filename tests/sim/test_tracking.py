@@ -1,0 +1,67 @@
+"""Tests of the co-simulation's replan triggers (covert_sumo.sim.tracking) on scripted observations."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from covert_sumo.config import Disguise, PlannerConfig, UavLimits
+from covert_sumo.errors import ConfigError
+from covert_sumo.planners import UavState, make_planner
+from covert_sumo.prediction import ConstantVelocityPredictor, TargetObservation
+from covert_sumo.sim.tracking import DEVIATION, SIGNAL_CHANGE, SumoTracker, nearest_signal, signal_class
+from covert_sumo.zones import ZoneShape
+
+SPEED = 8.0
+
+
+def _tracker(**kw) -> SumoTracker:
+    limits = UavLimits()
+    planner = make_planner("follow-me", limits, Disguise(), PlannerConfig())
+    # behind the target at the origin heading +x, inside its zone
+    return SumoTracker(planner, ConstantVelocityPredictor(1.0), ZoneShape(), UavState(-65.0, 0.0, 0.0), 10, **kw)
+
+
+def _obs(k: int, dx: float = 0.0, signals: tuple = ()) -> TargetObservation:
+    return TargetObservation(k, SPEED * k + dx, 0.0, 0.0, SPEED, {"next_signals": signals})
+
+
+def _reasons(tracker: SumoTracker, observations: list[TargetObservation]) -> list[str]:
+    return [tracker.step(o).replan_reason for o in observations]
+
+
+def test_on_prediction_only_horizon_replans() -> None:
+    reasons = _reasons(_tracker(), [_obs(k) for k in range(8)])
+    assert reasons[0] == "initial"
+    assert set(reasons[1:]) <= {"", "horizon-end"}
+
+
+def test_deviation_replans_before_leaving_the_predicted_region() -> None:
+    """Off the prediction by 0.3 e_k (inside e_k): ``deviation`` at once; the core rule alone waits."""
+    e2 = 0.5 + 1.0 * 2  # uncertainty of the pose predicted two slots after the replan
+    observations = [_obs(0), _obs(1), _obs(2, dx=-0.3 * e2), _obs(3, dx=-0.3 * e2)]
+    assert _reasons(_tracker(), observations)[2] == DEVIATION
+    assert _reasons(_tracker(deviation_share=1.0), observations)[2] == ""
+    far = [_obs(0), _obs(1), _obs(2, dx=-1.5 * e2)]
+    assert _reasons(_tracker(), far)[2] == "left-prediction"  # the core's reason wins
+
+
+def test_signal_change_replans_at_once() -> None:
+    red, green = ((60.0, "r"),), ((52.0, "G"),)
+    observations = [_obs(0, signals=red), _obs(1, signals=red), _obs(2, signals=green), _obs(3, signals=((44.0, "g"),))]
+    reasons = _reasons(_tracker(), observations)
+    assert reasons[1] == "" and reasons[2] == SIGNAL_CHANGE
+    assert reasons[3] == ""  # G -> g: still green
+    assert _reasons(_tracker(signal_trigger=False), observations)[2] == ""
+    passed = [_obs(0, signals=red), _obs(1, signals=())]  # the light is behind: a change too
+    assert _reasons(_tracker(), passed)[1] == SIGNAL_CHANGE
+
+
+def test_signal_classes_and_validation() -> None:
+    assert [signal_class(c) for c in "rRuyYGgos"] == ["stop"] * 3 + ["yellow"] * 2 + ["go"] * 4
+    assert nearest_signal(_obs(0)) is None
+    assert nearest_signal(_obs(0, signals=((10.0, "y"), (90.0, "r")))) == "yellow"
+    for bad in (0.0, -1.0, math.inf, math.nan):
+        with pytest.raises(ConfigError):
+            _tracker(deviation_share=bad)
