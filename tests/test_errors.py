@@ -280,8 +280,6 @@ def test_bad_parameter_on_command_line(cli, inputs, tmp_path, flags, needles) ->
     assert not out.exists()
 
 
-@pytest.mark.xfail(reason="needs cosim change: RunConfig checks e1 = prediction_base_m + prediction_growth_m_per_slot "
-                          "against the zone (zones.check_uncertainty)", strict=True)
 @pytest.mark.parametrize("toml", [
     "prediction_base_m = 20.0\nprediction_growth_m_per_slot = 0.0\n",  # R1 + e1 > R2 - e1
     "prediction_heading_uncertainty_rad = 0.5\n",  # no angular width left (mu/2 = 0.39 rad)
@@ -295,8 +293,6 @@ def test_uncertainty_that_empties_every_zone(cli, inputs, tmp_path, toml) -> Non
     assert not out.exists()
 
 
-@pytest.mark.xfail(reason="needs cosim change: _Session._setup refuses a slots_to_finish speed above limits.v_max",
-                   strict=True)
 def test_target_faster_than_the_uav_is_refused_up_front(cli, inputs, tmp_path) -> None:
     out = tmp_path / "out"  # A2B is 200 m: 5 slots is ~40 m/s, Vmax is 20 m/s
     user_error(cli("run", "--net", inputs["tiny_net"], "--route", "A2B", "--slots-to-finish", "5", "--out", out),

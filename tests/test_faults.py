@@ -177,11 +177,6 @@ grid_angular = 8
 
 
 # -- SUMO / TraCI dies --------------------------------------------------------------------------------------------
-SUMO_DIES = pytest.mark.xfail(reason="needs cosim change: _Session.run catches FatalTraCIError/TraCIException, ends "
-                                     "the run with end_reason 'sumo-died' and keeps the slots before", strict=True)
-
-
-@SUMO_DIES
 def test_sumo_dying_mid_run_keeps_the_metrics_so_far(road) -> None:
     result, columns = run_mission(_config(road), connection=FaultyConnection("die"))
     s = result.summary
@@ -190,7 +185,6 @@ def test_sumo_dying_mid_run_keeps_the_metrics_so_far(road) -> None:
     assert 5 <= s["slots"] < FAULT_STEP and len(columns["time_s"]) == s["slots"] + 1
 
 
-@SUMO_DIES
 def test_cli_writes_and_marks_the_results_when_sumo_dies(road, tmp_path, monkeypatch, capsys) -> None:
     _inject(monkeypatch, "die")
     code, out, err = _run_cli(road, tmp_path / "run", capsys)
@@ -201,7 +195,6 @@ def test_cli_writes_and_marks_the_results_when_sumo_dies(road, tmp_path, monkeyp
     _no_staging_left(tmp_path)
 
 
-@SUMO_DIES
 def test_sumo_dying_before_the_mission_starts_is_one_line_exit_2(road, tmp_path, monkeypatch, capsys) -> None:
     _inject(monkeypatch, "die", at=1)
     code, _, err = _run_cli(road, tmp_path / "run", capsys)
@@ -209,7 +202,6 @@ def test_sumo_dying_before_the_mission_starts_is_one_line_exit_2(road, tmp_path,
     assert not (tmp_path / "run").exists()
 
 
-@SUMO_DIES
 def test_batch_run_whose_sumo_dies_is_kept_and_marked(road, tmp_path, monkeypatch) -> None:
     from covert_sumo.batch.execute import execute
 
@@ -220,8 +212,6 @@ def test_batch_run_whose_sumo_dies_is_kept_and_marked(road, tmp_path, monkeypatc
 
 
 # -- a target faster than the UAV, flagged per slot ---------------------------------------------------------------
-@pytest.mark.xfail(reason="needs cosim/output change: per-slot target_faster_than_vmax column and summary count",
-                   strict=True)
 def test_target_faster_than_vmax_is_flagged_per_slot(road, tmp_path) -> None:
     from covert_sumo.config import UavLimits
 
@@ -258,8 +248,6 @@ def test_interrupted_run_output_leaves_no_folder(finished_run, tmp_path, monkeyp
     _no_staging_left(tmp_path)
 
 
-@pytest.mark.xfail(reason="needs output change: write_results raises OutputError for a folder it cannot create",
-                   strict=True)
 def test_run_output_under_a_regular_file_is_an_output_error(finished_run, tmp_path) -> None:
     from covert_sumo.errors import OutputError
 

@@ -23,9 +23,16 @@ then, once per slot (SUMO step length = slot length δ):
 Slot k runs from the k-th observation of the target (SUMO time t_k = t_0 + k·δ; t_0 is the
 first step after insertion, 1 s with δ = 1 s) to the next. The mission ends when the target
 is no longer in ``vehicle.getIDList()`` (``end_reason`` "arrived", or "removed" if SUMO took it
-out without arrival), when it starts a teleport ("teleported"), or after ``max_slots`` slots
-("max-slots"). The UAV decision taken at the last observation has no target pose to be judged
-against and is dropped, so a mission has K+1 target/UAV poses and K slots.
+out without arrival), when it starts a teleport ("teleported"), after ``max_slots`` slots
+("max-slots"), or when SUMO or its TraCI connection fails ("sumo-died", e.g. sumo-gui closed).
+The slots before the end are kept; ``summary["interrupted"]`` marks the runs cut short
+(teleported, removed, sumo-died) and ``summary["end_detail"]`` says why in words. A target
+that never enters its route, or a SUMO that fails before two observations, is an error
+(:class:`RouteError`, :class:`SimulationError`): there is nothing to keep. The UAV decision
+taken at the last observation has no target pose to be judged against and is dropped, so a
+mission has K+1 target/UAV poses and K slots. ``target_faster_than_vmax`` flags the
+observations where the measured target speed exceeds Vmax (the UAV cannot keep up there);
+with ``slots_to_finish`` a nominal speed above Vmax is refused up front (:class:`ConfigError`).
 
 UAV start (the paper's relative start, §IV: p[0] = (60, 0), θ[0] = π relative to a target
 at the origin heading +x): 60 m ahead of the target along its heading, flying towards it:
@@ -65,7 +72,7 @@ import numpy as np
 import sumolib
 
 from covert_sumo.config import Disguise, PlannerConfig, UavLimits
-from covert_sumo.errors import ConfigError, RouteError
+from covert_sumo.errors import ConfigError, RouteError, SimulationError
 from covert_sumo.geometry import sumo_angle_to_heading, wrap_angle
 from covert_sumo.mission import REPLAN_MODES, CovertTracker, MissionResult, SlotDecision, finish_mission
 from covert_sumo.planners import PLANNERS, UavState, make_planner
@@ -74,7 +81,7 @@ from covert_sumo.sim.network import NETWORKS_DIR, SUMO_HOME, load_network, resol
 from covert_sumo.sim.predictor import SPEED_MODELS, RouteAwarePredictor
 from covert_sumo.sim.routes import DEFAULT_ROUTE, KNOWN_ROUTE_OSM, KNOWN_ROUTES, auto_route, parse_route
 from covert_sumo.sim.tracking import DEFAULT_DEVIATION_SHARE, SumoTracker
-from covert_sumo.zones import Zone, ZoneShape, feasible_zone
+from covert_sumo.zones import Zone, ZoneShape, check_uncertainty, feasible_zone
 
 PREDICTORS = ("route-aware", "oracle", "constant-velocity")
 TARGET_ID = "target"
@@ -186,6 +193,10 @@ class RunConfig:
             raise ConfigError(f"prediction_speed_model = {self.prediction_speed_model!r}: accepted are "
                               f"{', '.join(SPEED_MODELS)}")
         Disguise(self.eta, self.lam)  # validates eta
+        if self.predictor != "oracle":  # the oracle predicts without uncertainty
+            check_uncertainty(self.shape, self.prediction_base_m + self.prediction_growth_m_per_slot,
+                              self.prediction_heading_uncertainty_rad,
+                              "e1 = prediction_base_m + prediction_growth_m_per_slot")
 
     @property
     def disguise(self) -> Disguise:
@@ -282,6 +293,7 @@ class _Drive:
     tracker: CovertTracker | None = None
     nominal_speed_mps: float | None = None
     background: int = 0
+    end_detail: str = ""
 
 
 _TARGET_COLUMNS = ("time_s", "target_z", "target_lon", "target_lat", "target_speed", "target_edge", "target_lane",
@@ -326,6 +338,12 @@ class _Session:
             length = conn.vehicletype.getLength(TARGET_TYPE)
             distance = max(self.route_aware.route_length_m - length, 1.0)
             speed = distance / (cfg.slots_to_finish * cfg.limits.slot_s)
+            if speed > cfg.limits.v_max:  # a target faster than the UAV can follow: refused before the first slot
+                enough = math.ceil(distance / (cfg.limits.v_max * cfg.limits.slot_s))
+                raise ConfigError(f"slots_to_finish = {cfg.slots_to_finish}: the target would drive the "
+                                  f"{distance:.0f} m route at {speed:.1f} m/s, faster than the UAV's v_max = "
+                                  f"{cfg.limits.v_max:g} m/s, so the UAV could not follow it; accepted is "
+                                  f"slots_to_finish >= {enough} (or a larger [limits] v_max)")
             lane_speeds = [self.net.getLane(lid).getSpeed() for lid, _, _ in self.route_aware.main_path.pieces
                            if not lid.startswith(":")]
             factor = max(1.0, speed / min(lane_speeds)) if lane_speeds else 1.0
@@ -441,13 +459,23 @@ class _Session:
         """Drive the target to the end; with ``make_tracker(start) -> CovertTracker`` also fly the UAV."""
         conn, cfg = self.conn, self.config
         drive = _Drive()
-        conn.start(self.command())
+        fatal = getattr(conn, "FatalTraCIError", None) or self.error  # the connection is gone
+        try:
+            conn.start(self.command())
+        except (fatal, self.error, OSError) as exc:
+            raise SimulationError(f"cannot start {Path(self.command()[0]).name} ({type(exc).__name__}: {exc}); "
+                                  "expected the eclipse-sumo wheel's SUMO binaries to run") from None
         try:
             self._setup(drive)
             waited = 0
             while True:
-                conn.simulationStep()
-                present = TARGET_ID in conn.vehicle.getIDList()
+                try:
+                    conn.simulationStep()
+                    present = TARGET_ID in conn.vehicle.getIDList()
+                except (fatal, self.error) as exc:  # sumo-gui closed, SUMO crashed or the TraCI connection died
+                    drive.end_reason = "sumo-died"
+                    drive.end_detail = _stopped(len(drive.poses), exc)
+                    break
                 if not present:
                     if not drive.poses:
                         waited += 1
@@ -479,12 +507,30 @@ class _Session:
                 drive.uav_lonlat.append(self.lonlat(decision.uav_next.x, decision.uav_next.y))
                 if self.gui:
                     self._gui_update(decision.uav_next, feasible_zone((obs.x, obs.y), obs.heading, cfg.shape))
+        except fatal as exc:  # the connection died while the target was observed or the UAV flown
+            drive.end_reason = "sumo-died"
+            drive.end_detail = _stopped(len(drive.poses), exc)
         finally:
-            conn.close()
+            try:
+                conn.close()
+            except (fatal, self.error):
+                pass  # already gone
         k_slots = len(drive.poses) - 1
         del drive.decisions[k_slots:]
         del drive.uav_lonlat[k_slots + 1:]
         return drive
+
+
+def _stopped(observations: int, exc: BaseException) -> str:
+    return f"SUMO stopped after {observations} observation(s) of the target ({type(exc).__name__}: {exc})"
+
+
+_END_DETAILS = {
+    "arrived": "the target reached the end of its route",
+    "max-slots": "the mission reached max_slots",
+    "teleported": "SUMO teleported the target (e.g. stuck in a jam); the slots before the teleport are kept",
+    "removed": "SUMO removed the target before it arrived; the slots before are kept",
+}
 
 
 def _default_connection(gui: bool) -> ModuleType:
@@ -547,6 +593,9 @@ def run_mission(config: RunConfig, connection: ModuleType | None = None) -> tupl
                            deviation_share=cfg.replan_deviation_share, signal_trigger=cfg.replan_on_signal_change)
 
     drive = _Session(conn, cfg, net, net_path, route, route_aware, gui=cfg.gui).run(make_tracker)
+    if (len(drive.poses) < 2 or drive.tracker is None or drive.start is None) and drive.end_reason == "sumo-died":
+        raise SimulationError(f"{drive.end_detail} before the mission had two observations of the target; "
+                              "nothing to keep (expected SUMO to keep running)")
     if len(drive.poses) < 2 or drive.tracker is None or drive.start is None:
         raise RouteError(f"route {route[0]!r} ... {route[-1]!r}: the target was observed for {len(drive.poses)} "
                          "slot(s) only; expected a route that takes at least two slots to drive")
@@ -566,8 +615,12 @@ def run_mission(config: RunConfig, connection: ModuleType | None = None) -> tupl
         if len(recorded.poses) != len(drive.poses):
             deviation = math.inf
     speeds = np.array(columns["target_speed"])
+    columns["target_faster_than_vmax"] = [bool(v > cfg.limits.v_max) for v in speeds]
     run_info: dict[str, Any] = {
         "end_reason": drive.end_reason,
+        "end_detail": drive.end_detail or _END_DETAILS.get(drive.end_reason, ""),
+        "interrupted": drive.end_reason in ("teleported", "removed", "sumo-died"),
+        "target_faster_than_vmax_slots": int(np.sum(speeds[:-1] > cfg.limits.v_max)),
         "sim_seconds": k_slots * cfg.limits.slot_s,
         "wall_s": wall_s,
         "real_time_factor": (k_slots * cfg.limits.slot_s) / wall_s if wall_s > 0 else math.inf,

@@ -8,7 +8,8 @@ exist yet, else file by file), so readers never see a half-written file.
 ``steps.csv`` has one row per observation k = 0..K (SUMO time ``time_s`` = t_k):
 
 - state at t_k: ``target_*`` (x, y, z [m], lon, lat [deg], heading [rad, CCW from +x], speed
-  [m/s], SUMO edge and lane), ``uav_*`` (x, y, z [m], lon, lat, heading), ``d`` [m] and
+  [m/s], SUMO edge and lane), ``target_faster_than_vmax`` (measured target speed > Vmax: the UAV
+  cannot keep up), ``uav_*`` (x, y, z [m], lon, lat, heading), ``d`` [m] and
   ``alpha`` [rad] of (4)-(5), ``in_zone`` (UAV in the nominal zone Φ(q[k])) and ``out_cause``
   (empty when in zone; ``approach``, ``zone-faster-than-vmax`` = physics, or ``planning``);
 - the slot [t_k, t_k+1] flown from there (empty in the last row): ``uav_speed`` ν [m/s],
@@ -20,8 +21,8 @@ exist yet, else file by file), so readers never see a half-written file.
   ``energy_j`` [J], ``zone_speed`` (zone centre speed over the slot [m/s]).
 
 ``steps.parquet`` has the columns of ``steps.csv`` with types: ``slot`` int64; ``target_edge``,
-``target_lane``, ``out_cause``, ``phase``, ``replan_reason`` strings; ``in_zone``, ``replanned``
-booleans; all others float64. The slot columns of the last row, and NaN values, are null.
+``target_lane``, ``out_cause``, ``phase``, ``replan_reason`` strings; ``in_zone``, ``replanned``,
+``target_faster_than_vmax`` booleans; all others float64. The slot columns of the last row, and NaN values, are null.
 
 ``uav_fcd.xml`` is SUMO FCD XML (``<fcd-export><timestep time=..><vehicle id="uav" .../>``)
 with the UAV and the target per timestep: x, y, z [m], angle (SUMO degrees, clockwise from
@@ -47,6 +48,8 @@ import numpy as np
 import sumolib
 
 import covert_sumo
+from covert_sumo.config import check_output_dir
+from covert_sumo.errors import OutputError
 from covert_sumo.geometry import heading_to_sumo_angle, relative_angle, relative_distance
 from covert_sumo.metrics import CAUSE_APPROACH
 from covert_sumo.mission import MissionResult
@@ -59,14 +62,14 @@ PARQUET_FILE = "steps.parquet"  # written too where pyarrow is importable
 STEP_COLUMNS = (
     "time_s", "slot",
     "target_x", "target_y", "target_z", "target_lon", "target_lat", "target_heading", "target_speed",
-    "target_edge", "target_lane",
+    "target_edge", "target_lane", "target_faster_than_vmax",
     "uav_x", "uav_y", "uav_z", "uav_lon", "uav_lat", "uav_heading", "uav_speed", "turn_rate", "arc_angle",
     "d", "alpha", "abs_dalpha", "abs_dd", "disguise", "objective_term", "energy_j",
     "in_zone", "out_cause", "phase", "replanned", "replan_reason", "prediction_error_m", "planner_ms", "zone_speed",
 )
 NONDETERMINISTIC_COLUMNS = ("planner_ms",)
 _STRING_COLUMNS = ("target_edge", "target_lane", "out_cause", "phase", "replan_reason")
-_BOOL_COLUMNS = ("in_zone", "replanned")
+_BOOL_COLUMNS = ("in_zone", "replanned", "target_faster_than_vmax")
 _INT_COLUMNS = ("slot",)
 
 
@@ -97,6 +100,8 @@ def step_rows(result: MissionResult, columns: dict[str, list[Any]], w_max: float
             "target_lon": columns["target_lon"][k], "target_lat": columns["target_lat"][k],
             "target_heading": target[k, 2], "target_speed": columns["target_speed"][k],
             "target_edge": columns["target_edge"][k], "target_lane": columns["target_lane"][k],
+            "target_faster_than_vmax": columns["target_faster_than_vmax"][k] if "target_faster_than_vmax" in columns
+            else None,
             "uav_x": uav[k, 0], "uav_y": uav[k, 1], "uav_z": columns["uav_z"][k],
             "uav_lon": columns["uav_lon"][k], "uav_lat": columns["uav_lat"][k], "uav_heading": uav[k, 2],
             "d": d[k], "alpha": alpha[k],
@@ -277,8 +282,13 @@ def write_results(out_dir: str | os.PathLike[str], result: MissionResult, column
                   title: str = "") -> Path:
     """Write the result files into ``out_dir`` (atomically, see module docstring); returns ``out_dir``."""
     final = Path(out_dir)
-    final.parent.mkdir(parents=True, exist_ok=True)
-    stage = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent))
+    check_output_dir(final, "output folder")
+    try:
+        final.parent.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent))
+    except OSError as exc:
+        raise OutputError(f"output folder {final}: cannot be created ({exc.strerror or exc}); accepted is a "
+                          "folder path you can write to") from None
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(stage, 0o777 & ~umask)  # mkdtemp creates 0700; the result folder gets the usual permissions

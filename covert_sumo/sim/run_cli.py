@@ -26,12 +26,12 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from covert_sumo.config import PlannerConfig, UavLimits, from_dict
+from covert_sumo.config import PlannerConfig, UavLimits, check_output_dir, from_dict
 from covert_sumo.errors import ConfigError, InputFileError
 from covert_sumo.planners import PLANNERS
 from covert_sumo.mission import REPLAN_MODES
 from covert_sumo.sim.cosim import PREDICTORS, RunConfig, run_mission
-from covert_sumo.sim.output import write_run
+from covert_sumo.sim.output import default_run_name, write_run
 from covert_sumo.sim.predictor import SPEED_MODELS
 from covert_sumo.sim.routes import DEFAULT_ROUTE
 from covert_sumo.zones import ZoneShape
@@ -89,9 +89,11 @@ def _read_toml(path: str) -> dict[str, Any]:
     except FileNotFoundError as exc:
         raise InputFileError(f"{file}: config file not found; expected an existing TOML file") from exc
     except OSError as exc:
-        raise InputFileError(f"{file}: cannot read config file ({exc.strerror})") from exc
+        raise InputFileError(f"{file}: cannot read config file ({exc.strerror}); expected a readable TOML "
+                             "file") from exc
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{file}: not valid TOML ({exc})") from exc
+        raise ConfigError(f"{file}: not valid TOML ({exc}); expected key = value lines and [tables], see "
+                          "`covert-sumo run --help`") from exc
     return data
 
 
@@ -157,7 +159,8 @@ def summary_lines(result_summary: dict[str, Any], slot_s: float, out_dir: Path |
         f"{')' if s.get('prediction_speed_model') else ''}, "
         f"replan {s['replan_mode']}, "
         f"lambda {s['lambda']:g}, seed {s['seed']}",
-        f"mission: {s['slots']} slots ({s['sim_seconds']:.1f} s simulated), end: {s['end_reason']}; "
+        f"mission: {s['slots']} slots ({s['sim_seconds']:.1f} s simulated), end: {s['end_reason']}"
+        f"{' (' + s['end_detail'] + ')' if s.get('interrupted') and s.get('end_detail') else ''}; "
         f"approach {s['approach_slots']} slots; target stopped in {s['target_stopped_slots']} slots",
         f"in zone after approach: {_pct(share)} ({inside} of {tracked} slots)",
         f"out of zone after approach: {s['out_of_zone_physics']} physics (zone faster than Vmax), "
@@ -172,6 +175,9 @@ def summary_lines(result_summary: dict[str, Any], slot_s: float, out_dir: Path |
         f"real-time factor: {s['real_time_factor']:.1f} ({s['sim_seconds']:.1f} s simulated in {s['wall_s']:.1f} s wall); "
         f"planner median {s['planner_ms_median']:.0f} ms, p95 {s['planner_ms_p95']:.0f} ms",
     ]
+    if s.get("target_faster_than_vmax_slots"):
+        lines.append(f"warning: the target was faster than the UAV's Vmax in {s['target_faster_than_vmax_slots']} "
+                     "slots (target_faster_than_vmax in steps.csv); the UAV cannot keep up there")
     if s.get("oracle_max_track_deviation_m") is not None:
         lines.append(f"oracle: recorded vs flown target track differ by at most {s['oracle_max_track_deviation_m']:.3g} m")
     if out_dir is not None:
@@ -182,6 +188,7 @@ def summary_lines(result_summary: dict[str, Any], slot_s: float, out_dir: Path |
 def run_command(args: argparse.Namespace) -> int:
     """Run the mission described by ``args``, write its results, print the summary; returns 0."""
     config = config_from_args(args)
+    check_output_dir(config.out or Path("results") / default_run_name(config), "output folder")  # before SUMO
     result, columns = run_mission(config)
     out_dir = write_run(config, result, columns)
     for line in summary_lines(result.summary, config.limits.slot_s, out_dir):
