@@ -47,6 +47,7 @@ from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
 
+from covert_sumo.atomic import copy_atomic, write_text_atomic
 from covert_sumo.config import check_output_dir
 from covert_sumo.errors import ConfigError, InputFileError, OutputError
 
@@ -296,45 +297,8 @@ def geojson_dict(run: RunData, geo: NetGeo) -> dict[str, Any]:
 
 
 def write_geojson(run: RunData, geo: NetGeo, path: Path) -> Path:
-    _atomic_write(path, json.dumps(geojson_dict(run, geo), ensure_ascii=False, allow_nan=False) + "\n")
+    write_text_atomic(path, json.dumps(geojson_dict(run, geo), ensure_ascii=False, allow_nan=False) + "\n")
     return path
-
-
-def _staging_file(path: Path) -> Path:
-    """A fresh temporary file next to ``path`` (same folder: ``os.replace`` is atomic), with the usual permissions."""
-    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(name, 0o666 & ~mask)
-    return Path(name)
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file next to it and ``os.replace``."""
-    tmp = _staging_file(path)
-    try:
-        with open(tmp, "w", encoding="utf-8") as stream:
-            stream.write(text)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-
-
-def _atomic_copy(source: Path, path: Path) -> None:
-    """Copy ``source`` (e.g. in a temporary folder on another file system) to ``path`` atomically."""
-    tmp = _staging_file(path)
-    try:
-        with open(source, "rb") as src, open(tmp, "wb") as dst:
-            for chunk in iter(lambda: src.read(1 << 20), b""):
-                dst.write(chunk)
-            dst.flush()
-            os.fsync(dst.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def geo_fcd_text(fcd_path: Path) -> str:
@@ -374,7 +338,7 @@ def _fix_kml(path: Path) -> None:
     if "gx:" in text and "xmlns:gx" not in text:
         text = text.replace('<kml xmlns="http://www.opengis.net/kml/2.2">',
                             f'<kml xmlns="http://www.opengis.net/kml/2.2" xmlns:gx="{KML_GX_NS}">', 1)
-    _atomic_write(path, text)
+    write_text_atomic(path, text)
 
 
 def _fix_gpx(path: Path, base: dt.datetime) -> None:
@@ -439,7 +403,7 @@ def write_trace_exports(run: RunData, kml_path: Path | None, gpx_path: Path | No
             else:
                 _fix_gpx(tmp, base)
         for tmp, final in staged:  # the work folder may be on another file system: copy, then rename
-            _atomic_copy(tmp, final)
+            copy_atomic(tmp, final)
     return [final for _, final in staged]
 
 
@@ -556,7 +520,7 @@ def export_report(run_dir: str | os.PathLike[str], net_path: str | os.PathLike[s
                                                   out / FILE_NAMES["gpx"] if "gpx" in trace else None)
     if "html" in formats:
         path = out / FILE_NAMES["html"]
-        _atomic_write(path, replay_html(run, net))
+        write_text_atomic(path, replay_html(run, net))
         report.written.append(path)
     return report
 

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from .atomic import write_atomic
 from .errors import ConfigError, InputFileError
 
 PLANNER_COLOURS = {"heading": "tab:red", "paper": "tab:pink", "random": "tab:green", "follow-me": "tab:purple",
@@ -159,7 +160,7 @@ def trajectory_figure(panels: list[tuple[str, list[dict[str, Any]]]], out: str |
         fig.tight_layout()
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        _savefig_atomic(fig, out)
+        write_atomic(out, fig.savefig, suffix=out.suffix)  # suffix: matplotlib's format
     finally:
         plt.close(fig)
     return out
@@ -184,27 +185,10 @@ def timeseries_figure(series: list[tuple[str, dict[str, Any]]], out: str | os.Pa
         fig.tight_layout()
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        _savefig_atomic(fig, out)
+        write_atomic(out, fig.savefig, suffix=out.suffix)  # suffix: matplotlib's format
     finally:
         plt.close(fig)
     return out
-
-
-def _savefig_atomic(fig: Any, out: Path) -> None:
-    """``fig.savefig`` into a temporary file next to ``out``, then ``os.replace``: never a half-written figure."""
-    import tempfile
-
-    fd, name = tempfile.mkstemp(prefix=f".{out.stem}.", suffix=out.suffix, dir=out.parent)  # suffix: the format
-    os.close(fd)
-    try:
-        fig.savefig(name)
-        mask = os.umask(0)
-        os.umask(mask)
-        os.chmod(name, 0o666 & ~mask)
-        os.replace(name, out)
-    finally:
-        if os.path.exists(name):
-            os.unlink(name)
 
 
 def _text(value: Any) -> str:
@@ -260,7 +244,7 @@ def bars_figure(records: list[dict[str, Any]], group_by: list[str], out: str | o
         fig.tight_layout()
         out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
-        _savefig_atomic(fig, out)
+        write_atomic(out, fig.savefig, suffix=out.suffix)  # suffix: matplotlib's format
     finally:
         plt.close(fig)
     return out

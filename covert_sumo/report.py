@@ -489,7 +489,7 @@ def _section_planners(b: Batch | None, report_dir: Path) -> tuple[list[str], lis
 
 def write_report(results: str | os.PathLike[str] = "results", out: str | os.PathLike[str] | None = None) -> Path:
     """Write the report (see the module docstring); returns its path."""
-    from .batch.store import write_text_atomic
+    from .atomic import write_text_atomic
 
     results = Path(results)
     path = Path(out) if out else results / "REPORT.md"

@@ -283,31 +283,44 @@ def test_interrupted_batch_run_write_leaves_no_run_folder(tmp_path, monkeypatch)
     _no_staging_left(store.runs)
 
 
-def test_interrupted_text_writes_leave_no_file(tmp_path, monkeypatch) -> None:
-    from covert_sumo import export
-    from covert_sumo.batch.store import write_text_atomic
+def test_interrupted_atomic_writes_leave_no_file(tmp_path, monkeypatch) -> None:
+    from covert_sumo.atomic import copy_atomic, current_umask, write_text_atomic
 
-    for write, name in ((write_text_atomic, "aggregate.csv"), (export._atomic_write, "replay.html")):
+    source = tmp_path / "source.kml"
+    source.write_text("<kml/>\n")
+    writes = ((lambda path: write_text_atomic(path, "complete-looking text\n"), "aggregate.csv"),
+              (lambda path: copy_atomic(source, path), "tracks.kml"))
+    for write, name in writes:
         _interrupt_fsync(monkeypatch)
         with pytest.raises(KeyboardInterrupt):
-            write(tmp_path / name, "complete-looking text\n")
+            write(tmp_path / name)
         monkeypatch.undo()
         assert not (tmp_path / name).exists()
     _no_staging_left(tmp_path)
-    export._atomic_write(tmp_path / "replay.html", "<html></html>\n")  # and the normal case
-    assert (tmp_path / "replay.html").read_text() == "<html></html>\n"
+    for write, name in writes:  # and the normal case, with the usual permissions
+        write(tmp_path / name)
+        assert (tmp_path / name).stat().st_mode & 0o777 == 0o666 & ~current_umask()
+    assert (tmp_path / "aggregate.csv").read_text() == "complete-looking text\n"
+    assert (tmp_path / "tracks.kml").read_text() == "<kml/>\n"
     _no_staging_left(tmp_path)
 
 
 def test_interrupted_replacement_keeps_the_old_file(tmp_path, monkeypatch) -> None:
-    from covert_sumo import export
+    from covert_sumo.atomic import write_atomic, write_text_atomic
 
     path = tmp_path / "tracks.geojson"
-    export._atomic_write(path, '{"old": true}\n')
+    write_text_atomic(path, '{"old": true}\n')
     _interrupt_fsync(monkeypatch)
     with pytest.raises(KeyboardInterrupt):
-        export._atomic_write(path, '{"new": true}\n')
+        write_text_atomic(path, '{"new": true}\n')
     monkeypatch.undo()
+
+    def half_then_fail(tmp):
+        tmp.write_text('{"ne')
+        raise OSError("disk full")
+
+    with pytest.raises(OSError, match="disk full"):
+        write_atomic(path, half_then_fail)
     assert path.read_text() == '{"old": true}\n'
     _no_staging_left(tmp_path)
 

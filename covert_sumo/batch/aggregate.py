@@ -26,7 +26,8 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from .store import DONE, RunStore, write_text_atomic
+from ..atomic import write_text_atomic
+from .store import DONE, RunStore
 
 # (metric key in summary["metrics"], Markdown header, decimals)
 METRICS: tuple[tuple[str, str, int], ...] = (

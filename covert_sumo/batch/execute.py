@@ -22,7 +22,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 import os
 import platform
 import socket
@@ -37,39 +36,13 @@ from typing import Any
 import numpy as np
 
 import covert_sumo
+from covert_sumo.serialise import csv_cell, json_safe
 
 SYNTHETIC_STEP_COLUMNS = (
     "slot", "target_x", "target_y", "target_heading", "uav_x", "uav_y", "uav_heading", "uav_speed", "turn_rate",
     "arc_angle", "d", "alpha", "abs_dalpha", "abs_dd", "disguise", "objective_term", "energy_j", "in_zone",
     "out_cause", "phase", "replanned", "replan_reason", "planner_ms", "zone_speed",
 )
-
-
-def json_safe(value: Any) -> Any:
-    """Plain JSON types; non-finite floats become null."""
-    if isinstance(value, dict):
-        return {str(k): json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [json_safe(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(float(value)) else None
-    if isinstance(value, os.PathLike):
-        return os.fspath(value)
-    return value
-
-
-def _fmt(value: Any) -> str:
-    if value is None:
-        return ""
-    if isinstance(value, (bool, np.bool_)):
-        return "True" if value else "False"
-    if isinstance(value, (float, np.floating)):
-        return "" if not math.isfinite(float(value)) else format(float(value), ".10g")
-    return str(value)
 
 
 def _versions() -> dict[str, str]:
@@ -105,7 +78,7 @@ def synthetic_steps_csv(result: Any, w_max: float) -> bytes:
                         "replan_reason": dk.replan_reason, "planner_ms": dk.planner_ms,
                         "abs_dalpha": m.abs_dalpha[k], "abs_dd": m.abs_dd[k], "disguise": m.disguise[k],
                         "objective_term": m.objective[k], "energy_j": m.energy_j[k], "zone_speed": m.zone_speed[k]})
-        writer.writerow([_fmt(row.get(c)) for c in SYNTHETIC_STEP_COLUMNS])
+        writer.writerow([csv_cell(row.get(c)) for c in SYNTHETIC_STEP_COLUMNS])
     return buf.getvalue().encode("utf-8")
 
 

@@ -46,7 +46,8 @@ from ..errors import ConfigError
 from .aggregate import write_aggregate
 from .execute import execute, failed_outcome
 from .scenario import RunSpec, Scenario
-from .store import DONE, FAILED, MISSING, PARTIAL, RunStore, write_text_atomic
+from ..atomic import write_text_atomic
+from .store import DONE, FAILED, MISSING, PARTIAL, RunStore
 
 DEFAULT_OUT = Path("results") / "batch"
 

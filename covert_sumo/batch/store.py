@@ -34,6 +34,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from ..atomic import fsync_dir
 from ..errors import CovertSumoError
 
 DONE, FAILED, PARTIAL, MISSING = "done", "failed", "partial", "missing"
@@ -41,34 +42,6 @@ DONE, FAILED, PARTIAL, MISSING = "done", "failed", "partial", "missing"
 
 class BatchLockedError(CovertSumoError, RuntimeError):
     """Another batch is running on the same output folder."""
-
-
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and ``os.replace``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{uuid.uuid4().hex[:8]}.tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8") as stream:
-            stream.write(text)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(tmp, path)
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 class RunStore:
@@ -142,7 +115,7 @@ class RunStore:
                     stream.write(data)
                     stream.flush()
                     os.fsync(stream.fileno())
-            _fsync_dir(stage)
+            fsync_dir(stage)
             if final.exists():
                 if self.state(key) == DONE:  # never replace a finished run
                     return final
@@ -152,7 +125,7 @@ class RunStore:
                 shutil.rmtree(trash, ignore_errors=True)
             else:
                 os.rename(stage, final)
-            _fsync_dir(self.runs)
+            fsync_dir(self.runs)
         finally:
             if stage.exists():
                 shutil.rmtree(stage, ignore_errors=True)

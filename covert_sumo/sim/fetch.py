@@ -39,6 +39,7 @@ from pathlib import Path
 from typing import Any
 
 import covert_sumo
+from covert_sumo.atomic import current_umask
 from covert_sumo.errors import ConfigError, NetworkError
 
 OSM_ATTRIBUTION = "© OpenStreetMap contributors, ODbL 1.0"
@@ -306,7 +307,7 @@ def fetch_osm(place: str | None = None, bbox: str | Sequence[float] | None = Non
         else:
             os.replace(raw, staged)
         digest = hashlib.sha256(staged.read_bytes()).hexdigest()
-        os.chmod(staged, 0o666 & ~_umask())
+        os.chmod(staged, 0o666 & ~current_umask())
         downloaded = sorted(_cache_files(cache) - before)  # osmnx saved a new response: not from its cache
         sidecar = Path(work) / "source.json"
         sidecar.write_text(json.dumps(_source_record(place, box, out, cache, overpass_url, nominatim_url,
@@ -342,12 +343,6 @@ def _source_record(place: str | None, box: tuple[float, float, float, float] | N
         **counts,
         "oneway_reversed_ways_normalised": reversed_fixed,
     }
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
 
 
 def add_fetch_arguments(parser: argparse.ArgumentParser) -> None:

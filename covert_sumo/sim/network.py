@@ -27,6 +27,7 @@ from typing import IO
 import sumo
 import sumolib
 
+from covert_sumo.atomic import write_atomic
 from covert_sumo.errors import ConfigError, InputFileError, NetworkError
 
 SUMO_HOME = Path(sumo.SUMO_HOME)
@@ -257,10 +258,7 @@ def _passenger_edge_count(net: sumolib.net.Net) -> int:
 
 def _convert_osm(osm_xml: Path, source: Path, target: Path) -> None:
     """Run netconvert on ``osm_xml`` into a temp file next to ``target``, check it, then rename."""
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=".tmp.net.xml", dir=target.parent)
-    os.close(fd)
-    tmp_net = Path(tmp_name)
-    try:
+    def convert(tmp_net: Path) -> None:
         try:
             run_netconvert(["--osm-files", str(osm_xml), "--output-file", str(tmp_net),
                             "--type-files", str(OSM_TYPEMAP), *OSM_NETCONVERT_OPTIONS], source,
@@ -273,9 +271,8 @@ def _convert_osm(osm_xml: Path, source: Path, target: Path) -> None:
             _raise_if_disconnected(osm_xml, source, tmp_net)
             raise NetworkError(f"{source}: no drivable roads (no edge allows passenger cars); "
                                "expected an OSM extract containing roads open to passenger cars")
-        os.replace(tmp_net, target)
-    finally:
-        tmp_net.unlink(missing_ok=True)
+
+    write_atomic(target, convert, suffix=".tmp.net.xml")
 
 
 def _raise_if_disconnected(osm_xml: Path, source: Path, tmp_net: Path) -> None:

@@ -48,11 +48,13 @@ import numpy as np
 import sumolib
 
 import covert_sumo
+from covert_sumo.atomic import current_umask
 from covert_sumo.config import check_output_dir
 from covert_sumo.errors import OutputError
 from covert_sumo.geometry import heading_to_sumo_angle, relative_angle, relative_distance
 from covert_sumo.metrics import CAUSE_APPROACH
 from covert_sumo.mission import MissionResult
+from covert_sumo.serialise import csv_cell, json_safe
 from covert_sumo.zones import ZoneShape, feasible_zone
 
 OSM_ATTRIBUTION = "© OpenStreetMap contributors, ODbL 1.0"
@@ -71,17 +73,6 @@ NONDETERMINISTIC_COLUMNS = ("planner_ms",)
 _STRING_COLUMNS = ("target_edge", "target_lane", "out_cause", "phase", "replan_reason")
 _BOOL_COLUMNS = ("in_zone", "replanned", "target_faster_than_vmax")
 _INT_COLUMNS = ("slot",)
-
-
-def _fmt(value: Any) -> str:
-    """CSV text: '' for None/NaN, repr-exact short floats, True/False for booleans."""
-    if value is None:
-        return ""
-    if isinstance(value, (bool, np.bool_)):
-        return "True" if value else "False"
-    if isinstance(value, (float, np.floating)):
-        return "" if not math.isfinite(float(value)) else format(float(value), ".10g")
-    return str(value)
 
 
 def step_rows(result: MissionResult, columns: dict[str, list[Any]], w_max: float, shape: ZoneShape) -> list[dict[str, Any]]:
@@ -128,7 +119,7 @@ def steps_csv_text(result: MissionResult, columns: dict[str, list[Any]], w_max: 
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(STEP_COLUMNS)
     for row in step_rows(result, columns, w_max, shape):
-        writer.writerow([_fmt(row.get(c)) for c in STEP_COLUMNS])
+        writer.writerow([csv_cell(row.get(c)) for c in STEP_COLUMNS])
     return buf.getvalue()
 
 
@@ -199,26 +190,10 @@ def fcd_xml_text(result: MissionResult, columns: dict[str, list[Any]], target_ty
     return "\n".join(out) + "\n"
 
 
-def _json_safe(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    if isinstance(value, (np.bool_, bool)):
-        return bool(value)
-    if isinstance(value, (np.integer,)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(float(value)) else None
-    if isinstance(value, Path):
-        return str(value)
-    return value
-
-
 def summary_dict(result: MissionResult, config_dict: dict[str, Any], files: list[str] | None = None) -> dict[str, Any]:
     """Content of ``summary.json``: config, versions, seed, metrics, timing."""
     s = dict(result.summary)
-    return _json_safe({
+    return json_safe({
         "config": config_dict,
         "versions": {"sumo": version("eclipse-sumo"), "covert_sumo": covert_sumo.__version__,
                      "python": platform.python_version(), "numpy": np.__version__},
@@ -289,9 +264,7 @@ def write_results(out_dir: str | os.PathLike[str], result: MissionResult, column
     except OSError as exc:
         raise OutputError(f"output folder {final}: cannot be created ({exc.strerror or exc}); accepted is a "
                           "folder path you can write to") from None
-    umask = os.umask(0)
-    os.umask(umask)
-    os.chmod(stage, 0o777 & ~umask)  # mkdtemp creates 0700; the result folder gets the usual permissions
+    os.chmod(stage, 0o777 & ~current_umask())  # mkdtemp creates 0700; the result folder gets the usual permissions
     try:
         (stage / "steps.csv").write_text(steps_csv_text(result, columns, w_max, shape), encoding="utf-8")
         (stage / "uav_fcd.xml").write_text(fcd_xml_text(result, columns), encoding="utf-8")

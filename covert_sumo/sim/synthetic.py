@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
+from covert_sumo.atomic import write_atomic
 from covert_sumo.errors import ConfigError
 from covert_sumo.sim.network import run_netconvert
 
@@ -62,25 +62,10 @@ def _edge_elements(road: _Road) -> list[ET.Element]:
     return elements
 
 
-def _temp_name(path: Path) -> Path:
-    """A fresh temporary file next to ``path`` (same folder, so ``os.replace`` is atomic)."""
-    fd, name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    mask = os.umask(0)
-    os.umask(mask)
-    os.chmod(name, 0o666 & ~mask)  # mkstemp creates 0600; the file gets the usual permissions
-    return Path(name)
-
-
 def _write_xml(path: Path, root: ET.Element) -> None:
-    """Write ``root`` to ``path`` as indented UTF-8 XML (through a temporary file and ``os.replace``)."""
+    """Write ``root`` to ``path`` as indented UTF-8 XML, atomically."""
     ET.indent(root)
-    tmp = _temp_name(path)
-    try:
-        ET.ElementTree(root).write(tmp, encoding="UTF-8", xml_declaration=True)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    write_atomic(path, lambda tmp: ET.ElementTree(root).write(tmp, encoding="UTF-8", xml_declaration=True))
 
 
 def _build(out_dir: str | os.PathLike[str], name: str, nodes: dict[str, tuple[Point, str]],
