@@ -4,8 +4,8 @@ From ``results/<run>/`` (``steps.csv``, ``summary.json``, ``uav_fcd.xml``; see
 :mod:`covert_sumo.sim.output`) and the run's SUMO network, :func:`export_run` writes into the
 same folder (or ``out_dir``):
 
-- ``tracks.geojson`` — RFC 7946 FeatureCollection in lon/lat (WGS 84): the target's and the
-  UAV's tracks as LineStrings, one Point per observation k with that row's metrics as
+- ``tracks.geojson`` — RFC 7946 FeatureCollection in lon/lat (WGS 84; positions carry the
+  altitude z [m] of ``steps.csv`` as their third value): the target's and the UAV's tracks as LineStrings, one Point per observation k with that row's metrics as
   properties (d, α, |Δα|, |Δd|, κ, ν, in-zone flag, phase, replan reason, ...), and the
   nominal zone Φ(q[k]) (annulus R1..R2, sector μ behind the measured target, the zone the
   in-zone flag is measured against) as a Polygon at each replan. Tracks use the lon/lat
@@ -247,14 +247,20 @@ def _finite(*values: Any) -> bool:
     return all(isinstance(v, float) and math.isfinite(v) for v in values)
 
 
+def _position(row: dict[str, Any], role: str) -> list[float]:
+    """[lon, lat] [deg] of the target or the UAV in a ``steps.csv`` row, with z [m] as a third value where known."""
+    position = [_round(row[f"{role}_lon"]), _round(row[f"{role}_lat"])]
+    z = row.get(f"{role}_z")
+    return position + [round(z, 3)] if _finite(z) else position
+
+
 def geojson_dict(run: RunData, geo: NetGeo) -> dict[str, Any]:
     """The GeoJSON FeatureCollection of a run (see module docstring)."""
     rows = run.rows
     r1, r2, mu = run.shape
     features: list[dict[str, Any]] = []
     for role, colour, label in (("target", TARGET_COLOUR, "target (SUMO vehicle)"), ("uav", UAV_COLOUR, "UAV")):
-        coords = [[_round(r[f"{role}_lon"]), _round(r[f"{role}_lat"])] for r in rows
-                  if _finite(r.get(f"{role}_lon"), r.get(f"{role}_lat"))]
+        coords = [_position(r, role) for r in rows if _finite(r.get(f"{role}_lon"), r.get(f"{role}_lat"))]
         features.append({"type": "Feature", "id": f"{role}-track",
                          "geometry": {"type": "LineString", "coordinates": coords},
                          "properties": {"kind": "track", "role": role, "name": f"{label} track",
@@ -267,7 +273,7 @@ def geojson_dict(run: RunData, geo: NetGeo) -> dict[str, Any]:
         props = {"kind": "step", "role": "uav", "marker-color": UAV_COLOUR, "marker-size": "small"}
         props.update({k: v for k, v in r.items()})
         features.append({"type": "Feature", "id": f"step-{r['slot']}",
-                         "geometry": {"type": "Point", "coordinates": [_round(r["uav_lon"]), _round(r["uav_lat"])]},
+                         "geometry": {"type": "Point", "coordinates": _position(r, "uav")},
                          "properties": props})
     for r in rows:
         if not r.get("replanned"):

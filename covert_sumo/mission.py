@@ -4,7 +4,9 @@
 replans when there is no plan left, when the measured target has left the region
 predicted for this slot ("left-prediction"), when the last slot was not a tracking
 slot (approach/recovery: replan at once), or every slot in receding-horizon mode;
-otherwise it flies the next slot of the plan in force. :func:`fly_track` runs the
+otherwise it flies the next slot of the plan in force. Subclasses add triggers of their own
+through :meth:`CovertTracker.extra_replan_reason` (the co-simulation's ``deviation`` and
+``signal-change``, :mod:`covert_sumo.sim.tracking`). :func:`fly_track` runs the
 loop against a known target track (synthetic roads, perfect or imperfect prediction);
 the SUMO co-simulation in ``covert_sumo.sim`` drives the same tracker.
 """
@@ -72,6 +74,25 @@ class CovertTracker:
             zones.append(feasible_zone(pose[:2], pose[2], self.shape, float(e), float(sigma)))
         return zones
 
+    @property
+    def prediction(self) -> Prediction | None:
+        """The prediction the plan in force rests on (None before the first plan)."""
+        return self._prediction
+
+    @property
+    def predicted_index(self) -> int:
+        """Index into ``prediction.poses`` of the slot being observed now (-1 right after a replan)."""
+        return self._step - 1
+
+    def extra_replan_reason(self, observation: TargetObservation, prediction_error_m: float) -> str:
+        """A replan trigger of a subclass: its reason, or "" for none (the core never has one).
+
+        Called once per slot while a plan is in force and none of the core rules asks for a
+        replan; ``prediction_error_m`` is the measured target's distance from the pose predicted
+        for this slot (NaN when there is none).
+        """
+        return ""
+
     def _replan_reason(self, observation: TargetObservation) -> tuple[str, float]:
         if self._plan is None:
             return "initial", math.nan
@@ -89,7 +110,7 @@ class CovertTracker:
             return "off-zone", err
         if self.replan_mode == "receding":
             return "receding", err
-        return "", err
+        return self.extra_replan_reason(observation, err), err
 
     def _unflown_waypoints(self) -> tuple[FloatArray, FloatArray] | None:
         """Waypoints of the plan in force not flown yet, then its look-ahead tail."""

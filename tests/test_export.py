@@ -92,11 +92,14 @@ def test_geojson_tracks_points_zones(oakland) -> None:
     for role, track in tracks.items():
         coords = track["geometry"]["coordinates"]
         assert track["geometry"]["type"] == "LineString" and len(coords) == n
-        assert all(_in_range(lon, lat) for lon, lat in coords)
-        assert coords[5] == pytest.approx([run.rows[5][f"{role}_lon"], run.rows[5][f"{role}_lat"]], abs=1e-7)
+        assert all(_in_range(lon, lat) for lon, lat, _ in coords)
+        assert coords[5] == pytest.approx([run.rows[5][f"{role}_lon"], run.rows[5][f"{role}_lat"],
+                                           run.rows[5][f"{role}_z"]], abs=1e-3)
+    assert all(u[2] - t[2] == pytest.approx(40.0) for u, t in zip(tracks["uav"]["geometry"]["coordinates"],
+                                                                   tracks["target"]["geometry"]["coordinates"]))
     # the target drives: its track spans tens of metres (1e-4 deg ~ 9-11 m here)
     t = tracks["target"]["geometry"]["coordinates"]
-    assert math.dist(t[0], t[-1]) > 1e-4
+    assert math.dist(t[0][:2], t[-1][:2]) > 1e-4
     steps = kinds["step"]
     assert len(steps) == n and all(f["geometry"]["type"] == "Point" for f in steps)
     props = steps[3]["properties"]

@@ -56,3 +56,37 @@ def test_metrics_are_consistent_with_the_flown_track():
     assert np.all(steps <= m.speed + 1e-9)  # chord never longer than the flown arc+line
     assert np.all((m.speed > 0) & (m.speed <= 20.0))
     assert np.allclose(m.energy_j, RotorcraftModel().power_w(m.speed) * 1.0)  # 1 s slots
+
+
+def test_subclass_replan_trigger_through_the_public_hook():
+    """extra_replan_reason is asked only while a plan is in force and no core rule fires; its reason is recorded."""
+    from dataclasses import dataclass
+
+    from covert_sumo.config import Disguise, PlannerConfig, UavLimits
+    from covert_sumo.experiments import PAPER_START
+    from covert_sumo.mission import CovertTracker
+    from covert_sumo.planners import make_planner
+    from covert_sumo.prediction import OraclePredictor, TargetObservation
+    from covert_sumo.roads import constant_speed_track, paper_road
+    from covert_sumo.zones import ZoneShape
+
+    @dataclass
+    class EveryThird(CovertTracker):
+        asked: int = 0
+
+        def extra_replan_reason(self, observation, prediction_error_m):
+            self.asked += 1
+            assert self.prediction is not None and 0 <= self.predicted_index < len(self.prediction.poses)
+            assert prediction_error_m < 1e-6  # the oracle predicts the track exactly
+            return "every-third" if observation.slot % 3 == 0 else ""
+
+    config, limits = PlannerConfig(), UavLimits()
+    track = constant_speed_track(paper_road("road1"), 30)
+    tracker = EveryThird(make_planner("heading", limits, Disguise(lam=5.0), config, 0), OraclePredictor(track),
+                         ZoneShape(), PAPER_START, config.horizon_slots + config.lookahead_slots)
+    reasons = [tracker.step(TargetObservation(k, *track[k], speed=10.0)).replan_reason for k in range(30)]
+    assert reasons[0] == "initial"
+    assert tracker.asked > 0
+    custom = [k for k, r in enumerate(reasons) if r == "every-third"]
+    assert custom and all(k % 3 == 0 for k in custom)
+    assert set(reasons) <= {"", "initial", "every-third", "horizon-end", "off-zone"}

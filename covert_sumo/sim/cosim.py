@@ -37,7 +37,15 @@ with ``slots_to_finish`` a nominal speed above Vmax is refused up front (:class:
 UAV start (the paper's relative start, §IV: p[0] = (60, 0), θ[0] = π relative to a target
 at the origin heading +x): 60 m ahead of the target along its heading, flying towards it:
 p0 = q0 + 60·(cos φ0, sin φ0), θ0 = φ0 + π. It starts outside the zone behind the target;
-the planner's approach phase is flagged in the metrics. UAV altitude: target z + ``limits.altitude_m``.
+the planner's approach phase is flagged in the metrics.
+
+UAV altitude (:mod:`covert_sumo.terrain`): with ``altitude_mode = "above-target"`` (default)
+z_uav = target z (``getPosition3D``) + h, h = ``limits.altitude_m``; with ``"sea-level"`` a
+constant ``altitude_asl_m``, by default h above the route's start (the z of its first lane's
+first shape point). A sea-level altitude at or below the route's highest lane point is refused
+up front (:class:`ConfigError`). The planner is horizontal whatever the mode; the 3-D view of
+the UAV from the target (slant distance, elevation angle, |Δα3|, |Δd3|, κ3, with the target's
+pitch from ``vehicle.getSlope``) is reported beside the paper's horizontal metrics.
 
 Traffic lights, right of way and car following are SUMO's own behaviour: the target stops at
 red lights, and the UAV, which cannot hover in this model (ν > 0), loiters in the zone.
@@ -75,12 +83,14 @@ from covert_sumo.config import Disguise, PlannerConfig, UavLimits
 from covert_sumo.errors import ConfigError, RouteError, SimulationError
 from covert_sumo.geometry import sumo_angle_to_heading, wrap_angle
 from covert_sumo.mission import REPLAN_MODES, CovertTracker, MissionResult, SlotDecision, finish_mission
+from covert_sumo.energy import RotorcraftModel
 from covert_sumo.planners import PLANNERS, UavState, make_planner
 from covert_sumo.prediction import ConstantVelocityPredictor, OraclePredictor, TargetObservation
 from covert_sumo.sim.network import NETWORKS_DIR, SUMO_HOME, load_network, resolve_network
 from covert_sumo.sim.predictor import SPEED_MODELS, RouteAwarePredictor
 from covert_sumo.sim.routes import DEFAULT_ROUTE, KNOWN_ROUTE_OSM, KNOWN_ROUTES, auto_route, parse_route
 from covert_sumo.sim.tracking import DEFAULT_DEVIATION_SHARE, SumoTracker
+from covert_sumo.terrain import DEFAULT_ALTITUDE_MODE, check_altitude_mode, uav_altitudes, view_metrics, view_summary
 from covert_sumo.zones import Zone, ZoneShape, check_uncertainty, feasible_zone
 
 PREDICTORS = ("route-aware", "oracle", "constant-velocity")
@@ -137,6 +147,8 @@ class RunConfig:
     prediction_signal_timing: bool = False  # "driver": use the lights' switching times (SPaT-like)
     replan_on_signal_change: bool = True  # replan when the nearest light ahead changes state
     replan_deviation_share: float = DEFAULT_DEVIATION_SHARE  # replan when off the prediction by this share of e_k
+    altitude_mode: str = DEFAULT_ALTITUDE_MODE  # above-target (z_target + limits.altitude_m) | sea-level
+    altitude_asl_m: float | None = None  # sea-level mode: UAV altitude [m] (default: h above the route's start)
     cache_dir: str | None = None  # network cache (default: networks/.cache)
 
     def __post_init__(self) -> None:
@@ -193,6 +205,14 @@ class RunConfig:
             raise ConfigError(f"prediction_speed_model = {self.prediction_speed_model!r}: accepted are "
                               f"{', '.join(SPEED_MODELS)}")
         Disguise(self.eta, self.lam)  # validates eta
+        check_altitude_mode(self.altitude_mode)
+        if self.altitude_asl_m is not None:
+            if not (isinstance(self.altitude_asl_m, (int, float)) and not isinstance(self.altitude_asl_m, bool)
+                    and math.isfinite(self.altitude_asl_m)):
+                raise ConfigError(f"altitude_asl_m = {self.altitude_asl_m!r}: accepted is a finite number [m]")
+            if self.altitude_mode != "sea-level":
+                raise ConfigError(f"altitude_asl_m = {self.altitude_asl_m!r} with altitude_mode = "
+                                  f"{self.altitude_mode!r}: accepted only with altitude_mode = 'sea-level'")
         if self.predictor != "oracle":  # the oracle predicts without uncertainty
             check_uncertainty(self.shape, self.prediction_base_m + self.prediction_growth_m_per_slot,
                               self.prediction_heading_uncertainty_rad,
@@ -263,6 +283,31 @@ def resolve_route(net: sumolib.net.Net, spec: str | Sequence[str], seed: int) ->
     return parse_route(net, spec)
 
 
+def route_elevation_m(net: sumolib.net.Net, route: Sequence[str]) -> tuple[float, float]:
+    """(z at the route's start, highest z on the route) [m] from the lane shapes (0, 0 on flat networks)."""
+    lanes = [lane for edge_id in route for lane in net.getEdge(edge_id).getLanes()]
+    start = float(lanes[0].getShape3D()[0][2])
+    return start, max(float(point[2]) for lane in lanes for point in lane.getShape3D())
+
+
+def sea_level_altitude_m(config: RunConfig, net: sumolib.net.Net, route: Sequence[str]) -> float | None:
+    """The constant UAV altitude [m] of ``sea-level`` mode (None in ``above-target`` mode).
+
+    :class:`ConfigError` if it is not above the route's highest point: the UAV would meet the road.
+    """
+    if config.altitude_mode != "sea-level":
+        return None
+    start, highest = route_elevation_m(net, route)
+    altitude = config.altitude_asl_m if config.altitude_asl_m is not None else start + config.limits.altitude_m
+    if altitude <= highest:
+        source = "altitude_asl_m" if config.altitude_asl_m is not None else \
+            f"the default altitude (route start {start:.1f} m + limits.altitude_m {config.limits.altitude_m:g} m)"
+        raise ConfigError(f"{source} = {altitude:.1f} m: not above the route's highest point, {highest:.1f} m; "
+                          f"accepted is a sea-level altitude above it, e.g. altitude_asl_m = "
+                          f"{highest + config.limits.altitude_m:.0f}")
+    return altitude
+
+
 def zone_outline(zone: Zone, points: int = 16) -> list[tuple[float, float]]:
     """Closed outline of a zone's nominal sector (outer arc, inner arc) [m] for drawing."""
     r1, r2, half = zone.shape.r1_m, zone.shape.r2_m, zone.shape.mu_rad / 2.0
@@ -296,8 +341,8 @@ class _Drive:
     end_detail: str = ""
 
 
-_TARGET_COLUMNS = ("time_s", "target_z", "target_lon", "target_lat", "target_speed", "target_edge", "target_lane",
-                   "target_lane_pos", "target_route_index")
+_TARGET_COLUMNS = ("time_s", "target_z", "target_pitch", "target_lon", "target_lat", "target_speed", "target_edge",
+                   "target_lane", "target_lane_pos", "target_route_index")
 
 
 class _Session:
@@ -392,7 +437,7 @@ class _Session:
         heading = float(sumo_angle_to_heading(v.getAngle(c)))
         extra: dict[str, Any] = {"edge": v.getRoadID(c), "lane": v.getLaneID(c),
                                  "lane_pos": float(v.getLanePosition(c)), "route_index": int(v.getRouteIndex(c)),
-                                 "z": z}
+                                 "z": z, "pitch": math.radians(float(v.getSlope(c)))}
         speed = float(v.getSpeed(c))
         self._speeds.append(speed)
         self._lanes.append(extra["lane"])
@@ -434,7 +479,7 @@ class _Session:
     def _record(self, drive: _Drive, obs: TargetObservation) -> None:
         lon, lat = self.lonlat(obs.x, obs.y)
         e = obs.extra
-        row = (float(self.conn.simulation.getTime()), e["z"], lon, lat, obs.speed, e["edge"], e["lane"],
+        row = (float(self.conn.simulation.getTime()), e["z"], e["pitch"], lon, lat, obs.speed, e["edge"], e["lane"],
                e["lane_pos"], e["route_index"])
         for name, value in zip(_TARGET_COLUMNS, row):
             drive.columns.setdefault(name, []).append(value)
@@ -559,6 +604,7 @@ def record_target(config: RunConfig, connection: ModuleType | None = None
                   ) -> tuple[np.ndarray, list[TargetObservation], dict[str, list[Any]]]:
     """Drive the target alone (no UAV, no GUI): its track (K+1, 3), the observations and the per-step columns."""
     _, net_path, net, route, route_aware = _prepare(config)
+    sea_level_altitude_m(config, net, route)
     conn = connection if connection is not None else _default_connection(False)
     drive = _Session(conn, config, net, net_path, route, route_aware, gui=False).run(None)
     return np.array(drive.poses), drive.observations, drive.columns
@@ -576,6 +622,7 @@ def run_mission(config: RunConfig, connection: ModuleType | None = None) -> tupl
     wall0 = time.perf_counter()
     cfg = config
     osm, net_path, net, route, route_aware = _prepare(cfg)
+    sea_level = sea_level_altitude_m(cfg, net, route)  # refused before SUMO starts
     conn = connection if connection is not None else _default_connection(cfg.gui)
     recorded = None
     if cfg.predictor == "oracle":
@@ -604,7 +651,15 @@ def run_mission(config: RunConfig, connection: ModuleType | None = None) -> tupl
                             drive.tracker.recovery_replans)
     wall_s = time.perf_counter() - wall0
     columns = dict(drive.columns)
-    columns["uav_z"] = [z + cfg.limits.altitude_m for z in columns["target_z"]]
+    target_z = np.array(columns["target_z"])
+    uav_z = uav_altitudes(target_z, cfg.altitude_mode, cfg.limits.altitude_m,
+                          sea_level if sea_level is not None else math.nan)
+    view = view_metrics(np.column_stack([result.uav_pose[:, :2], uav_z]), np.column_stack([target_pose[:, :2], target_z]),
+                        target_pose[:, 2], np.array(columns["target_pitch"]), cfg.eta, cfg.limits.slot_s)
+    columns["uav_z"] = uav_z.tolist()
+    columns.update(d_3d=view.slant_m.tolist(), elevation=view.elevation_rad.tolist())
+    for name in ("abs_dalpha_3d", "abs_dd_3d", "disguise_3d", "climb_rate_mps"):  # per slot: none after the last pose
+        columns[name] = [*getattr(view, name).tolist(), None]
     columns["uav_lon"] = [ll[0] for ll in drive.uav_lonlat]
     columns["uav_lat"] = [ll[1] for ll in drive.uav_lonlat]
     k_slots = len(drive.decisions)
@@ -643,6 +698,10 @@ def run_mission(config: RunConfig, connection: ModuleType | None = None) -> tupl
         "predictor_fallbacks": route_aware.fallbacks if predictor is route_aware else 0,
         "oracle_max_track_deviation_m": deviation,
         "first_time_s": columns["time_s"][0],
+        "altitude_mode": cfg.altitude_mode,
+        "altitude_m": cfg.limits.altitude_m if cfg.altitude_mode == "above-target" else None,
+        "altitude_asl_m": sea_level,
+        **view_summary(view, int(result.summary["approach_slots"]), cfg.limits.slot_s, RotorcraftModel().weight_n),
     }
     result = dataclasses.replace(result, summary={**result.summary, **run_info})
     return result, columns

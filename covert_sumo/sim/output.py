@@ -7,17 +7,21 @@ exist yet, else file by file), so readers never see a half-written file.
 
 ``steps.csv`` has one row per observation k = 0..K (SUMO time ``time_s`` = t_k):
 
-- state at t_k: ``target_*`` (x, y, z [m], lon, lat [deg], heading [rad, CCW from +x], speed
-  [m/s], SUMO edge and lane), ``target_faster_than_vmax`` (measured target speed > Vmax: the UAV
-  cannot keep up), ``uav_*`` (x, y, z [m], lon, lat, heading), ``d`` [m] and
-  ``alpha`` [rad] of (4)-(5), ``in_zone`` (UAV in the nominal zone Φ(q[k])) and ``out_cause``
+- state at t_k: ``target_*`` (x, y, z [m], pitch [rad, the road's slope, up positive], lon, lat
+  [deg], heading [rad, CCW from +x], speed [m/s], SUMO edge and lane), ``target_faster_than_vmax``
+  (measured target speed > Vmax: the UAV cannot keep up), ``uav_*`` (x, y, z [m], lon, lat,
+  heading), ``d`` [m] and ``alpha`` [rad] of (4)-(5) (horizontal, as in the paper), ``d_3d``
+  (slant distance [m]) and ``elevation`` (of the UAV seen from the target [rad]; see
+  :mod:`covert_sumo.terrain`), ``in_zone`` (UAV in the nominal zone Φ(q[k])) and ``out_cause``
   (empty when in zone; ``approach``, ``zone-faster-than-vmax`` = physics, or ``planning``);
 - the slot [t_k, t_k+1] flown from there (empty in the last row): ``uav_speed`` ν [m/s],
   ``turn_rate`` ω during the arc [rad/s] (±Wmax or 0; 0 on the line part), ``arc_angle`` τ
   [rad], ``phase`` (approach/track/recovery), ``replanned`` and ``replan_reason`` (decided at
   t_k), ``prediction_error_m`` (measured target at t_k vs the pose predicted for t_k; empty right
   after a replan), ``planner_ms`` (wall clock; the only non-deterministic column),
-  ``abs_dalpha`` [rad/slot], ``abs_dd`` [m/slot], ``disguise`` κ, ``objective_term`` (ν·δ − λκ),
+  ``abs_dalpha`` [rad/slot], ``abs_dd`` [m/slot], ``disguise`` κ, their 3-D variants
+  ``abs_dalpha_3d`` [rad/slot], ``abs_dd_3d`` [m/slot], ``disguise_3d`` κ3, ``uav_climb_rate``
+  [m/s], ``objective_term`` (ν·δ − λκ),
   ``energy_j`` [J], ``zone_speed`` (zone centre speed over the slot [m/s]).
 
 ``steps.parquet`` has the columns of ``steps.csv`` with types: ``slot`` int64; ``target_edge``,
@@ -63,10 +67,11 @@ FILES = ("steps.csv", "summary.json", "uav_fcd.xml", "tracks.png")
 PARQUET_FILE = "steps.parquet"  # written too where pyarrow is importable
 STEP_COLUMNS = (
     "time_s", "slot",
-    "target_x", "target_y", "target_z", "target_lon", "target_lat", "target_heading", "target_speed",
+    "target_x", "target_y", "target_z", "target_pitch", "target_lon", "target_lat", "target_heading", "target_speed",
     "target_edge", "target_lane", "target_faster_than_vmax",
-    "uav_x", "uav_y", "uav_z", "uav_lon", "uav_lat", "uav_heading", "uav_speed", "turn_rate", "arc_angle",
-    "d", "alpha", "abs_dalpha", "abs_dd", "disguise", "objective_term", "energy_j",
+    "uav_x", "uav_y", "uav_z", "uav_lon", "uav_lat", "uav_heading", "uav_speed", "uav_climb_rate", "turn_rate",
+    "arc_angle", "d", "alpha", "d_3d", "elevation", "abs_dalpha", "abs_dd", "disguise",
+    "abs_dalpha_3d", "abs_dd_3d", "disguise_3d", "objective_term", "energy_j",
     "in_zone", "out_cause", "phase", "replanned", "replan_reason", "prediction_error_m", "planner_ms", "zone_speed",
 )
 NONDETERMINISTIC_COLUMNS = ("planner_ms",)
@@ -88,6 +93,7 @@ def step_rows(result: MissionResult, columns: dict[str, list[Any]], w_max: float
         row: dict[str, Any] = {
             "time_s": columns["time_s"][k], "slot": k,
             "target_x": target[k, 0], "target_y": target[k, 1], "target_z": columns["target_z"][k],
+            "target_pitch": columns["target_pitch"][k],
             "target_lon": columns["target_lon"][k], "target_lat": columns["target_lat"][k],
             "target_heading": target[k, 2], "target_speed": columns["target_speed"][k],
             "target_edge": columns["target_edge"][k], "target_lane": columns["target_lane"][k],
@@ -95,7 +101,7 @@ def step_rows(result: MissionResult, columns: dict[str, list[Any]], w_max: float
             else None,
             "uav_x": uav[k, 0], "uav_y": uav[k, 1], "uav_z": columns["uav_z"][k],
             "uav_lon": columns["uav_lon"][k], "uav_lat": columns["uav_lat"][k], "uav_heading": uav[k, 2],
-            "d": d[k], "alpha": alpha[k],
+            "d": d[k], "alpha": alpha[k], "d_3d": columns["d_3d"][k], "elevation": columns["elevation"][k],
             "in_zone": bool(m.in_zone[k - 1]) if k >= 1 else inside0,
             "out_cause": m.out_cause[k - 1] if k >= 1 else ("" if inside0 else CAUSE_APPROACH),
         }
@@ -107,6 +113,8 @@ def step_rows(result: MissionResult, columns: dict[str, list[Any]], w_max: float
                 "replan_reason": dk.replan_reason, "prediction_error_m": dk.prediction_error_m,
                 "planner_ms": dk.planner_ms,
                 "abs_dalpha": m.abs_dalpha[k], "abs_dd": m.abs_dd[k], "disguise": m.disguise[k],
+                "abs_dalpha_3d": columns["abs_dalpha_3d"][k], "abs_dd_3d": columns["abs_dd_3d"][k],
+                "disguise_3d": columns["disguise_3d"][k], "uav_climb_rate": columns["climb_rate_mps"][k],
                 "objective_term": m.objective[k], "energy_j": m.energy_j[k], "zone_speed": m.zone_speed[k],
             })
         rows.append(row)

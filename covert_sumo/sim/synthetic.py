@@ -33,7 +33,7 @@ SHAPE_STEP_M = 5.0
 # Periods divide 800 m so the road ends on y = 0; peak heading off +x: 9, 38 and 61 deg.
 CURVED_ROADS: dict[int, tuple[float, float]] = {1: (10.0, 400.0), 2: (25.0, 200.0), 3: (45.0, 160.0)}
 
-Point = tuple[float, float]
+Point = tuple[float, ...]  # (x, y) or (x, y, z) [m]
 
 
 @dataclass(frozen=True)
@@ -46,8 +46,8 @@ class _Road:
 
 
 def _format_shape(points: tuple[Point, ...]) -> str:
-    """SUMO ``shape`` attribute text for a polyline [m]."""
-    return " ".join(f"{x:.2f},{y:.2f}" for x, y in points)
+    """SUMO ``shape`` attribute text for a polyline of (x, y) or (x, y, z) points [m]."""
+    return " ".join(",".join(f"{c:.2f}" for c in point) for point in points)
 
 
 def _edge_elements(road: _Road) -> list[ET.Element]:
@@ -72,13 +72,13 @@ def _build(out_dir: str | os.PathLike[str], name: str, nodes: dict[str, tuple[Po
            roads: list[_Road]) -> Path:
     """Write ``<name>.nod.xml``/``<name>.edg.xml`` into ``out_dir`` and netconvert them to ``<name>.net.xml``.
 
-    ``nodes`` maps node ID to ((x, y) [m], junction type or "" for netconvert's choice).
+    ``nodes`` maps node ID to ((x, y) or (x, y, z) [m], junction type or "" for netconvert's choice).
     """
     directory = Path(out_dir)
     directory.mkdir(parents=True, exist_ok=True)
     node_root = ET.Element("nodes")
-    for node_id, ((x, y), node_type) in nodes.items():
-        attrib = {"id": node_id, "x": f"{x:.2f}", "y": f"{y:.2f}"}
+    for node_id, (point, node_type) in nodes.items():
+        attrib = {"id": node_id, **{axis: f"{c:.2f}" for axis, c in zip("xyz", point)}}
         if node_type:
             attrib["type"] = node_type
         ET.SubElement(node_root, "node", attrib)
@@ -197,3 +197,48 @@ def four_way(out_dir: str | os.PathLike[str], traffic_light: bool = False) -> tu
     roads = [_Road(arm, "C") for arm in "WENS"]
     name = "four_way_tls" if traffic_light else "four_way"
     return _build(out_dir, name, nodes, roads), ["W2C", "C2N"]
+
+
+def hill_profile_z(x_m: float, height_m: float, hill_start_x_m: float, hill_length_m: float) -> float:
+    """Elevation [m] of the hill road at x [m]: ``H sin^2(pi (x - x_a) / L)`` on the hill, 0 elsewhere."""
+    u = (x_m - hill_start_x_m) / hill_length_m
+    return height_m * math.sin(math.pi * u) ** 2 if 0.0 <= u <= 1.0 else 0.0
+
+
+def hill_road(out_dir: str | os.PathLike[str], height_m: float = 5.0, length_m: float = 600.0,
+              hill_start_x_m: float = 100.0, hill_length_m: float = 200.0) -> tuple[Path, list[str]]:
+    """Straight two-way road from x = -100 m east over one hill: the paper's CoppeliaSim road (Fig. 13).
+
+    The road is flat (z = 0) except on ``[hill_start_x_m, hill_start_x_m + hill_length_m]``,
+    where it climbs smoothly to ``height_m`` and comes down again (:func:`hill_profile_z`;
+    steepest grade ``pi H / L``: 7.9 % for the default 5 m over 200 m).
+    The lane shapes carry z, so SUMO reports the target's elevation (``getPosition3D``) and slope.
+
+    Parameters
+    ----------
+    out_dir : path-like
+        Directory for the XML inputs and ``hill<H>m.net.xml``.
+    height_m : float
+        Top of the hill above the flat road [m] (the paper's is 5 m); >= 0.
+    length_m, hill_start_x_m, hill_length_m : float
+        Road length, where the hill starts (x [m]) and how long it is [m]; the hill must lie on the road.
+
+    Returns
+    -------
+    tuple of (Path, list of str)
+        Network path and the route ``["W2E"]``.
+    """
+    end_x = ROAD_START_X_M + length_m
+    if not (math.isfinite(height_m) and height_m >= 0.0):
+        raise ConfigError(f"height_m={height_m!r}: expected a finite number >= 0 [m]")
+    if not (math.isfinite(length_m) and length_m >= MIN_ROAD_LENGTH_M and math.isfinite(hill_length_m)
+            and hill_length_m > 0.0 and ROAD_START_X_M <= hill_start_x_m
+            and hill_start_x_m + hill_length_m <= end_x):
+        raise ConfigError(f"length_m={length_m!r}, hill_start_x_m={hill_start_x_m!r}, hill_length_m={hill_length_m!r}: "
+                          f"expected a hill of positive length inside the road x in [{ROAD_START_X_M:g}, "
+                          "-100 + length_m] [m]")
+    steps = math.ceil(length_m / SHAPE_STEP_M)
+    xs = [ROAD_START_X_M + length_m * i / steps for i in range(steps + 1)]
+    shape = tuple((x, 0.0, hill_profile_z(x, height_m, hill_start_x_m, hill_length_m)) for x in xs)
+    nodes = {"W": (shape[0], ""), "E": (shape[-1], "")}
+    return _build(out_dir, f"hill{height_m:g}m", nodes, [_Road("W", "E", shape)]), ["W2E"]

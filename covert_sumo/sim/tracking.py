@@ -60,18 +60,14 @@ class SumoTracker(CovertTracker):
         if not (math.isfinite(self.deviation_share) and self.deviation_share > 0.0):
             raise ConfigError(f"deviation_share = {self.deviation_share!r}: accepted is a finite number > 0")
 
-    def _replan_reason(self, observation: TargetObservation) -> tuple[str, float]:
-        reason, err = super()._replan_reason(observation)
-        if reason:
-            return reason, err
-        k = self._step - 1  # predicted index of the current slot
-        prediction = self._prediction
+    def extra_replan_reason(self, observation: TargetObservation, prediction_error_m: float) -> str:
+        k, prediction = self.predicted_index, self.prediction
         if prediction is not None and 0 <= k < len(prediction.poses) and \
-                err > self.deviation_share * float(prediction.uncertainty_m[k]):
-            return DEVIATION, err
+                prediction_error_m > self.deviation_share * float(prediction.uncertainty_m[k]):
+            return DEVIATION
         if self.signal_trigger and nearest_signal(observation) != self._signal_at_plan:
-            return SIGNAL_CHANGE, err
-        return reason, err
+            return SIGNAL_CHANGE
+        return ""
 
     def step(self, observation: TargetObservation) -> SlotDecision:
         decision = super().step(observation)

@@ -1,0 +1,205 @@
+"""``covert-sumo terrain``: the paper's CoppeliaSim comparison (Figs. 13-14) in SUMO.
+
+A target drives the synthetic hill road (:func:`covert_sumo.sim.synthetic.hill_road`: 600 m
+straight, one hill of height H over x = 100..300 m) and the UAV follows it twice, once per
+altitude mode (:mod:`covert_sumo.terrain`): ``sea-level`` (constant altitude, h = 40 m above
+the road's start) and ``above-target`` (height above the target kept at h). The planner is
+horizontal, so both runs fly the same horizontal track (checked: every horizontal metric is
+equal); what changes is how the target sees the UAV. For each H the study reports, over the
+slots in which the target is on the hill (z > 1 cm; every slot when H = 0), the mean |Δd3| and |Δα3| of both modes
+and how much height-keeping changes them: mean over those slots of |x_sea-level − x_kept|,
+relative to the mean of x_kept.
+
+Outputs in ``--out`` (default ``results/terrain``), each written atomically: ``terrain.csv``
+(one row per height, mode and slot: target z and pitch, UAV z, d, d3, elevation, |Δd|, |Δα|,
+|Δd3|, |Δα3|), ``terrain.json`` (the study's rows and settings, read by ``covert-sumo
+report``), ``terrain.md`` (the table printed) and ``terrain.png`` (per-slot |Δd3| and |Δα3|
+of both modes, as the paper's Fig. 14).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from covert_sumo.atomic import write_atomic, write_text_atomic
+from covert_sumo.config import check_output_dir
+from covert_sumo.errors import ConfigError
+from covert_sumo.serialise import csv_cell, json_safe
+from covert_sumo.terrain import ALTITUDE_MODES
+
+DEFAULT_HEIGHTS_M = (5.0, 20.0)
+ON_HILL_Z_M = 0.01  # the target is on the hill where its z exceeds this [m]
+HORIZONTAL = ("abs_dalpha", "abs_dd", "disguise", "uav_speed")
+CSV_COLUMNS = ("hill_m", "mode", "slot", "target_z", "target_pitch", "uav_z", "d", "d_3d", "elevation",
+               "abs_dd", "abs_dalpha", "abs_dd_3d", "abs_dalpha_3d")
+
+
+@dataclass(frozen=True)
+class HillResult:
+    """Both altitude modes on one hill: the per-slot series and the comparison on the hill slots."""
+
+    hill_m: float
+    series: dict[str, dict[str, np.ndarray]]  # mode -> column -> values (K+1 poses; slot columns NaN-padded)
+    on_hill: np.ndarray  # slot indices k with the target on the hill at t_k (every slot on a flat road)
+    horizontal_equal: bool  # every horizontal metric equal in both modes
+    in_zone_share: float
+
+    def change(self, column: str) -> tuple[float, float, float]:
+        """(mean kept, mean sea-level, mean |sea-level - kept| / mean kept) over the hill slots."""
+        kept = self.series["above-target"][column][self.on_hill]
+        level = self.series["sea-level"][column][self.on_hill]
+        mean_kept = float(np.mean(kept)) if len(kept) else math.nan
+        rel = float(np.mean(np.abs(level - kept))) / mean_kept if len(kept) and mean_kept > 0 else math.nan
+        return mean_kept, float(np.mean(level)) if len(level) else math.nan, rel
+
+
+def _series(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+    def value(row: dict[str, Any], name: str) -> float:
+        v = row.get(name)
+        return math.nan if v is None else float(v)
+
+    names = {*CSV_COLUMNS[3:], *HORIZONTAL}
+    return {name: np.array([value(r, name) for r in rows]) for name in names}
+
+
+def run_hill(hill_m: float, *, seed: int = 1, lam: float = 5.0, network_dir: str | os.PathLike[str] | None = None
+             ) -> HillResult:
+    """Fly the hill road of height ``hill_m`` [m] in both altitude modes (see module docstring)."""
+    from covert_sumo.sim.cosim import RunConfig, run_mission
+    from covert_sumo.sim.network import default_cache_dir
+    from covert_sumo.sim.output import step_rows
+    from covert_sumo.sim.synthetic import hill_road
+
+    folder = Path(network_dir) if network_dir is not None else default_cache_dir() / "hill"
+    net, route = hill_road(folder / f"hill{hill_m:g}m", hill_m)
+    series: dict[str, dict[str, np.ndarray]] = {}
+    shares = []
+    for mode in ALTITUDE_MODES:
+        config = RunConfig(net=str(net), route=tuple(route), seed=seed, lam=lam, altitude_mode=mode)
+        result, columns = run_mission(config)
+        series[mode] = _series(step_rows(result, columns, config.limits.w_max, config.shape))
+        shares.append(float(result.summary["in_zone_share"]))
+    kept, level = series["above-target"], series["sea-level"]
+    n = min(len(kept["d"]), len(level["d"]))
+    equal = len(kept["d"]) == len(level["d"]) and all(
+        np.array_equal(kept[c], level[c], equal_nan=True) for c in (*HORIZONTAL, "d"))
+    target_z = kept["target_z"][: n - 1]
+    on_hill = np.flatnonzero(target_z > ON_HILL_Z_M) if hill_m > 0.0 else np.arange(n - 1)  # flat: every slot
+    return HillResult(hill_m, series, on_hill, equal, min(shares))
+
+
+def study_rows(results: Sequence[HillResult]) -> list[dict[str, Any]]:
+    """One record per hill: the comparison the module docstring describes."""
+    rows = []
+    for r in results:
+        dd_kept, dd_level, dd_rel = r.change("abs_dd_3d")
+        da_kept, da_level, da_rel = r.change("abs_dalpha_3d")
+        rows.append({"hill_m": r.hill_m, "slots_on_hill": len(r.on_hill), "horizontal_equal": r.horizontal_equal,
+                     "in_zone_share": r.in_zone_share,
+                     "dd3_kept": dd_kept, "dd3_sea_level": dd_level, "dd3_change": dd_rel,
+                     "dalpha3_kept": da_kept, "dalpha3_sea_level": da_level, "dalpha3_change": da_rel})
+    return rows
+
+
+def markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """The study's table in Markdown."""
+    head = ("| hill | slots on hill | in zone | \\|Δd3\\| kept / sea-level [m/slot] | change | "
+            "\\|Δα3\\| kept / sea-level [rad/slot] | change | horizontal track equal |\n"
+            "|---|---|---|---|---|---|---|---|\n")
+    body = "".join(
+        f"| {r['hill_m']:g} m | {r['slots_on_hill']} | {100 * r['in_zone_share']:.1f} % | "
+        f"{r['dd3_kept']:.3f} / {r['dd3_sea_level']:.3f} | {100 * r['dd3_change']:.1f} % | "
+        f"{r['dalpha3_kept']:.4f} / {r['dalpha3_sea_level']:.4f} | {100 * r['dalpha3_change']:.1f} % | "
+        f"{'yes' if r['horizontal_equal'] else 'NO'} |\n" for r in rows)
+    return head + body
+
+
+def _csv_text(results: Sequence[HillResult]) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
+    for r in results:
+        for mode, s in r.series.items():
+            for k in range(len(s["d"])):
+                writer.writerow([csv_cell(r.hill_m), mode, k, *(csv_cell(s[c][k]) for c in CSV_COLUMNS[3:])])
+    return buf.getvalue()
+
+
+def _figure(results: Sequence[HillResult], path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(len(results), 2, figsize=(10, 3.2 * len(results)), squeeze=False, dpi=110)
+    try:
+        for row, r in zip(axes, results):
+            for ax, column, label in ((row[0], "abs_dd_3d", "|Δd3| [m/slot]"), (row[1], "abs_dalpha_3d", "|Δα3| [rad/slot]")):
+                for mode, style in (("sea-level", "-"), ("above-target", "--")):
+                    ax.plot(r.series[mode][column], style, lw=1.2, label=f"{mode} altitude")
+                if len(r.on_hill):
+                    ax.axvspan(r.on_hill[0], r.on_hill[-1] + 1, color="0.9", zorder=0, label="target on the hill")
+                ax.set_title(f"hill {r.hill_m:g} m: {label}", fontsize=9)
+                ax.set_xlabel("slot")
+                ax.legend(fontsize=7)
+        fig.tight_layout()
+        write_atomic(path, fig.savefig, suffix=".png")
+    finally:
+        plt.close(fig)
+
+
+def terrain_study(heights_m: Sequence[float] = DEFAULT_HEIGHTS_M, out_dir: str | os.PathLike[str] = "results/terrain",
+                  *, seed: int = 1, lam: float = 5.0) -> tuple[list[dict[str, Any]], Path]:
+    """Run :func:`run_hill` for each height, write the outputs; returns (study rows, output folder)."""
+    bad = [h for h in heights_m if not (isinstance(h, (int, float)) and math.isfinite(h) and 0.0 <= h <= 35.0)]
+    if bad or not heights_m:
+        raise ConfigError(f"--heights {list(heights_m)!r}: accepted are hill heights in [0, 35] m (the UAV flies "
+                          "40 m above the road's start), e.g. 5,20")
+    out = Path(out_dir)
+    check_output_dir(out, "--out")
+    results = [run_hill(float(h), seed=seed, lam=lam) for h in heights_m]
+    rows = study_rows(results)
+    out.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out / "terrain.csv", _csv_text(results))
+    write_text_atomic(out / "terrain.json", json.dumps(json_safe({"seed": seed, "lambda": lam, "rows": rows}),
+                                                       indent=1, allow_nan=False) + "\n")
+    write_text_atomic(out / "terrain.md", markdown(rows))
+    _figure(results, out / "terrain.png")
+    return rows, out
+
+
+def _heights(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: accepted is a comma-separated list of heights [m], e.g. 5,20") \
+            from None
+
+
+def add_terrain_arguments(parser: argparse.ArgumentParser) -> None:
+    """Options of ``covert-sumo terrain``."""
+    parser.add_argument("--heights", type=_heights, default=list(DEFAULT_HEIGHTS_M), metavar="H,H",
+                        help="hill heights [m] (default 5,20; the paper's hill is 5 m)")
+    parser.add_argument("--seed", type=int, default=1, help="SUMO and planner seed (default 1)")
+    parser.add_argument("--lambda", dest="lam", type=float, default=5.0, metavar="LAMBDA", help="lambda (default 5)")
+    parser.add_argument("--out", metavar="DIR", default="results/terrain", help="output folder (default results/terrain)")
+
+
+def terrain_command(args: argparse.Namespace) -> int:
+    """Run the study of parsed ``terrain`` arguments and print its table; returns 0."""
+    rows, out = terrain_study(args.heights, args.out, seed=args.seed, lam=args.lam)
+    print("hill road (600 m, hill over x = 100..300 m), UAV h = 40 m; both altitude modes fly the same horizontal "
+          "track; means over the slots with the target on the hill; change = mean |sea-level - kept| / mean kept")
+    print(markdown(rows), end="")
+    print(f"output: {out}")
+    return 0

@@ -1,0 +1,119 @@
+"""Flying over terrain in the co-simulation: the hill network, both altitude modes, the 3-D metrics.
+
+The paper (Figs. 13-14) reports that keeping the height above the target barely changes |ḋ|
+but matters for |α̇|. With this package's 3-D definitions (slant distance d3 and the angle the
+UAV's direction turns through in the target's frame, :mod:`covert_sumo.terrain`) we measured
+the opposite ordering on the hill road: height-keeping changes |Δd3| more than |Δα3| (relative
+to the height-kept values, over the slots on the hill), and both changes grow with the hill's
+height. ``test_height_keeping_changes_the_view_as_measured`` pins that measurement.
+"""
+
+import csv
+import math
+
+import numpy as np
+import pytest
+
+from covert_sumo.errors import ConfigError
+from covert_sumo.report import write_report
+from covert_sumo.sim import synthetic
+from covert_sumo.sim.cosim import RunConfig, run_mission
+from covert_sumo.sim.output import write_run
+from covert_sumo.sim.terrain_study import markdown, run_hill, study_rows, terrain_study
+
+
+@pytest.fixture(scope="module")
+def hills(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("hills")
+    return {h: run_hill(h, network_dir=folder) for h in (0.0, 5.0, 20.0)}
+
+
+def test_hill_network_has_the_elevation_sumo_reports(tmp_path) -> None:
+    net, route = synthetic.hill_road(tmp_path, 5.0)
+    result, columns = run_mission(RunConfig(net=str(net), route=tuple(route), max_slots=40))
+    z, pitch = np.array(columns["target_z"]), np.array(columns["target_pitch"])
+    assert z.max() == pytest.approx(5.0, abs=0.05) and z.min() == pytest.approx(0.0, abs=1e-9)
+    assert np.degrees(pitch).max() == pytest.approx(math.degrees(math.atan(math.pi * 5.0 / 200.0)), abs=0.5)
+    assert pitch.min() < -0.05  # and down again
+    assert np.allclose(np.array(columns["uav_z"]) - z, 40.0)  # above-target: h kept
+
+
+def test_both_modes_fly_the_same_horizontal_track(hills) -> None:
+    for hill in hills.values():
+        assert hill.horizontal_equal
+        kept, level = hill.series["above-target"], hill.series["sea-level"]
+        assert np.allclose(kept["uav_z"] - kept["target_z"], 40.0)
+        assert np.all(level["uav_z"] == level["uav_z"][0]) and level["uav_z"][0] == pytest.approx(40.0)
+
+
+def test_flat_road_gives_the_same_view_in_both_modes(hills) -> None:
+    flat = hills[0.0]
+    for column in ("d_3d", "elevation", "abs_dd_3d", "abs_dalpha_3d"):
+        assert np.array_equal(flat.series["above-target"][column], flat.series["sea-level"][column], equal_nan=True)
+    assert study_rows([flat])[0]["dd3_change"] == 0.0
+
+
+def test_height_keeping_changes_the_view_as_measured(hills) -> None:
+    rows = {r["hill_m"]: r for r in study_rows([hills[5.0], hills[20.0]])}
+    for row in rows.values():
+        assert row["slots_on_hill"] >= 10 and row["in_zone_share"] == 1.0
+        assert row["dd3_change"] > row["dalpha3_change"] > 0.0  # measured: |dd3| changes more (paper: |dalpha|)
+    assert rows[20.0]["dd3_change"] > rows[5.0]["dd3_change"]  # both grow with the hill, as the paper says
+    assert rows[20.0]["dalpha3_change"] > rows[5.0]["dalpha3_change"]
+    assert "| 5 m |" in markdown(list(rows.values()))
+
+
+def test_sea_level_altitude_below_the_road_is_refused_before_sumo(tmp_path) -> None:
+    net, route = synthetic.hill_road(tmp_path, 45.0)
+    with pytest.raises(ConfigError, match=r"default altitude .* = 40\.0 m: not above the route's highest point, 45\.0 m"):
+        run_mission(RunConfig(net=str(net), route=tuple(route), altitude_mode="sea-level"))
+    with pytest.raises(ConfigError, match=r"altitude_asl_m = 44\.0 m: not above the route's highest point"):
+        run_mission(RunConfig(net=str(net), route=tuple(route), altitude_mode="sea-level", altitude_asl_m=44.0))
+    result, columns = run_mission(RunConfig(net=str(net), route=tuple(route), altitude_mode="sea-level",
+                                            altitude_asl_m=60.0, max_slots=30))
+    assert set(columns["uav_z"]) == {60.0}
+    assert result.summary["altitude_asl_m"] == 60.0 and result.summary["altitude_m"] is None
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"altitude_mode": "agl"}, "altitude_mode = 'agl': accepted are above-target, sea-level"),
+    ({"altitude_asl_m": 50.0}, "accepted only with altitude_mode = 'sea-level'"),
+    ({"altitude_mode": "sea-level", "altitude_asl_m": math.nan}, "altitude_asl_m = nan: accepted is a finite number"),
+])
+def test_bad_altitude_settings(kwargs, message) -> None:
+    with pytest.raises(ConfigError, match=message):
+        RunConfig(**kwargs)
+
+
+def test_run_folder_has_the_3d_columns(tmp_path) -> None:
+    net, route = synthetic.hill_road(tmp_path / "net", 5.0)
+    config = RunConfig(net=str(net), route=tuple(route), altitude_mode="sea-level")
+    result, columns = run_mission(config)
+    out = write_run(config, result, columns, tmp_path / "run")
+    with (out / "steps.csv").open() as stream:
+        rows = list(csv.DictReader(stream))
+    for name in ("target_pitch", "d_3d", "elevation", "abs_dalpha_3d", "abs_dd_3d", "disguise_3d", "uav_climb_rate"):
+        assert rows[0][name] != "", name
+    assert rows[-1]["abs_dalpha_3d"] == ""  # a slot column: empty in the last row
+    d, d3 = float(rows[20]["d"]), float(rows[20]["d_3d"])
+    dz = float(rows[20]["uav_z"]) - float(rows[20]["target_z"])
+    assert d3 == pytest.approx(math.hypot(d, dz), rel=1e-8)
+    s = result.summary
+    assert s["altitude_mode"] == "sea-level" and s["climb_m"] == 0.0
+    assert s["min_height_above_target_m"] == pytest.approx(35.0, abs=0.05)
+
+
+def test_terrain_study_writes_its_outputs(tmp_path, hills) -> None:
+    rows, out = terrain_study([5.0], tmp_path / "terrain")
+    assert rows == study_rows([hills[5.0]])  # deterministic
+    assert sorted(p.name for p in out.iterdir()) == ["terrain.csv", "terrain.json", "terrain.md", "terrain.png"]
+    with (out / "terrain.csv").open() as stream:
+        table = list(csv.DictReader(stream))
+    assert {r["mode"] for r in table} == {"above-target", "sea-level"}
+    assert len(table) == 2 * len(hills[5.0].series["sea-level"]["d"])
+    report = write_report(tmp_path).read_text()  # the terrain claim of results/REPORT.md comes from terrain.json
+    line = next(x for x in report.splitlines() if x.startswith("| Terrain"))
+    assert "does not hold with our 3-D definitions" in line and "5 m hill" in line
+    assert "![terrain](terrain/terrain.png)" in report
+    with pytest.raises(ConfigError, match=r"--heights \[50\.0\]: accepted are hill heights in \[0, 35\] m"):
+        terrain_study([50.0], tmp_path / "other")
