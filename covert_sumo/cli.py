@@ -1,4 +1,4 @@
-"""Command line: ``covert-sumo run | sweep | bench | batch | plot | report | osm fetch | export``.
+"""Command line: ``covert-sumo run | sweep | bench | batch | plot | report | osm fetch | export | terrain``.
 
 User errors (``CovertSumoError``, and command-line syntax errors found by argparse) become one
 line ``covert-sumo: error: ...`` on stderr and exit code 2; a bug (any other exception) prints
@@ -148,6 +148,10 @@ def build_parser() -> argparse.ArgumentParser:
     from .export import add_export_arguments
 
     add_export_arguments(sub.add_parser("export", help="GeoJSON, KML, GPX and an HTML replay of a run folder"))
+    from .sim.terrain_study import add_terrain_arguments
+
+    add_terrain_arguments(sub.add_parser("terrain", help="Figs. 13-14: a hill road flown at sea-level altitude and "
+                                                         "at a kept height above the target"))
     report = sub.add_parser("report", help="write results/REPORT.md from the batch outputs, next to the paper's numbers")
     report.add_argument("--results", metavar="DIR", default="results", help="results folder (default results)")
     report.add_argument("--out", metavar="FILE", help="report file (default <results>/REPORT.md)")
@@ -175,6 +179,10 @@ def main(argv: list[str] | None = None) -> int:
             from .sim.fetch import fetch_command
 
             return fetch_command(args)
+        if args.command == "terrain":
+            from .sim.terrain_study import terrain_command
+
+            return terrain_command(args)
         if args.command == "export":
             from .export import export_command
 

@@ -197,16 +197,25 @@ def _download_graph(ox: Any, place: str | None, bbox: tuple[float, float, float,
                             "expected an area with public roads open to cars") from None
 
 
-def _fix_oneway_tags(osm_xml: Path) -> int:
-    """Rewrite ``oneway=-1/reverse/T`` to ``yes`` (osmnx all_oneway already reversed those ways' nodes)."""
+def _normalise_extract(osm_xml: Path) -> int:
+    """Make the extract depend on the OSM data only; returns the number of oneway tags rewritten.
+
+    Rewrites ``oneway=-1/reverse/T`` to ``yes`` (osmnx ``all_oneway`` already reversed those
+    ways' nodes), drops the write time osmnx stamps on every element (``timestamp``) and sorts
+    every element's attributes, so fetching the same area twice gives the same bytes (and the
+    content-keyed network cache builds the network once).
+    """
     tree = ET.parse(osm_xml)
     changed = 0
-    for tag in tree.getroot().iter("tag"):
-        if tag.get("k") == "oneway" and tag.get("v") in _REVERSED_ONEWAY:
-            tag.set("v", "yes")
+    for element in tree.getroot().iter():
+        if element.tag == "tag" and element.get("k") == "oneway" and element.get("v") in _REVERSED_ONEWAY:
+            element.set("v", "yes")
             changed += 1
-    if changed:
-        tree.write(osm_xml, encoding="utf-8", xml_declaration=True)
+        element.attrib.pop("timestamp", None)
+        attributes = sorted(element.attrib.items())
+        element.attrib.clear()
+        element.attrib.update(attributes)
+    tree.write(osm_xml, encoding="utf-8", xml_declaration=True)
     return changed
 
 
@@ -295,7 +304,7 @@ def fetch_osm(place: str | None = None, bbox: str | Sequence[float] | None = Non
                             read_timeout_s=read_timeout_s) as ox:
             graph = _download_graph(ox, place, box, offline_reason)
             ox.io.save_graph_xml(graph, raw)  # reads settings.useful_tags_* and all_oneway
-        reversed_fixed = _fix_oneway_tags(raw)
+        reversed_fixed = _normalise_extract(raw)
         counts = _count_elements(raw)
         if counts["ways"] == 0:
             raise OsmFetchError(f"{_query_text(place, box)}: no drivable roads in the area; "

@@ -297,8 +297,19 @@ def write_results(out_dir: str | os.PathLike[str], result: MissionResult, column
 
 
 def default_run_name(config: Any) -> str:
-    """``<route>-<planner>-<predictor>-lam<lambda>-seed<seed>`` (file-name safe)."""
-    name = f"{config.route_label}-{config.planner}-{config.predictor}-lam{config.lam:g}-seed{config.seed}"
+    """``<route>-<planner>-<predictor>-lam<lambda>-seed<seed>`` (file-name safe).
+
+    An ``auto`` or custom route on a given ``osm``/``net`` file is named after the file too
+    (``<file stem>-auto-...``), so runs on different maps do not share a folder.
+    """
+    route = config.route_label
+    source = config.osm or config.net
+    if route in ("auto", "custom") and source:
+        stem = Path(source).name
+        for suffix in (".gz", ".bz2", ".pbf", ".osm", ".xml", ".net"):
+            stem = stem.removesuffix(suffix)
+        route = f"{stem}-{route}"
+    name = f"{route}-{config.planner}-{config.predictor}-lam{config.lam:g}-seed{config.seed}"
     if config.replan != "horizon":
         name += f"-{config.replan}"
     return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name)

@@ -4,11 +4,28 @@ Without arguments this is the default mission: ``networks/Helsinki.osm.gz``, rou
 ``helsinki-1``, the paper's parameters (λ = 5, δ = 1 s, N = 5, ...), the ``heading`` DP
 planner and the route-aware predictor.
 
+The map is one of ``--osm FILE``, ``--net FILE``, ``--place NAME`` or ``--bbox W,S,E,N`` [deg].
+``--place``/``--bbox`` chain fetch → build → route → run: the drivable streets are downloaded
+with :func:`covert_sumo.sim.fetch.fetch_osm` (osmnx; its HTTP response cache, ``--osm-cache``,
+default ``networks/.cache/osmnx``, makes a repeated query work offline) into ``--osm-out``
+(default ``<network cache>/osm/<place>.osm``, i.e. ``networks/.cache/osm/``, outside the git
+tree; ``<extract>.source.json`` beside it), printed with the OSM attribution, then run like
+``--osm <extract>``, with route ``auto`` unless ``--route`` is given. The output folder is
+checked before the download.
+
+After the results are written (complete, atomically: see :mod:`covert_sumo.sim.output`) the run
+folder is exported with :func:`covert_sumo.export.export_report`: ``tracks.geojson`` and, with
+SUMO's ``traceExporter.py``, ``tracks.kml`` and ``tracks.gpx`` (geo-referenced networks only;
+on others, e.g. the synthetic ones, they are skipped and the reason printed), and
+``replay.html``. ``--no-export`` (TOML ``export = false``) leaves them out. A failed export is
+an :class:`~covert_sumo.errors.OutputError` that says the results are on disk and how to retry.
+
 ``--config FILE.toml`` (read with tomllib) sets the same options; its keys are the flag
-names with underscores (``osm``, ``net``, ``route`` (string or list of edge IDs), ``seed``,
+names with underscores (``osm``, ``net``, ``place``, ``bbox`` (string or list of 4 numbers),
+``route`` (string or list of edge IDs), ``seed``,
 ``lambda``, ``planner``, ``predictor``, ``slots_to_finish``, ``replan``,
 ``background_traffic``, ``gui``, ``out``, ``max_slots``, ``prediction_speed_model``,
-``prediction_signal_timing``), plus ``eta``, ``prediction_base_m``, ``prediction_growth_m_per_slot``,
+``prediction_signal_timing``, ``export``), plus ``eta``, ``prediction_base_m``, ``prediction_growth_m_per_slot``,
 ``prediction_heading_uncertainty_rad``, ``prediction_heading_spread``, ``replan_on_signal_change``,
 ``replan_deviation_share`` and the tables ``[planner_config]`` (:class:`~covert_sumo.config.PlannerConfig`),
 ``[limits]`` (:class:`~covert_sumo.config.UavLimits`) and ``[zone]``
@@ -23,17 +40,22 @@ import argparse
 import math
 import os
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from covert_sumo.config import PlannerConfig, UavLimits, check_output_dir, from_dict
-from covert_sumo.errors import ConfigError, InputFileError
+from covert_sumo.errors import ConfigError, CovertSumoError, InputFileError, OutputError
+from covert_sumo.export import export_report
 from covert_sumo.planners import PLANNERS
 from covert_sumo.mission import REPLAN_MODES
 from covert_sumo.sim.cosim import PREDICTORS, RunConfig, run_mission
+from covert_sumo.sim.fetch import default_out_path, fetch_command, parse_bbox
+from covert_sumo.sim.network import default_cache_dir
 from covert_sumo.sim.output import default_run_name, write_run
 from covert_sumo.sim.predictor import SPEED_MODELS
 from covert_sumo.sim.routes import DEFAULT_ROUTE
+from covert_sumo.terrain import ALTITUDE_MODES
 from covert_sumo.zones import ZoneShape
 
 # flag dest -> (TOML key, RunConfig field)
@@ -45,20 +67,56 @@ _FLAG_KEYS: dict[str, tuple[str, str]] = {
     "out": ("out", "out"), "max_slots": ("max_slots", "max_slots"),
     "prediction_speed_model": ("prediction_speed_model", "prediction_speed_model"),
     "prediction_signal_timing": ("prediction_signal_timing", "prediction_signal_timing"),
+    "altitude_mode": ("altitude_mode", "altitude_mode"), "altitude_asl_m": ("altitude_asl_m", "altitude_asl_m"),
 }
 _EXTRA_KEYS = ("eta", "prediction_base_m", "prediction_growth_m_per_slot", "prediction_heading_uncertainty_rad",
                "prediction_heading_spread", "replan_on_signal_change", "replan_deviation_share")
 _TABLES: dict[str, tuple[str, type]] = {"planner_config": ("planner_config", PlannerConfig),
                                         "limits": ("limits", UavLimits), "zone": ("shape", ZoneShape)}
+# TOML keys handled here, not by RunConfig: the map to fetch first, and whether to export the run folder
+_RUN_CLI_KEYS = ("place", "bbox", "export")
+# map sources (key, flag): at most one of them
+_MAP_SOURCES = (("osm", "--osm"), ("net", "--net"), ("place", "--place"), ("bbox", "--bbox"))
+_ACCEPTED_MAP = "accepted is one map source: --osm FILE, --net FILE, --place NAME or --bbox W,S,E,N"
+
+
+@dataclass(frozen=True)
+class OsmQuery:
+    """``--place``/``--bbox``: the extract :func:`~covert_sumo.sim.fetch.fetch_osm` downloads before the run."""
+
+    place: str | None
+    bbox: tuple[float, float, float, float] | None  # W, S, E, N [deg]
+    out_path: Path  # the extract (.osm or .osm.gz)
+    cache_dir: str | None  # osmnx response cache (None: networks/.cache/osmnx)
+
+
+@dataclass(frozen=True)
+class RunPlan:
+    """What ``covert-sumo run`` does: fetch the map (if ``fetch``), run ``config``, export (if ``export``)."""
+
+    config: RunConfig
+    fetch: OsmQuery | None
+    export: bool
 
 
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``run`` options to ``parser`` (defaults None: unset flags fall back to --config, then defaults)."""
     parser.add_argument("--osm", metavar="FILE", help="OSM extract (.osm, .osm.gz, .osm.bz2, .osm.pbf)")
     parser.add_argument("--net", metavar="FILE", help="ready SUMO network (.net.xml) instead of --osm")
+    parser.add_argument("--place", metavar="NAME",
+                        help='download the drivable streets of a place Nominatim knows (e.g. "Kotka, Finland") '
+                             "with osmnx, then run on them (instead of --osm/--net)")
+    parser.add_argument("--bbox", metavar="W,S,E,N",
+                        help="like --place for a bounding box in degrees (west,south,east,north); write "
+                             "--bbox=W,S,E,N when W < 0")
+    parser.add_argument("--osm-out", metavar="FILE.osm",
+                        help="where --place/--bbox store the extract (.osm or .osm.gz; default "
+                             "networks/.cache/osm/<place>.osm)")
+    parser.add_argument("--osm-cache", metavar="DIR",
+                        help="osmnx response cache for --place/--bbox (default networks/.cache/osmnx)")
     parser.add_argument("--route", metavar="SPEC",
                         help=f"auto | EDGE,EDGE,... | known route name (default {DEFAULT_ROUTE} on the shipped "
-                             "extract; 'auto' when --osm/--net is given)")
+                             "extract; 'auto' with --osm, --net, --place or --bbox)")
     parser.add_argument("--seed", type=int, help="SUMO and planner seed (default 1)")
     parser.add_argument("--lambda", dest="lam", type=float, metavar="LAMBDA",
                         help="weight of the disguise against trajectory length (default 5)")
@@ -76,8 +134,17 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--prediction-signal-timing", action="store_const", const=True, default=None,
                         help="driver model: also use the traffic lights' announced switching times (SPaT-like; "
                              "default: only their current state)")
+    parser.add_argument("--altitude-mode", choices=ALTITUDE_MODES,
+                        help="UAV altitude: above-target (default: [limits] altitude_m = 40 m above the target, "
+                             "following the terrain) or sea-level (constant, see --altitude-asl-m)")
+    parser.add_argument("--altitude-asl-m", type=float, metavar="M",
+                        help="sea-level mode: the UAV's altitude [m] (default altitude_m above the route's start); "
+                             "must be above the route's highest point")
     parser.add_argument("--max-slots", type=int, metavar="N", help="safety bound on the mission length (default 3600)")
     parser.add_argument("--out", metavar="DIR", help="output folder (default results/<auto name>)")
+    parser.add_argument("--no-export", dest="export", action="store_const", const=False, default=None,
+                        help="do not write tracks.geojson, tracks.kml, tracks.gpx and replay.html (default: write "
+                             "them; the geo formats only on geo-referenced networks)")
     parser.add_argument("--config", metavar="FILE.toml", help="options from a TOML file (flags override it)")
 
 
@@ -98,11 +165,14 @@ def _read_toml(path: str) -> dict[str, Any]:
 
 
 def config_from_toml(path: str) -> dict[str, Any]:
-    """RunConfig keyword arguments from a TOML file; unknown keys raise ConfigError naming file and key."""
+    """RunConfig keyword arguments from a TOML file, plus its ``place``, ``bbox`` and ``export`` keys.
+
+    Unknown keys raise ConfigError naming file and key.
+    """
     data = _read_toml(path)
     base = Path(path).resolve().parent
     by_key = {key: field for key, field in _FLAG_KEYS.values()}
-    accepted = sorted([*by_key, *_EXTRA_KEYS, *_TABLES])
+    accepted = sorted([*by_key, *_EXTRA_KEYS, *_TABLES, *_RUN_CLI_KEYS])
     kwargs: dict[str, Any] = {}
     for key, value in data.items():
         if key in _TABLES:
@@ -116,32 +186,93 @@ def config_from_toml(path: str) -> dict[str, Any]:
             if key == "route" and isinstance(value, list):
                 value = tuple(value)
             kwargs[by_key[key]] = value
-        elif key in _EXTRA_KEYS:
+        elif key in _EXTRA_KEYS or key in _RUN_CLI_KEYS:
             kwargs[key] = value
         else:
             raise ConfigError(f"{path}: unknown key {key!r}; accepted keys: {', '.join(accepted)}")
     return kwargs
 
 
-def config_from_args(args: argparse.Namespace) -> RunConfig:
-    """The RunConfig of parsed ``run`` arguments (flags over --config file over defaults)."""
-    kwargs: dict[str, Any] = config_from_toml(args.config) if getattr(args, "config", None) else {}
+def _flag_or_file(args: argparse.Namespace, key: str, from_file: dict[str, Any]) -> Any:
+    """The flag ``key`` if given, else the TOML key ``key`` (None if neither)."""
+    value = getattr(args, key, None)
+    return value if value is not None else from_file.get(key)
+
+
+def _given_as(args: argparse.Namespace, key: str, flag: str, value: Any) -> str:
+    """How ``value`` of ``key`` was given: ``--flag 'value'`` on the command line, else ``FILE.toml: key = 'value'``."""
+    return f"{flag} {value!r}" if getattr(args, key, None) is not None else f"{args.config}: {key} = {value!r}"
+
+
+def _osm_query(args: argparse.Namespace, kwargs: dict[str, Any], from_file: dict[str, Any]) -> OsmQuery | None:
+    """The ``--place``/``--bbox`` download (flag over TOML key), checked against the other map sources."""
+    place, bbox = _flag_or_file(args, "place", from_file), _flag_or_file(args, "bbox", from_file)
+    osm_out, osm_cache = getattr(args, "osm_out", None), getattr(args, "osm_cache", None)
+    if place is None and bbox is None:
+        for flag, value in (("--osm-out", osm_out), ("--osm-cache", osm_cache)):
+            if value is not None:
+                raise ConfigError(f"{flag} {value}: used only with --place NAME or --bbox W,S,E,N; accepted is "
+                                  f"one of them alongside {flag}, or no {flag}")
+        return None
+    given = {"osm": kwargs.get("osm"), "net": kwargs.get("net"), "place": place, "bbox": bbox}
+    named = [_given_as(args, key, flag, given[key]) for key, flag in _MAP_SOURCES if given[key] is not None]
+    if len(named) > 1:
+        raise ConfigError(f"{' and '.join(named)}: {_ACCEPTED_MAP}")
+    if place is not None and not (isinstance(place, str) and place.strip()):
+        raise ConfigError(f"{_given_as(args, 'place', '--place', place)}: accepted is a place name Nominatim knows, "
+                          "e.g. 'Kotka, Finland'")
+    box = parse_bbox(bbox) if bbox is not None else None
+    out = Path(osm_out) if osm_out is not None else default_cache_dir() / "osm" / default_out_path(place, box).name
+    if not out.name.endswith((".osm", ".osm.gz")):
+        raise ConfigError(f"--osm-out {out}: accepted is a file name ending in .osm or .osm.gz")
+    return OsmQuery(place, box, out, osm_cache)
+
+
+def plan_from_args(args: argparse.Namespace) -> RunPlan:
+    """The RunPlan of parsed ``run`` arguments (flags over --config file over defaults)."""
+    config = getattr(args, "config", None)
+    kwargs: dict[str, Any] = config_from_toml(config) if config else {}
+    from_file = {key: kwargs.pop(key) for key in _RUN_CLI_KEYS if key in kwargs}
     for dest, (_, field) in _FLAG_KEYS.items():
         value = getattr(args, dest, None)
         if value is not None:
             kwargs[field] = value
+    query = _osm_query(args, kwargs, from_file)
+    if query is not None:
+        kwargs["osm"] = str(query.out_path)
+    export = _flag_or_file(args, "export", from_file)
+    if export is not None and not isinstance(export, bool):
+        raise ConfigError(f"{config}: export = {export!r}: accepted is true or false")
     if "route" not in kwargs:
         kwargs["route"] = "auto" if (kwargs.get("osm") or kwargs.get("net")) else DEFAULT_ROUTE
     try:
-        return RunConfig(**kwargs)
+        return RunPlan(RunConfig(**kwargs), query, True if export is None else export)
     except ConfigError as exc:
-        if getattr(args, "config", None):
-            raise ConfigError(f"{exc} (from the command line or {args.config})") from None
+        if config:
+            raise ConfigError(f"{exc} (from the command line or {config})") from None
         raise
+
+
+def config_from_args(args: argparse.Namespace) -> RunConfig:
+    """The RunConfig of parsed ``run`` arguments (flags over --config file over defaults)."""
+    return plan_from_args(args).config
 
 
 def _pct(share: float) -> str:
     return "n/a" if share is None or not math.isfinite(share) else f"{100.0 * share:.1f} %"
+
+
+def _altitude(s: dict[str, Any]) -> str:
+    if s.get("altitude_mode") == "sea-level":
+        return f"altitude {s['altitude_asl_m']:.1f} m above sea level"
+    return f"altitude {s['altitude_m']:g} m above the target"
+
+
+def _climb(s: dict[str, Any]) -> str:
+    """', plus E kJ to climb H m' when the UAV climbed (work against gravity), else ''."""
+    if not s.get("climb_m"):
+        return ""
+    return f", plus {s['climb_energy_j'] / 1000.0:.2f} kJ to climb {s['climb_m']:.1f} m"
 
 
 def summary_lines(result_summary: dict[str, Any], slot_s: float, out_dir: Path | None) -> list[str]:
@@ -171,7 +302,11 @@ def summary_lines(result_summary: dict[str, Any], slot_s: float, out_dir: Path |
         f"means after approach: nu {s['mean_speed']:.2f} m/s, |dalpha| {s['mean_abs_dalpha']:.4f} rad/slot "
         f"({s['mean_abs_dalpha'] / slot_s:.4f} rad/s), |dd| {s['mean_abs_dd']:.2f} m/slot, "
         f"kappa {s['mean_disguise']:.2f} /slot, objective {s['mean_objective']:.2f} /slot",
-        f"energy: {s['energy_j'] / 1000.0:.1f} kJ over {s['length_m']:.0f} m flown",
+        f"3-D view ({_altitude(s)}): slant distance {s['mean_slant_m']:.1f} m, elevation "
+        f"{s['mean_elevation_deg']:.1f} deg, |dalpha3| {s['mean_abs_dalpha_3d']:.4f} rad/slot, |dd3| "
+        f"{s['mean_abs_dd_3d']:.2f} m/slot, kappa3 {s['mean_disguise_3d']:.2f} /slot; height above the target "
+        f"{s['min_height_above_target_m']:.1f}-{s['max_height_above_target_m']:.1f} m",
+        f"energy: {s['energy_j'] / 1000.0:.1f} kJ over {s['length_m']:.0f} m flown{_climb(s)}",
         f"real-time factor: {s['real_time_factor']:.1f} ({s['sim_seconds']:.1f} s simulated in {s['wall_s']:.1f} s wall); "
         f"planner median {s['planner_ms_median']:.0f} ms, p95 {s['planner_ms_p95']:.0f} ms",
     ]
@@ -185,13 +320,38 @@ def summary_lines(result_summary: dict[str, Any], slot_s: float, out_dir: Path |
     return lines
 
 
+def fetch_extract(query: OsmQuery) -> None:
+    """Download the ``--place``/``--bbox`` extract and print it as ``osm fetch`` does (path, source, attribution)."""
+    fetch_command(argparse.Namespace(place=query.place, bbox=query.bbox, out=query.out_path,
+                                     cache_dir=query.cache_dir, no_build=True))  # run_mission builds it
+
+
+def export_lines(out_dir: Path) -> list[str]:
+    """Export a written run folder (all formats); the lines to print: each file written, each format skipped and why.
+
+    The results are already complete on disk: a failed export raises :class:`OutputError` saying so.
+    """
+    try:
+        report = export_report(out_dir)
+    except (CovertSumoError, OSError, RuntimeError) as exc:  # RuntimeError: SUMO's traceExporter.py failed
+        raise OutputError(f"{out_dir}: the results are written, but the export failed ({exc}); retry with "
+                          f"`covert-sumo export {out_dir}`, or run with --no-export") from exc
+    return ([f"export: {path}" for path in report.written]
+            + [f"export skipped {fmt}: {reason}" for fmt, reason in report.skipped.items()])
+
+
 def run_command(args: argparse.Namespace) -> int:
-    """Run the mission described by ``args``, write its results, print the summary; returns 0."""
-    config = config_from_args(args)
-    check_output_dir(config.out or Path("results") / default_run_name(config), "output folder")  # before SUMO
+    """Fetch the map (--place/--bbox), run the mission, write and export its results, print the summary; returns 0."""
+    plan = plan_from_args(args)
+    config = plan.config
+    check_output_dir(config.out or Path("results") / default_run_name(config), "output folder")  # before fetch, SUMO
+    if plan.fetch is not None:
+        fetch_extract(plan.fetch)
     result, columns = run_mission(config)
     out_dir = write_run(config, result, columns)
     for line in summary_lines(result.summary, config.limits.slot_s, out_dir):
+        print(line)
+    for line in export_lines(out_dir) if plan.export else ():
         print(line)
     return 0
 

@@ -38,7 +38,7 @@ from covert_sumo.errors import ConfigError
 from covert_sumo.serialise import csv_cell, json_safe
 from covert_sumo.terrain import ALTITUDE_MODES
 
-DEFAULT_HEIGHTS_M = (5.0, 20.0)
+DEFAULT_HEIGHTS_M = (0.0, 5.0, 20.0)  # 0: the flat control
 ON_HILL_Z_M = 0.01  # the target is on the hill where its z exceeds this [m]
 HORIZONTAL = ("abs_dalpha", "abs_dd", "disguise", "uav_speed")
 CSV_COLUMNS = ("hill_m", "mode", "slot", "target_z", "target_pitch", "uav_z", "d", "d_3d", "elevation",
@@ -189,7 +189,7 @@ def _heights(text: str) -> list[float]:
 def add_terrain_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``covert-sumo terrain``."""
     parser.add_argument("--heights", type=_heights, default=list(DEFAULT_HEIGHTS_M), metavar="H,H",
-                        help="hill heights [m] (default 5,20; the paper's hill is 5 m)")
+                        help="hill heights [m] (default 0,5,20: a flat control, the paper's 5 m hill, a higher one)")
     parser.add_argument("--seed", type=int, default=1, help="SUMO and planner seed (default 1)")
     parser.add_argument("--lambda", dest="lam", type=float, default=5.0, metavar="LAMBDA", help="lambda (default 5)")
     parser.add_argument("--out", metavar="DIR", default="results/terrain", help="output folder (default results/terrain)")
@@ -199,7 +199,8 @@ def terrain_command(args: argparse.Namespace) -> int:
     """Run the study of parsed ``terrain`` arguments and print its table; returns 0."""
     rows, out = terrain_study(args.heights, args.out, seed=args.seed, lam=args.lam)
     print("hill road (600 m, hill over x = 100..300 m), UAV h = 40 m; both altitude modes fly the same horizontal "
-          "track; means over the slots with the target on the hill; change = mean |sea-level - kept| / mean kept")
+          "track; means over the slots with the target on the hill (every slot on the flat road); "
+          "change = mean |sea-level - kept| / mean kept")
     print(markdown(rows), end="")
     print(f"output: {out}")
     return 0

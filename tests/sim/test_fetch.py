@@ -1,20 +1,9 @@
 """Tests of covert_sumo.sim.fetch through osmnx's own HTTP response cache.
 
-No osmnx function is replaced. The cache is primed with the answers the servers would give:
-an Overpass JSON response made from the shipped extract networks/West-Oakland.osm.gz (its
-drivable ways and their nodes) and, for ``--place``, a Nominatim search response. The file
-names are the ones osmnx looks up: ``sha1(<GET-style request URL>).json`` in
-``settings.cache_folder`` (osmnx/_http.py ``_resolve_cache_filepath``), the URL being
-``<overpass_url>/interpreter?data=<query>`` (osmnx/_overpass.py ``_overpass_request``) or
-``<nominatim_url>/search?format=json&polygon_geojson=1&dedupe=0&limit=50&q=<place>``
-(osmnx/_nominatim.py). The Overpass query is rebuilt as osmnx builds it: the query polygon
-(the bbox polygon, or the geocoded place polygon read back through osmnx from the primed
-cache) buffered by 500 m in UTM, its exterior as "lat lon" pairs with 6 decimals, the "drive"
-way filter and the settings string of :func:`covert_sumo.sim.fetch.osmnx_settings`.
-
-Every test runs with HTTP(S)_PROXY pointing at a closed local port, so any request that
-osmnx or the probe does make fails at once as it would offline (whether or not the
-machine is online): a cache hit proves the key is right, and a miss shows the offline error.
+No osmnx function is replaced: the cache is primed with the answers the servers would give,
+made from the shipped extract networks/West-Oakland.osm.gz (see tests/sim/osm_cache.py).
+Every test runs offline (HTTP(S)_PROXY at a closed local port): a cache hit proves the key is
+right, and a miss shows the offline error.
 """
 
 from __future__ import annotations
@@ -24,110 +13,16 @@ import hashlib
 import json
 import time
 import xml.etree.ElementTree as ET
-from collections import OrderedDict
 from pathlib import Path
 from typing import Any
 
 import pytest
-import requests
 
 from covert_sumo.errors import ConfigError, NetworkError
 from covert_sumo.sim import fetch
-from covert_sumo.sim.network import NETWORKS_DIR, build_network, load_network
+from covert_sumo.sim.network import build_network, load_network
 
-WEST_OAKLAND_OSM = NETWORKS_DIR / "West-Oakland.osm.gz"
-BBOX = (-122.305, 37.806, -122.293, 37.815)  # inside the extract (networks/README.md)
-PLACE = "West Oakland, Oakland, California"
-# highway values the osmnx "drive" filter excludes (osmnx/_overpass.py _get_network_filter)
-NOT_DRIVE = frozenset("abandoned bridleway bus_guideway construction corridor cycleway elevator escalator footway no "
-                      "path pedestrian planned platform proposed raceway razed rest_area service services steps "
-                      "track".split())
-OFFLINE_PROXY = "http://127.0.0.1:9"  # discard port, nothing listens: connection refused at once
-
-
-@pytest.fixture(autouse=True)
-def offline(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Make every HTTP request fail fast, as offline (requests reads the proxy from the environment)."""
-    for name in ("HTTPS_PROXY", "HTTP_PROXY", "https_proxy", "http_proxy"):
-        monkeypatch.setenv(name, OFFLINE_PROXY)
-    for name in ("NO_PROXY", "no_proxy", "ALL_PROXY", "all_proxy"):
-        monkeypatch.delenv(name, raising=False)
-
-
-def overpass_response(osm_gz: Path) -> dict[str, Any]:
-    """An Overpass API JSON answer (``[out:json]``) with the drivable ways of an extract and their nodes."""
-    with gzip.open(osm_gz, "rb") as stream:
-        root = ET.parse(stream).getroot()
-    nodes: dict[int, dict[str, Any]] = {}
-    ways: list[dict[str, Any]] = []
-    for element in root:
-        tags = {t.get("k"): t.get("v") for t in element.findall("tag")}
-        if element.tag == "node":
-            node: dict[str, Any] = {"type": "node", "id": int(element.get("id")), "lat": float(element.get("lat")),
-                                    "lon": float(element.get("lon"))}
-            if tags:
-                node["tags"] = tags
-            nodes[node["id"]] = node
-        elif element.tag == "way":
-            highway = tags.get("highway")
-            if highway is None or highway in NOT_DRIVE or tags.get("area") == "yes" or tags.get("access") == "private":
-                continue
-            ways.append({"type": "way", "id": int(element.get("id")),
-                         "nodes": [int(nd.get("ref")) for nd in element.findall("nd")], "tags": tags})
-    used = sorted({ref for way in ways for ref in way["nodes"] if ref in nodes})
-    return {"version": 0.6, "generator": "covert_sumo test: networks/West-Oakland.osm.gz as Overpass JSON",
-            "osm3s": {"copyright": "The data included in this document is from www.openstreetmap.org. "
-                                   "The data is made available under ODbL."},
-            "elements": ways + [nodes[ref] for ref in used]}
-
-
-def cache_file(ox: Any, url: str) -> Path:
-    """osmnx's cache file of a request: sha1 of the GET-style URL, in settings.cache_folder."""
-    return Path(ox.settings.cache_folder) / f"{hashlib.sha1(url.encode('utf-8')).hexdigest()}.json"
-
-
-def overpass_url(ox: Any, polygon: Any) -> str:
-    """The GET-style URL osmnx uses as cache key for the drive-network query of ``polygon``."""
-    from osmnx import _overpass, projection
-
-    poly_utm, crs_utm = projection.project_geometry(polygon)
-    buffered, _ = projection.project_geometry(poly_utm.buffer(500), crs=crs_utm, to_latlong=True)
-    coords = buffered.exterior.coords
-    coord_str = " ".join(f"{lat:.6f} {lon:.6f}" for lon, lat in coords)
-    assert [coord_str] == _overpass._make_overpass_polygon_coord_strs(buffered)  # small area: one request
-    way_filter = _overpass._get_network_filter("drive")
-    query = f"{_overpass._make_overpass_settings()};(way{way_filter}(poly:{coord_str!r});>;);out;"
-    return str(requests.Request("GET", ox.settings.overpass_url.rstrip("/") + "/interpreter",
-                                params=OrderedDict(data=query)).prepare().url)
-
-
-def nominatim_url(ox: Any, place: str) -> str:
-    params = OrderedDict([("format", "json"), ("polygon_geojson", 1), ("dedupe", 0), ("limit", 50), ("q", place)])
-    return str(requests.Request("GET", ox.settings.nominatim_url.rstrip("/") + "/search", params=params).prepare().url)
-
-
-def nominatim_response(bbox: tuple[float, float, float, float]) -> list[dict[str, Any]]:
-    west, south, east, north = bbox
-    ring = [[west, south], [east, south], [east, north], [west, north], [west, south]]
-    return [{"place_id": 1, "licence": "Data © OpenStreetMap contributors, ODbL 1.0. http://osm.org/copyright",
-             "osm_type": "relation", "osm_id": 1, "lat": str((south + north) / 2), "lon": str((west + east) / 2),
-             "class": "boundary", "type": "administrative", "place_rank": 20, "importance": 0.5,
-             "addresstype": "suburb", "name": "West Oakland", "display_name": PLACE,
-             "boundingbox": [str(south), str(north), str(west), str(east)],
-             "geojson": {"type": "Polygon", "coordinates": [ring]}}]
-
-
-@pytest.fixture(scope="module")
-def response() -> dict[str, Any]:
-    return overpass_response(WEST_OAKLAND_OSM)
-
-
-def prime_bbox(cache: Path, bbox: tuple[float, float, float, float], response: dict[str, Any]) -> Path:
-    with fetch.osmnx_settings(cache) as ox:
-        path = cache_file(ox, overpass_url(ox, ox.utils_geo.bbox_to_poly(bbox)))
-    cache.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(response), encoding="utf-8")
-    return path
+from .osm_cache import BBOX, PLACE, offline, prime_bbox, prime_place  # noqa: F401 (offline: autouse fixture)
 
 
 def _check_extract(out: Path, tmp_path: Path) -> dict[str, Any]:
@@ -146,9 +41,9 @@ def _check_extract(out: Path, tmp_path: Path) -> dict[str, Any]:
     return record
 
 
-def test_fetch_bbox_from_the_osmnx_cache(tmp_path, response) -> None:
+def test_fetch_bbox_from_the_osmnx_cache(tmp_path) -> None:
     cache = tmp_path / "osmnx"
-    prime_bbox(cache, BBOX, response)
+    prime_bbox(cache, BBOX)
     started = time.perf_counter()
     out = fetch.fetch_osm(bbox=",".join(map(str, BBOX)), out_path=tmp_path / "wo.osm", cache_dir=cache)
     assert time.perf_counter() - started < 20.0
@@ -158,13 +53,21 @@ def test_fetch_bbox_from_the_osmnx_cache(tmp_path, response) -> None:
     assert sorted(p.name for p in tmp_path.iterdir() if p.is_file()) == ["wo.osm", "wo.osm.source.json"]
 
 
-def test_fetch_place_from_the_osmnx_cache(tmp_path, response) -> None:
+def test_the_same_area_fetched_twice_gives_the_same_bytes(tmp_path) -> None:
+    """No write time, sorted attributes: the content-keyed network cache builds one network per area."""
     cache = tmp_path / "osmnx"
-    cache.mkdir()
-    with fetch.osmnx_settings(cache, online=False) as ox:
-        cache_file(ox, nominatim_url(ox, PLACE)).write_text(json.dumps(nominatim_response(BBOX)), encoding="utf-8")
-        polygon = ox.geocode_to_gdf(PLACE).union_all()  # read back from the primed cache, as graph_from_place does
-        cache_file(ox, overpass_url(ox, polygon)).write_text(json.dumps(response), encoding="utf-8")
+    prime_bbox(cache, BBOX)
+    first = fetch.fetch_osm(bbox=BBOX, out_path=tmp_path / "a.osm", cache_dir=cache)
+    time.sleep(1.1)  # osmnx stamps elements with the write time to the second
+    second = fetch.fetch_osm(bbox=BBOX, out_path=tmp_path / "b.osm", cache_dir=cache)
+    assert first.read_bytes() == second.read_bytes()
+    root = ET.parse(first).getroot()
+    assert all("timestamp" not in e.attrib and list(e.attrib) == sorted(e.attrib) for e in root.iter())
+
+
+def test_fetch_place_from_the_osmnx_cache(tmp_path) -> None:
+    cache = tmp_path / "osmnx"
+    prime_place(cache, PLACE, BBOX)
     out = fetch.fetch_osm(place=PLACE, out_path=tmp_path / "place" / "west-oakland.osm.gz", cache_dir=cache)
     assert out.read_bytes()[:2] == b"\x1f\x8b"
     with gzip.open(out, "rb") as stream, (tmp_path / "plain.osm").open("wb") as plain:
@@ -188,11 +91,11 @@ def test_offline_without_cache_fails_at_once(tmp_path, query) -> None:
     assert not (tmp_path / "x.osm").exists() and not fetch.source_path(tmp_path / "x.osm").exists()
 
 
-def test_fetch_command(tmp_path, response, capsys) -> None:
+def test_fetch_command(tmp_path, capsys) -> None:
     import argparse
 
     cache = tmp_path / "osmnx"
-    prime_bbox(cache, BBOX, response)
+    prime_bbox(cache, BBOX)
     parser = argparse.ArgumentParser()
     fetch.add_fetch_arguments(parser)
     args = parser.parse_args(["--bbox=" + ",".join(map(str, BBOX)), "--out", str(tmp_path / "cli.osm"),
