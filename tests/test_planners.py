@@ -110,23 +110,6 @@ def test_empty_zones_are_reported_not_raised():
     assert_flyable(plan, zones)
 
 
-@pytest.mark.parametrize("planner", ["heading", "paper"])
-def test_an_empty_lookahead_zone_shortens_the_lookahead_not_the_plan(planner):
-    """Tracking zones fine, the last look-ahead zones empty: the plan stays in every tracking zone."""
-    n_track, n_look = SMALL.horizon_slots, SMALL.lookahead_slots
-    zones = straight_zones(n_track + n_look, 10.0)
-    for k in range(n_track + 2, n_track + n_look + 1):  # keep one look-ahead stage, empty the others
-        zones[k] = feasible_zone((zones[k].qx, zones[k].qy), 0.0, ZoneShape(), 40.0)
-    assert [z.empty for z in zones].count(True) == n_look - 1
-    dp = make_planner(planner, LIMITS, Disguise(), SMALL)
-    plan = dp.plan(UavState(-65.0, 0.0, 0.0), zones)
-    assert plan.diagnostics.feasible and not plan.diagnostics.recovery_used
-    assert len(plan.diagnostics.labels) == n_track + 1  # the look-ahead ended at the first empty zone
-    assert len(plan.lookahead_x) == 1
-    assert plan.n_slots == n_track and all(p == TRACK for p in plan.phase)
-    assert_flyable(plan, zones)
-
-
 def test_argmin_per_key_matches_reference():
     rng = np.random.default_rng(2)
     for _ in range(200):
