@@ -281,7 +281,7 @@ class _Resolver:
 
         kwargs: dict[str, Any] = {}
         for key, value in values.items():
-            if key in ("osm", "net") and value is not None:
+            if key in ("osm", "net", "heightmap") and value is not None:
                 value = self._file_path(key, value)
             if key == "route" and isinstance(value, list):
                 value = tuple(value)
@@ -293,9 +293,11 @@ class _Resolver:
         for name in ("gui", "out", "cache_dir"):
             config.pop(name, None)
         osm, net = run.network_source()
-        identity = {k: v for k, v in config.items() if k not in ("osm", "net")}
+        identity = {k: v for k, v in config.items() if k not in ("osm", "net", "heightmap")}
         identity["network"] = {"kind": "osm" if osm else "net",
                                "sha256": self._digest(osm or net) if (osm or net) else None}
+        if run.heightmap is not None:  # keyed by content, as the network files (older keys stay valid without one)
+            identity["network"]["heightmap_sha256"] = self._digest(run.heightmap)
         return config, {"schema": SCHEMA_VERSION, "kind": "sumo", **identity}
 
     def resolve(self, values: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:

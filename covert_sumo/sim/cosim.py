@@ -124,6 +124,7 @@ class RunConfig:
 
     osm: str | None = None  # OSM extract (.osm/.osm.gz/.osm.bz2/.osm.pbf)
     net: str | None = None  # ready SUMO .net.xml (exclusive with osm)
+    heightmap: str | None = None  # GeoTIFF elevation model [m] for the roads of the osm extract (not with net)
     route: str | tuple[str, ...] = DEFAULT_ROUTE
     seed: int = 1  # SUMO --seed, background traffic, random planner
     lam: float = 5.0  # lambda of (11)
@@ -152,7 +153,7 @@ class RunConfig:
     cache_dir: str | None = None  # network cache (default: networks/.cache)
 
     def __post_init__(self) -> None:
-        for name in ("osm", "net", "out", "cache_dir"):
+        for name in ("osm", "net", "heightmap", "out", "cache_dir"):
             value = getattr(self, name)
             if value is not None:
                 if not isinstance(value, (str, os.PathLike)):
@@ -160,6 +161,9 @@ class RunConfig:
                 object.__setattr__(self, name, os.fspath(value))
         if self.osm is not None and self.net is not None:
             raise ConfigError(f"osm = {self.osm!r}, net = {self.net!r}: give at most one of them")
+        if self.heightmap is not None and self.net is not None:
+            raise ConfigError(f"heightmap = {self.heightmap!r} with net = {self.net!r}: a heightmap gives the roads "
+                              "their elevation while the network is built; accepted with osm (an OSM extract)")
         route = self.route
         if isinstance(route, str):
             if not route.strip():
@@ -589,7 +593,7 @@ def _default_connection(gui: bool) -> ModuleType:
 def _prepare(config: RunConfig) -> tuple[str, str, sumolib.net.Net, list[str], RouteAwarePredictor]:
     """(osm or None, net path, network, route edges, route-aware predictor) of a config."""
     osm, net_file = config.network_source()
-    net_path = os.fspath(resolve_network(osm, net_file, cache_dir=config.cache_dir))
+    net_path = os.fspath(resolve_network(osm, net_file, cache_dir=config.cache_dir, heightmap=config.heightmap))
     net = cached_network(net_path)
     route = resolve_route(net, config.route, config.seed)
     route_aware = RouteAwarePredictor(net, route, config.limits.slot_s, config.prediction_base_m,

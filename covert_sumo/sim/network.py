@@ -6,6 +6,9 @@ with the optional ``osmium`` package, ``.osm.pbf``) with the ``netconvert`` bina
 (the shipped route edge IDs are only valid for those options and SUMO version). Results
 are cached under a key made of the input bytes, the option list and the SUMO version, and
 written atomically, so a second call returns the cached file without running netconvert.
+With ``heightmap`` (a GeoTIFF digital elevation model, tested in WGS 84 lon/lat) netconvert
+gives every node and lane point its z (``--heightmap.geotiff``); the DEM's bytes are part of
+the cache key, and a DEM that covers none of the roads is refused.
 :func:`load_network` reads a ``.net.xml`` with sumolib; :func:`resolve_network` accepts
 either an OSM extract or a ready network.
 """
@@ -148,15 +151,28 @@ def _stem(source: Path, suffix: str) -> str:
     return source.name[: -len(suffix)] or "network"
 
 
-def _cache_key(source: Path) -> str:
-    """sha256 over the input bytes, the netconvert options, the type map name and the SUMO version."""
+def _cache_key(source: Path, heightmap: Path | None = None) -> str:
+    """sha256 over the input bytes, the netconvert options, the type map name, the SUMO version and the DEM."""
     digest = hashlib.sha256()
-    with source.open("rb") as stream:
-        for chunk in iter(lambda: stream.read(_CHUNK_BYTES), b""):
-            digest.update(chunk)
-    settings = "\0".join((*OSM_NETCONVERT_OPTIONS, OSM_TYPEMAP.name, SUMO_VERSION))
+    for path in (source, heightmap) if heightmap is not None else (source,):
+        with path.open("rb") as stream:
+            for chunk in iter(lambda: stream.read(_CHUNK_BYTES), b""):
+                digest.update(chunk)
+    settings = "\0".join((*OSM_NETCONVERT_OPTIONS, OSM_TYPEMAP.name, SUMO_VERSION,
+                          *(("--heightmap.geotiff",) if heightmap is not None else ())))
     digest.update(settings.encode())
     return digest.hexdigest()
+
+
+def _check_heightmap(path: str | os.PathLike[str]) -> Path:
+    """The DEM as a Path; :class:`InputFileError` unless it is an existing TIFF file."""
+    dem = _existing_file(path, "heightmap")
+    with dem.open("rb") as stream:
+        magic = stream.read(4)
+    if magic not in (b"II*\0", b"MM\0*", b"II+\0", b"MM\0+"):  # TIFF and BigTIFF byte orders
+        raise InputFileError(f"{dem}: not a TIFF file; expected a GeoTIFF digital elevation model (z in metres, "
+                             "WGS 84 lon/lat) for netconvert --heightmap.geotiff")
+    return dem
 
 
 def _require_root(stream: IO[bytes], source: Path, root: str, expected: str) -> None:
@@ -256,23 +272,41 @@ def _passenger_edge_count(net: sumolib.net.Net) -> int:
     return sum(1 for edge in net.getEdges(withInternal=False) if edge.allows(PASSENGER))
 
 
-def _convert_osm(osm_xml: Path, source: Path, target: Path) -> None:
-    """Run netconvert on ``osm_xml`` into a temp file next to ``target``, check it, then rename."""
+def _convert_osm(osm_xml: Path, source: Path, target: Path, heightmap: Path | None = None) -> None:
+    """Run netconvert on ``osm_xml`` (with the DEM ``heightmap``) into a temp file next to ``target``, check it,
+    then rename."""
     def convert(tmp_net: Path) -> None:
+        dem = ["--heightmap.geotiff", str(heightmap)] if heightmap is not None else []
         try:
             run_netconvert(["--osm-files", str(osm_xml), "--output-file", str(tmp_net),
-                            "--type-files", str(OSM_TYPEMAP), *OSM_NETCONVERT_OPTIONS], source,
+                            "--type-files", str(OSM_TYPEMAP), *OSM_NETCONVERT_OPTIONS, *dem], source,
                            expected="a complete, well-formed OSM XML extract")
         except NetworkError as exc:
+            if heightmap is not None and "GeoTIFF" in str(exc):
+                raise InputFileError(f"{heightmap}: netconvert cannot read it as a GeoTIFF; expected a GeoTIFF "
+                                     "digital elevation model (z in metres, WGS 84 lon/lat)") from None
             if "no drivable roads" in str(exc):
                 _raise_if_disconnected(osm_xml, source, tmp_net)
             raise
-        if _passenger_edge_count(sumolib.net.readNet(str(tmp_net))) == 0:
+        net = sumolib.net.readNet(str(tmp_net))
+        if _passenger_edge_count(net) == 0:
             _raise_if_disconnected(osm_xml, source, tmp_net)
             raise NetworkError(f"{source}: no drivable roads (no edge allows passenger cars); "
                                "expected an OSM extract containing roads open to passenger cars")
+        if heightmap is not None:
+            _check_dem_coverage(net, heightmap)
 
     write_atomic(target, convert, suffix=".tmp.net.xml")
+
+
+def _check_dem_coverage(net: sumolib.net.Net, heightmap: Path) -> None:
+    """:class:`InputFileError` when the DEM gave no road a z (netconvert leaves z = 0 outside a heightmap)."""
+    if any(point[2] != 0.0 for edge in net.getEdges() for lane in edge.getLanes() for point in lane.getShape3D()):
+        return
+    (x0, y0), (x1, y1) = net.getBBoxXY()
+    (w, s), (e, n) = net.convertXY2LonLat(x0, y0), net.convertXY2LonLat(x1, y1)
+    raise InputFileError(f"{heightmap}: gives no road of the extract an elevation (every z is 0); expected a "
+                         f"GeoTIFF (WGS 84 lon/lat) covering lon {w:.4f}..{e:.4f}, lat {s:.4f}..{n:.4f}")
 
 
 def _raise_if_disconnected(osm_xml: Path, source: Path, tmp_net: Path) -> None:
@@ -295,7 +329,8 @@ def _raise_if_disconnected(osm_xml: Path, source: Path, tmp_net: Path) -> None:
                            "expected an OSM extract with connected roads open to passenger cars")
 
 
-def build_network(osm_path: str | os.PathLike[str], cache_dir: str | os.PathLike[str] | None = None) -> Path:
+def build_network(osm_path: str | os.PathLike[str], cache_dir: str | os.PathLike[str] | None = None,
+                  heightmap: str | os.PathLike[str] | None = None) -> Path:
     """Build (or fetch from the cache) the SUMO network of an OSM extract.
 
     Parameters
@@ -304,6 +339,8 @@ def build_network(osm_path: str | os.PathLike[str], cache_dir: str | os.PathLike
         ``.osm``, ``.osm.gz``, ``.osm.bz2`` or ``.osm.pbf`` (the latter needs ``osmium``).
     cache_dir : path-like, optional
         Cache directory; default :func:`default_cache_dir`.
+    heightmap : path-like, optional
+        GeoTIFF digital elevation model [m] giving the roads their z (``--heightmap.geotiff``).
 
     Returns
     -------
@@ -313,19 +350,20 @@ def build_network(osm_path: str | os.PathLike[str], cache_dir: str | os.PathLike
     Raises
     ------
     InputFileError
-        Missing, unsupported, corrupt or non-OSM input.
+        Missing, unsupported, corrupt or non-OSM input; a heightmap that is not a GeoTIFF or covers no road.
     NetworkError
         netconvert failed or the network has no road open to passenger cars.
     """
     source = _existing_file(osm_path, "OSM file")
     suffix = _osm_suffix(source)
+    dem = _check_heightmap(heightmap) if heightmap is not None else None
     cache = _prepare_cache_dir(cache_dir)
-    target = cache / f"{_stem(source, suffix)}-{_cache_key(source)[:16]}.net.xml"
+    target = cache / f"{_stem(source, suffix)}-{_cache_key(source, dem)[:16]}.net.xml"
     if target.is_file():
         return target
     with tempfile.TemporaryDirectory(prefix="covert_sumo_osm_") as work_dir:
         osm_xml = _netconvert_input(source, suffix, Path(work_dir))
-        _convert_osm(osm_xml, source, target)
+        _convert_osm(osm_xml, source, target, dem)
     return target
 
 
@@ -377,7 +415,8 @@ def load_network(net_path: str | os.PathLike[str]) -> sumolib.net.Net:
 
 
 def resolve_network(osm: str | os.PathLike[str] | None = None, net: str | os.PathLike[str] | None = None,
-                    *, cache_dir: str | os.PathLike[str] | None = None) -> Path:
+                    *, cache_dir: str | os.PathLike[str] | None = None,
+                    heightmap: str | os.PathLike[str] | None = None) -> Path:
     """Return a ``.net.xml`` path from exactly one of an OSM extract or a ready network.
 
     Parameters
@@ -386,8 +425,8 @@ def resolve_network(osm: str | os.PathLike[str] | None = None, net: str | os.Pat
         OSM extract, built with :func:`build_network`.
     net : path-like, optional
         Existing SUMO network.
-    cache_dir : path-like, optional
-        Passed to :func:`build_network`.
+    cache_dir, heightmap : path-like, optional
+        Passed to :func:`build_network` (a heightmap only with ``osm``).
 
     Returns
     -------
@@ -402,5 +441,8 @@ def resolve_network(osm: str | os.PathLike[str] | None = None, net: str | os.Pat
         raise ConfigError(f"osm={osm!r}, net={net!r}: give exactly one; "
                           "expected an OSM extract (osm=) or a SUMO .net.xml (net=)")
     if net is not None:
+        if heightmap is not None:
+            raise ConfigError(f"heightmap={os.fspath(heightmap)!r} with net={os.fspath(net)!r}: a heightmap is applied "
+                              "while netconvert builds the network; expected it with an OSM extract (osm=)")
         return _existing_file(net, "SUMO network")
-    return build_network(osm, cache_dir=cache_dir)
+    return build_network(osm, cache_dir=cache_dir, heightmap=heightmap)

@@ -60,7 +60,7 @@ from covert_sumo.zones import ZoneShape
 
 # flag dest -> (TOML key, RunConfig field)
 _FLAG_KEYS: dict[str, tuple[str, str]] = {
-    "osm": ("osm", "osm"), "net": ("net", "net"), "route": ("route", "route"), "seed": ("seed", "seed"),
+    "osm": ("osm", "osm"), "net": ("net", "net"), "heightmap": ("heightmap", "heightmap"), "route": ("route", "route"), "seed": ("seed", "seed"),
     "lam": ("lambda", "lam"), "planner": ("planner", "planner"), "predictor": ("predictor", "predictor"),
     "slots_to_finish": ("slots_to_finish", "slots_to_finish"), "replan": ("replan", "replan"),
     "background_traffic": ("background_traffic", "background_traffic"), "gui": ("gui", "gui"),
@@ -103,6 +103,9 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     """Add the ``run`` options to ``parser`` (defaults None: unset flags fall back to --config, then defaults)."""
     parser.add_argument("--osm", metavar="FILE", help="OSM extract (.osm, .osm.gz, .osm.bz2, .osm.pbf)")
     parser.add_argument("--net", metavar="FILE", help="ready SUMO network (.net.xml) instead of --osm")
+    parser.add_argument("--heightmap", metavar="DEM.tif",
+                        help="GeoTIFF elevation model [m] (WGS 84 lon/lat) that gives the roads of --osm/--place "
+                             "their z, for flying over terrain")
     parser.add_argument("--place", metavar="NAME",
                         help='download the drivable streets of a place Nominatim knows (e.g. "Kotka, Finland") '
                              "with osmnx, then run on them (instead of --osm/--net)")
@@ -181,7 +184,7 @@ def config_from_toml(path: str) -> dict[str, Any]:
                 raise ConfigError(f"{path}: key {key!r} must be a table [{key}]")
             kwargs[field] = from_dict(cls, value, f"{path} [{key}]")
         elif key in by_key:
-            if key in ("osm", "net") and isinstance(value, str) and not os.path.isabs(value):
+            if key in ("osm", "net", "heightmap") and isinstance(value, str) and not os.path.isabs(value):
                 value = str(base / value)
             if key == "route" and isinstance(value, list):
                 value = tuple(value)

@@ -1,0 +1,106 @@
+"""Real roads over terrain: a GeoTIFF elevation model gives an OSM extract's roads their z.
+
+The DEMs are written here with Pillow (a matplotlib dependency) as float32 GeoTIFFs in WGS 84
+lon/lat: the three GeoTIFF tags ModelPixelScale (33550), ModelTiepoint (33922) and
+GeoKeyDirectory (34735: geographic model, pixel is area, EPSG:4326), which GDAL, and so
+netconvert's ``--heightmap.geotiff``, reads.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from covert_sumo.cli import main
+from covert_sumo.errors import ConfigError, InputFileError
+from covert_sumo.sim.cosim import RunConfig
+from covert_sumo.sim.network import NETWORKS_DIR, build_network, load_network
+
+WEST_OAKLAND = NETWORKS_DIR / "West-Oakland.osm.gz"
+BOX = (-122.32, 37.80, -122.28, 37.82)  # W, S, E, N [deg] around the West-Oakland extract
+RISE_M = 60.0  # the DEM rises linearly from 0 m at the west edge to 60 m at the east edge
+
+
+def write_dem(path: Path, box: tuple[float, float, float, float], z_of_lon, shape=(100, 200)) -> Path:
+    """A north-up float32 GeoTIFF over ``box`` whose elevation [m] depends on the pixel centre's longitude."""
+    from PIL import Image, TiffImagePlugin
+
+    west, south, east, north = box
+    rows, cols = shape
+    lon = west + (np.arange(cols) + 0.5) * (east - west) / cols
+    z = np.tile(np.asarray(z_of_lon(lon), dtype=np.float32), (rows, 1))
+    tags = TiffImagePlugin.ImageFileDirectory_v2()
+    tags[33550], tags.tagtype[33550] = ((east - west) / cols, (north - south) / rows, 0.0), 12  # doubles
+    tags[33922], tags.tagtype[33922] = (0.0, 0.0, 0.0, west, north, 0.0), 12
+    tags[34735], tags.tagtype[34735] = (1, 1, 0, 3, 1024, 0, 1, 2, 1025, 0, 1, 1, 2048, 0, 1, 4326), 3  # shorts
+    Image.fromarray(z, mode="F").save(path, tiffinfo=tags)
+    return path
+
+
+def ramp(lon):
+    return RISE_M * (lon - BOX[0]) / (BOX[2] - BOX[0])
+
+
+@pytest.fixture(scope="module")
+def dem(tmp_path_factory) -> Path:
+    return write_dem(tmp_path_factory.mktemp("dem") / "ramp.tif", BOX, ramp)
+
+
+def test_heightmap_gives_the_roads_the_dem_elevation(dem, tmp_path) -> None:
+    flat = build_network(WEST_OAKLAND, cache_dir=tmp_path)
+    hilly = build_network(WEST_OAKLAND, cache_dir=tmp_path, heightmap=dem)
+    assert hilly != flat and build_network(WEST_OAKLAND, cache_dir=tmp_path, heightmap=dem) == hilly  # cached
+    net = load_network(hilly)
+    points = [p for e in net.getEdges(withInternal=False) for lane in e.getLanes() for p in lane.getShape3D()]
+    errors = []
+    for x, y, z in points:
+        lon, lat = net.convertXY2LonLat(x, y)
+        errors.append(abs(z - float(ramp(lon))))
+    assert max(errors) < 0.5  # one DEM pixel is 0.3 m of rise
+    zs = [p[2] for p in points]
+    assert max(zs) - min(zs) > 10.0
+    assert [lane.getShape3D() for e in load_network(flat).getEdges() for lane in e.getLanes()][0][0][2] == 0.0
+
+
+def test_mission_over_real_terrain(dem, tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    code = main(["run", "--osm", str(WEST_OAKLAND), "--heightmap", str(dem), "--route", "west-oakland-2",
+                 "--altitude-mode", "sea-level", "--altitude-asl-m", "100", "--max-slots", "40", "--out", str(out),
+                 "--no-export"])
+    assert code == 0, capsys.readouterr().err
+    with (out / "steps.csv").open() as stream:
+        rows = list(csv.DictReader(stream))
+    target_z = [float(r["target_z"]) for r in rows]
+    assert max(target_z) - min(target_z) > 1.0  # the target drives up or down the DEM's slope
+    assert {float(r["uav_z"]) for r in rows} == {100.0}
+    d, d3 = float(rows[10]["d"]), float(rows[10]["d_3d"])
+    assert d3 == pytest.approx(math.hypot(d, 100.0 - target_z[10]), rel=1e-8)
+    assert "altitude 100.0 m above sea level" in capsys.readouterr().out
+
+
+def test_bad_heightmaps_are_refused_in_one_line(dem, tmp_path, capsys) -> None:
+    text = tmp_path / "dem.tif"
+    text.write_text("not a raster\n")
+    far = write_dem(tmp_path / "far.tif", (10.0, 50.0, 10.1, 50.1), lambda lon: 100.0 + 0.0 * lon, (20, 20))
+    cases = [
+        (["--heightmap", str(text)], f"{text}: not a TIFF file; expected a GeoTIFF"),
+        (["--heightmap", str(far)], f"{far}: gives no road of the extract an elevation (every z is 0); expected a "
+                                    "GeoTIFF (WGS 84 lon/lat) covering lon -122."),
+        (["--heightmap", str(tmp_path / "missing.tif")], "missing.tif: heightmap not found"),
+    ]
+    for flags, message in cases:
+        out = tmp_path / "never"
+        code = main(["run", "--osm", str(WEST_OAKLAND), "--route", "west-oakland-2", *flags, "--out", str(out)])
+        err = capsys.readouterr().err
+        assert code == 2 and err.count("\n") == 1 and message in err, err
+        assert not out.exists()
+    with pytest.raises(ConfigError, match="a heightmap gives the roads their elevation while the network is built"):
+        RunConfig(net="x.net.xml", heightmap=str(dem))
+    with pytest.raises(InputFileError, match="netconvert cannot read it as a GeoTIFF"):
+        broken = tmp_path / "broken.tif"
+        broken.write_bytes(b"II*\0" + b"\0" * 64)  # TIFF magic, no image
+        build_network(WEST_OAKLAND, cache_dir=tmp_path / "cache", heightmap=broken)
