@@ -17,7 +17,10 @@ same folder (or ``out_dir``):
   y = lat, as ``sumo --fcd-output.geo`` writes it) made from ``uav_fcd.xml``; afterwards the
   KML gets the ``gx`` namespace declaration its ``gx:labelVisibility`` needs, and the GPX
   the GPX 1.0 namespace, a creator and ISO 8601 times (SUMO writes seconds; the base date is
-  midnight UTC of the day the run was written).
+  midnight UTC of the day the run was written). Both get the altitude z of ``steps.csv``: KML
+  coordinates ``lon,lat,z`` with ``altitudeMode`` ``relativeToGround`` on networks without
+  elevation (z is then the height above the ground: the UAV flies at h) and ``absolute`` on
+  networks with elevation (built with a DEM), where GPX trackpoints also get ``<ele>``.
 - ``replay.html`` — one self-contained page (no network access, data embedded as JSON): the
   road network's lanes, the target and UAV moving with a time slider and a play button, the
   zone at each slot, the curves of κ, d and ν below, and the OSM attribution. ``#t=K`` in the
@@ -339,25 +342,77 @@ def trace_exporter_path() -> Path | None:
     return path if path.is_file() else None
 
 
-def _fix_kml(path: Path) -> None:
+def track_altitudes(run: RunData) -> tuple[dict[str, list[float]], bool] | None:
+    """z [m] per observation of the ``target`` and the ``uav``, and whether the network has elevation.
+
+    None when a z is missing. On a network without elevation (every target z is 0) the values
+    are heights above the ground; with elevation (a DEM, the hill road) they are above sea level.
+    """
+    tracks = {role: [r.get(f"{role}_z") for r in run.rows] for role in ("target", "uav")}
+    if not all(_finite(z) for zs in tracks.values() for z in zs):
+        return None
+    return tracks, any(z != 0.0 for z in tracks["target"])  # type: ignore[return-value]
+
+
+def _fix_kml(path: Path, run: RunData) -> None:
+    """Declare the ``gx`` namespace and give every coordinate its altitude (see :func:`track_altitudes`)."""
     text = path.read_text(encoding="utf-8")
     if "gx:" in text and "xmlns:gx" not in text:
         text = text.replace('<kml xmlns="http://www.opengis.net/kml/2.2">',
                             f'<kml xmlns="http://www.opengis.net/kml/2.2" xmlns:gx="{KML_GX_NS}">', 1)
+    altitudes = track_altitudes(run)
+    if altitudes is not None:
+        text = _kml_with_altitudes(text, *altitudes)
     write_text_atomic(path, text)
 
 
-def _fix_gpx(path: Path, base: dt.datetime) -> None:
+def _kml_with_altitudes(text: str, tracks: dict[str, list[float]], above_sea_level: bool) -> str:
+    """Append z to each ``lon,lat`` line of the placemarks ``FCD <role>``; unchanged if the counts differ."""
+    mode = "absolute" if above_sea_level else "relativeToGround"
+    out, role, k, inside = [], None, 0, False
+    for line in text.split("\n"):
+        stripped = line.strip()
+        if stripped.startswith("<name>FCD ") and stripped.endswith("</name>"):
+            role, k = stripped[len("<name>FCD "):-len("</name>")], 0
+        elif stripped == "<tessellate>1</tessellate>" and role in tracks:
+            out.append(line)
+            line = line.replace("<tessellate>1</tessellate>", f"<altitudeMode>{mode}</altitudeMode>")
+        elif stripped == "<coordinates>":
+            inside = True
+        elif stripped == "</coordinates>":
+            inside = False
+            if role in tracks and k != len(tracks[role]):
+                return text
+        elif inside and role in tracks and stripped:
+            if k >= len(tracks[role]):
+                return text
+            line = f"{line},{tracks[role][k]:.3f}"
+            k += 1
+        out.append(line)
+    return "\n".join(out)
+
+
+def _fix_gpx(path: Path, base: dt.datetime, run: RunData) -> None:
     ET.register_namespace("", GPX10_NS)
     tree = ET.parse(path)
     root = tree.getroot()
     new_root = ET.Element(f"{{{GPX10_NS}}}gpx", {"version": root.get("version", "1.0"),
                                                     "creator": "SUMO traceExporter.py via covert_sumo.export"})
 
-    def copy(src: ET.Element, dst: ET.Element) -> None:
+    altitudes = track_altitudes(run)
+    elevations = altitudes[0] if altitudes is not None and altitudes[1] else {}  # GPX ele: above sea level only
+    points: dict[str, int] = {}
+
+    def copy(src: ET.Element, dst: ET.Element, track: str | None = None) -> None:
         for child in src:
             tag = child.tag if child.tag.startswith("{") else f"{{{GPX10_NS}}}{child.tag}"
             node = ET.SubElement(dst, tag, dict(child.attrib))
+            if child.tag == "trk":
+                track = child.findtext("name")
+            if child.tag == "trkpt" and track in elevations:
+                k = points[track] = points.get(track, -1) + 1
+                if k < len(elevations[track]):
+                    ET.SubElement(node, f"{{{GPX10_NS}}}ele").text = f"{elevations[track][k]:.3f}"
             text = child.text
             if child.tag == "time" and text:
                 try:
@@ -368,7 +423,7 @@ def _fix_gpx(path: Path, base: dt.datetime) -> None:
                     pass
             node.text = text
             node.tail = child.tail
-            copy(child, node)
+            copy(child, node, track)
 
     copy(root, new_root)
     new_root.text = root.text
@@ -405,9 +460,9 @@ def write_trace_exports(run: RunData, kml_path: Path | None, gpx_path: Path | No
         base = dt.datetime.fromtimestamp(written, dt.UTC).replace(hour=0, minute=0, second=0, microsecond=0)
         for tmp, final in staged:
             if final.suffix == ".kml":
-                _fix_kml(tmp)
+                _fix_kml(tmp, run)
             else:
-                _fix_gpx(tmp, base)
+                _fix_gpx(tmp, base, run)
         for tmp, final in staged:  # the work folder may be on another file system: copy, then rename
             copy_atomic(tmp, final)
     return [final for _, final in staged]

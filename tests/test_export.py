@@ -148,14 +148,20 @@ def test_kml_and_gpx_from_trace_exporter(oakland) -> None:
     placemarks = kml.findall(".//k:Placemark", KML_NS)
     assert sorted(p.findtext("k:name", namespaces=KML_NS) for p in placemarks) == ["FCD target", "FCD uav"]
     for p in placemarks:
+        role = p.findtext("k:name", namespaces=KML_NS).removeprefix("FCD ")
         coords = [tuple(map(float, c.split(","))) for c in p.findtext(".//k:coordinates", namespaces=KML_NS).split()]
-        assert len(coords) == n and all(_in_range(lon, lat) for lon, lat in coords)
+        assert len(coords) == n and all(_in_range(lon, lat) for lon, lat, _ in coords)
+        assert [z for _, _, z in coords] == pytest.approx([r[f"{role}_z"] for r in run.rows], abs=1e-3)
+        # a flat network: z is the height above the ground (UAV at h = 40 m, the target on the road)
+        assert p.findtext(".//k:altitudeMode", namespaces=KML_NS) == "relativeToGround"
+    assert {r["uav_z"] for r in run.rows} == {40.0}
     gpx = ET.parse(run_dir / "tracks.gpx").getroot()
     assert gpx.tag == f"{{{export.GPX10_NS}}}gpx" and gpx.get("creator")
     tracks = {t.findtext("g:name", namespaces=GPX_NS): t for t in gpx.findall("g:trk", GPX_NS)}
     assert set(tracks) == {"target", "uav"}
     points = tracks["uav"].findall(".//g:trkpt", GPX_NS)
     assert len(points) == n
+    assert points[0].find("g:ele", GPX_NS) is None  # GPX ele is above sea level: unknown on a flat network
     assert float(points[7].get("lon")) == pytest.approx(run.rows[7]["uav_lon"], abs=1e-6)  # steps.csv keeps 10 digits
     times = [dt.datetime.fromisoformat(p.findtext("g:time", namespaces=GPX_NS).replace("Z", "+00:00")) for p in points]
     assert (times[-1] - times[0]).total_seconds() == pytest.approx(run.rows[-1]["time_s"] - run.rows[0]["time_s"])

@@ -10,18 +10,21 @@ from __future__ import annotations
 
 import csv
 import math
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from covert_sumo.cli import main
+from covert_sumo.export import GPX10_NS, trace_exporter_path
 from covert_sumo.errors import ConfigError, InputFileError
 from covert_sumo.sim.cosim import RunConfig
 from covert_sumo.sim.network import NETWORKS_DIR, build_network, load_network
 
 WEST_OAKLAND = NETWORKS_DIR / "West-Oakland.osm.gz"
 BOX = (-122.32, 37.80, -122.28, 37.82)  # W, S, E, N [deg] around the West-Oakland extract
+KML = "http://www.opengis.net/kml/2.2"
 RISE_M = 60.0  # the DEM rises linearly from 0 m at the west edge to 60 m at the east edge
 
 
@@ -69,8 +72,7 @@ def test_heightmap_gives_the_roads_the_dem_elevation(dem, tmp_path) -> None:
 def test_mission_over_real_terrain(dem, tmp_path, capsys) -> None:
     out = tmp_path / "run"
     code = main(["run", "--osm", str(WEST_OAKLAND), "--heightmap", str(dem), "--route", "west-oakland-2",
-                 "--altitude-mode", "sea-level", "--altitude-asl-m", "100", "--max-slots", "40", "--out", str(out),
-                 "--no-export"])
+                 "--altitude-mode", "sea-level", "--altitude-asl-m", "100", "--max-slots", "40", "--out", str(out)])
     assert code == 0, capsys.readouterr().err
     with (out / "steps.csv").open() as stream:
         rows = list(csv.DictReader(stream))
@@ -80,6 +82,16 @@ def test_mission_over_real_terrain(dem, tmp_path, capsys) -> None:
     d, d3 = float(rows[10]["d"]), float(rows[10]["d_3d"])
     assert d3 == pytest.approx(math.hypot(d, 100.0 - target_z[10]), rel=1e-8)
     assert "altitude 100.0 m above sea level" in capsys.readouterr().out
+    if trace_exporter_path() is None:
+        return
+    kml, gpx = (ET.parse(out / name).getroot() for name in ("tracks.kml", "tracks.gpx"))
+    assert {e.text for e in kml.iter(f"{{{KML}}}altitudeMode")} == {"absolute"}  # z above sea level here
+    gpx_points = {trk.findtext(f"{{{GPX10_NS}}}name"): trk.findall(f".//{{{GPX10_NS}}}trkpt")
+                  for trk in gpx.iter(f"{{{GPX10_NS}}}trk")}
+    assert [float(p.findtext(f"{{{GPX10_NS}}}ele")) for p in gpx_points["target"]] == \
+        pytest.approx(target_z, abs=1e-3)
+    assert {float(p.findtext(f"{{{GPX10_NS}}}ele")) for p in gpx_points["uav"]} == {100.0}
+    assert [c.tag.split("}")[1] for c in gpx_points["uav"][0]] == ["ele", "time"]  # GPX 1.0 order
 
 
 def test_bad_heightmaps_are_refused_in_one_line(dem, tmp_path, capsys) -> None:
