@@ -139,6 +139,32 @@ def test_pbf_without_osmium_names_the_extra(tmp_path: Path, monkeypatch: pytest.
         network.build_network(source, cache_dir=tmp_path / "cache")
 
 
+def test_pbf_gives_the_same_network_as_its_xml(tmp_path: Path) -> None:
+    """A .osm.pbf (written here by osmium from the shipped .osm.gz) builds the same roads as the XML."""
+    osmium = pytest.importorskip("osmium")
+    import gzip
+    import shutil
+
+    xml = tmp_path / "wo.osm"
+    with gzip.open(WEST_OAKLAND_OSM, "rb") as src, xml.open("wb") as dst:
+        shutil.copyfileobj(src, dst)
+    pbf = tmp_path / "wo.osm.pbf"
+    writer = osmium.SimpleWriter(str(pbf))
+    try:
+        for obj in osmium.FileProcessor(str(xml)):
+            writer.add(obj)
+    finally:
+        writer.close()
+    assert pbf.read_bytes()[4:15] == b"\n\tOSMHeader"  # a real PBF blob header, not XML
+    from_pbf = network.load_network(network.build_network(pbf, cache_dir=tmp_path / "cache"))
+    from_xml = network.load_network(network.build_network(WEST_OAKLAND_OSM, cache_dir=tmp_path / "cache"))
+
+    def roads(net):
+        return sorted((e.getID(), round(e.getLength(), 2)) for e in net.getEdges(withInternal=False))
+
+    assert roads(from_pbf) == roads(from_xml) and len(roads(from_xml)) > 50
+
+
 def test_no_drivable_roads_raises_network_error(tmp_path: Path) -> None:
     source = tmp_path / "footpath.osm"
     source.write_text(NO_ROADS_OSM, encoding="utf-8")
