@@ -423,3 +423,33 @@ def test_report_compares_with_the_paper_from_the_batch_outputs(tiny_batch, tmp_p
         assert (tmp_path / link).exists()
     with pytest.raises(InputFileError):
         write_report(tmp_path / "empty")
+
+
+CRASH = """
+[scenario]
+name = "crash"
+[run]
+slots = 12
+lambda = 5
+planner = "heading"
+[grid]
+road = ["road1", "road2", "road3", "straight"]
+seed = [1, 2]
+""" + SMALL_PLANNER
+
+
+def test_a_run_that_kills_its_worker_is_recorded_failed_and_the_batch_goes_on(tmp_path):
+    from crash_worker import abort_on_road2, always_abort
+
+    sc = load_scenario(write(tmp_path, CRASH))
+    result = run_batch(sc, tmp_path / "out", jobs=2, progress=False, worker=abort_on_road2)
+    store = RunStore(result.folder)
+    states = {r.labels["road"] + str(r.labels["seed"]): store.state(r.key) for r in sc.runs}
+    assert states == {k: ("failed" if k.startswith("road2") else "done") for k in states}
+    assert result.failed == 2 and result.ran == len(sc.runs)
+    failed = next(r for r in sc.runs if r.labels["road"] == "road2")
+    summary = json.loads((store.folder(failed.key) / "summary.json").read_text())
+    assert "worker process died running this run" in summary["error"]
+    with pytest.raises(RuntimeError, match="keep dying before finishing any run"):
+        run_batch(load_scenario(write(tmp_path, CRASH.replace('"crash"', '"never"'))), tmp_path / "out", jobs=2,
+                  progress=False, worker=always_abort)

@@ -204,36 +204,87 @@ def _single_threaded_children() -> Iterator[None]:
 Sink = Callable[[dict[str, Any]], None]
 
 
+CRASHED = ("the worker process died running this run (killed, or crashed in native code), and again when the run "
+           "was retried alone")
+
+
 def _run_local(payloads: list[dict[str, Any]], jobs: int, sink: Sink,
                worker: Callable[[dict[str, Any]], dict[str, Any]]) -> None:
+    """Run ``payloads`` in a pool of ``jobs`` processes, passing each outcome to ``sink``.
+
+    A worker process that dies (a native crash in SUMO, an out-of-memory kill) breaks the pool.
+    The runs in flight then are each retried alone in a fresh one-process pool: a run that kills
+    its worker again is recorded as failed (:data:`CRASHED`), the others' results are kept, and the
+    remaining runs go on in a fresh pool. When the first max(4, 2·jobs) runs all kill their
+    workers and none has finished, the workers cannot run at all: RuntimeError.
+    """
+    queue = list(payloads)
+    finished = crashed = 0
+    while queue:
+        broken = _pool_pass(queue, jobs, sink, worker)
+        if broken is None:
+            return
+        in_flight, queue, done = broken
+        finished += done
+        for payload in in_flight:
+            if _pool_pass([payload], 1, sink, worker) is None:
+                finished += 1
+            else:
+                sink(failed_outcome(payload, CRASHED))
+                crashed += 1
+        if finished == 0 and crashed >= max(4, 2 * jobs):
+            raise RuntimeError("batch worker processes keep dying before finishing any run (killed, or crashed in "
+                               "native code); the runs finished so far are saved; run the batch again to resume")
+
+
+def _pool_pass(payloads: list[dict[str, Any]], jobs: int, sink: Sink,
+               worker: Callable[[dict[str, Any]], dict[str, Any]]
+               ) -> tuple[list[dict[str, Any]], list[dict[str, Any]], int] | None:
+    """One pool over ``payloads`` with at most ``jobs`` runs in flight; None when all finished.
+
+    When a worker dies: (the runs in flight, the runs not started, the number finished in this pool).
+    """
     ctx = multiprocessing.get_context("spawn")
     with _single_threaded_children():
         pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init)
     procs: list[Any] = []
     clean = False
+    upcoming = iter(payloads)
+    pending: dict[Future[dict[str, Any]], dict[str, Any]] = {}
+    finished = 0
+    lost: list[dict[str, Any]] = []
     try:
-        pending: dict[Future[dict[str, Any]], dict[str, Any]] = {pool.submit(worker, p): p for p in payloads}
-        procs = list(getattr(pool, "_processes", {}).values())
+        for payload in upcoming:
+            pending[pool.submit(worker, payload)] = payload
+            if len(pending) == jobs:
+                break
         while pending:
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
             procs = list(getattr(pool, "_processes", {}).values()) or procs
-            for fut in finished:
+            done, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in done:
                 payload = pending.pop(fut)
                 try:
                     outcome = fut.result()
                 except BrokenProcessPool:
-                    raise
+                    lost.append(payload)
+                    continue
                 except Exception as exc:  # noqa: BLE001 - e.g. an unpicklable result: record and go on
                     outcome = failed_outcome(payload, exc)
                 sink(outcome)
+                finished += 1
+            if lost:
+                lost += pending.values()  # the pool is broken: every run in it is lost
+                return lost, list(upcoming), finished
+            for payload in upcoming:  # keep the pool full
+                pending[pool.submit(worker, payload)] = payload
+                if len(pending) == jobs:
+                    break
         clean = True
-    except BrokenProcessPool:
-        raise RuntimeError("a batch worker process died (killed, or crashed in native code); the runs finished "
-                           "so far are saved; run the batch again to resume") from None
+        return None
     finally:
         if clean:
             pool.shutdown(wait=True)
-        else:  # interrupted or broken: stop now; the runs in flight are lost and rerun on the next start
+        else:  # interrupted or broken: stop now; the runs in flight are retried (broken) or rerun on the next start
             procs = list(getattr(pool, "_processes", {}).values()) or procs
             pool.shutdown(wait=False, cancel_futures=True)
             for p in procs:
