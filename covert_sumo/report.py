@@ -503,17 +503,23 @@ def _section_terrain(results: Path, report_dir: Path) -> tuple[list[str], list[t
         return [], [(claim, "not measured (no hill in the terrain study)", "")]
     from .sim.terrain_study import markdown
 
-    dd_more = [r["hill_m"] for r in rows if r["dd3_change"] > r["dalpha3_change"]]
+    dd_more = [r for r in rows if r["dd3_change"] > r["dalpha3_change"]]
+    by_seed: dict[Any, list[dict[str, Any]]] = {}
+    for r in rows:
+        by_seed.setdefault(r.get("seed"), []).append(r)
     growing = all(b["dd3_change"] > a["dd3_change"] and b["dalpha3_change"] > a["dalpha3_change"]
-                  for a, b in zip(rows, rows[1:]))
-    verdict = ("holds" if not dd_more else "does not hold with our 3-D definitions: height-keeping changes |Δd3| "
-               f"more than |Δα3| on the {', '.join(f'{h:g} m' for h in dd_more)} hill(s)")
+                  for group in by_seed.values() for a, b in zip(group, group[1:]))
+    hills = ", ".join(f"{h:g} m" for h in sorted({r["hill_m"] for r in dd_more}))
+    where = f"in {len(dd_more)} of {len(rows)} (hill, seed) studies ({hills} hills)"
+    verdict = ("holds" if not dd_more else "partly: height-keeping changes |Δd3| more than |Δα3| " + where
+               if len(dd_more) < len(rows) else
+               "does not hold with our 3-D definitions: height-keeping changes |Δd3| more than |Δα3| " + where)
     detail = (f"Both changes {'grow' if growing else 'do not all grow'} with the hill's height. The horizontal "
               "track, and with it the paper's horizontal κ, is the same in both modes; the 3-D view (slant distance "
               "d3, the angle α3 the UAV's direction turns through in the target's frame) is what differs.")
     figure = os.path.relpath((results / "terrain" / "terrain.png").resolve(), report_dir)
     out = ["## Figs. 13–14: terrain (hill road in SUMO, UAV at sea-level altitude vs height above the target kept)", "",
-           f"From `{path}` (seed {study.get('seed')}, λ = {study.get('lambda')}); change = mean over the slots with the "
+           f"From `{path}` (seeds {study.get('seeds')}, λ = {study.get('lambda')}); change = mean over the slots with the "
            "target on the hill of |sea-level − kept| / mean kept.", "", markdown(rows),
            f"**{claim}. Verdict: {verdict}.** {detail}", "", f"![terrain]({figure})", ""]
     return out, [(claim, verdict, detail)]

@@ -14,7 +14,8 @@ Outputs in ``--out`` (default ``results/terrain``), each written atomically: ``t
 (one row per height, mode and slot: target z and pitch, UAV z, d, d3, elevation, |Δd|, |Δα|,
 |Δd3|, |Δα3|), ``terrain.json`` (the study's rows and settings, read by ``covert-sumo
 report``), ``terrain.md`` (the table printed) and ``terrain.png`` (per-slot |Δd3| and |Δα3|
-of both modes, as the paper's Fig. 14).
+of both modes for the first seed, as the paper's Fig. 14). ``--seeds`` repeats the study for
+other draws of SUMO's driver randomness.
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from covert_sumo.terrain import ALTITUDE_MODES
 DEFAULT_HEIGHTS_M = (0.0, 5.0, 20.0)  # 0: the flat control
 ON_HILL_Z_M = 0.01  # the target is on the hill where its z exceeds this [m]
 HORIZONTAL = ("abs_dalpha", "abs_dd", "disguise", "uav_speed")
-CSV_COLUMNS = ("hill_m", "mode", "slot", "target_z", "target_pitch", "uav_z", "d", "d_3d", "elevation",
+CSV_COLUMNS = ("hill_m", "seed", "mode", "slot", "target_z", "target_pitch", "uav_z", "d", "d_3d", "elevation",
                "abs_dd", "abs_dalpha", "abs_dd_3d", "abs_dalpha_3d")
 
 
@@ -50,6 +51,7 @@ class HillResult:
     """Both altitude modes on one hill: the per-slot series and the comparison on the hill slots."""
 
     hill_m: float
+    seed: int  # SUMO and planner seed (the target's driver randomness)
     series: dict[str, dict[str, np.ndarray]]  # mode -> column -> values (K+1 poses; slot columns NaN-padded)
     on_hill: np.ndarray  # slot indices k with the target on the hill at t_k (every slot on a flat road)
     horizontal_equal: bool  # every horizontal metric equal in both modes
@@ -69,7 +71,7 @@ def _series(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
         v = row.get(name)
         return math.nan if v is None else float(v)
 
-    names = {*CSV_COLUMNS[3:], *HORIZONTAL}
+    names = {*CSV_COLUMNS[4:], *HORIZONTAL}
     return {name: np.array([value(r, name) for r in rows]) for name in names}
 
 
@@ -96,7 +98,7 @@ def run_hill(hill_m: float, *, seed: int = 1, lam: float = 5.0, network_dir: str
         np.array_equal(kept[c], level[c], equal_nan=True) for c in (*HORIZONTAL, "d"))
     target_z = kept["target_z"][: n - 1]
     on_hill = np.flatnonzero(target_z > ON_HILL_Z_M) if hill_m > 0.0 else np.arange(n - 1)  # flat: every slot
-    return HillResult(hill_m, series, on_hill, equal, min(shares))
+    return HillResult(hill_m, seed, series, on_hill, equal, min(shares))
 
 
 def study_rows(results: Sequence[HillResult]) -> list[dict[str, Any]]:
@@ -105,7 +107,7 @@ def study_rows(results: Sequence[HillResult]) -> list[dict[str, Any]]:
     for r in results:
         dd_kept, dd_level, dd_rel = r.change("abs_dd_3d")
         da_kept, da_level, da_rel = r.change("abs_dalpha_3d")
-        rows.append({"hill_m": r.hill_m, "slots_on_hill": len(r.on_hill), "horizontal_equal": r.horizontal_equal,
+        rows.append({"hill_m": r.hill_m, "seed": r.seed, "slots_on_hill": len(r.on_hill), "horizontal_equal": r.horizontal_equal,
                      "in_zone_share": r.in_zone_share,
                      "dd3_kept": dd_kept, "dd3_sea_level": dd_level, "dd3_change": dd_rel,
                      "dalpha3_kept": da_kept, "dalpha3_sea_level": da_level, "dalpha3_change": da_rel})
@@ -114,11 +116,11 @@ def study_rows(results: Sequence[HillResult]) -> list[dict[str, Any]]:
 
 def markdown(rows: Sequence[dict[str, Any]]) -> str:
     """The study's table in Markdown."""
-    head = ("| hill | slots on hill | in zone | \\|Δd3\\| kept / sea-level [m/slot] | change | "
+    head = ("| hill | seed | slots on hill | in zone | \\|Δd3\\| kept / sea-level [m/slot] | change | "
             "\\|Δα3\\| kept / sea-level [rad/slot] | change | horizontal track equal |\n"
-            "|---|---|---|---|---|---|---|---|\n")
+            "|---|---|---|---|---|---|---|---|---|\n")
     body = "".join(
-        f"| {r['hill_m']:g} m | {r['slots_on_hill']} | {100 * r['in_zone_share']:.1f} % | "
+        f"| {r['hill_m']:g} m | {r['seed']} | {r['slots_on_hill']} | {100 * r['in_zone_share']:.1f} % | "
         f"{r['dd3_kept']:.3f} / {r['dd3_sea_level']:.3f} | {100 * r['dd3_change']:.1f} % | "
         f"{r['dalpha3_kept']:.4f} / {r['dalpha3_sea_level']:.4f} | {100 * r['dalpha3_change']:.1f} % | "
         f"{'yes' if r['horizontal_equal'] else 'NO'} |\n" for r in rows)
@@ -132,7 +134,7 @@ def _csv_text(results: Sequence[HillResult]) -> str:
     for r in results:
         for mode, s in r.series.items():
             for k in range(len(s["d"])):
-                writer.writerow([csv_cell(r.hill_m), mode, k, *(csv_cell(s[c][k]) for c in CSV_COLUMNS[3:])])
+                writer.writerow([csv_cell(r.hill_m), r.seed, mode, k, *(csv_cell(s[c][k]) for c in CSV_COLUMNS[4:])])
     return buf.getvalue()
 
 
@@ -159,45 +161,51 @@ def _figure(results: Sequence[HillResult], path: Path) -> None:
 
 
 def terrain_study(heights_m: Sequence[float] = DEFAULT_HEIGHTS_M, out_dir: str | os.PathLike[str] = "results/terrain",
-                  *, seed: int = 1, lam: float = 5.0) -> tuple[list[dict[str, Any]], Path]:
-    """Run :func:`run_hill` for each height, write the outputs; returns (study rows, output folder)."""
+                  *, seeds: Sequence[int] = (1,), lam: float = 5.0) -> tuple[list[dict[str, Any]], Path]:
+    """Run :func:`run_hill` for each seed and height, write the outputs; returns (study rows, output folder)."""
     bad = [h for h in heights_m if not (isinstance(h, (int, float)) and math.isfinite(h) and 0.0 <= h <= 35.0)]
     if bad or not heights_m:
         raise ConfigError(f"--heights {list(heights_m)!r}: accepted are hill heights in [0, 35] m (the UAV flies "
                           "40 m above the road's start), e.g. 5,20")
+    if not seeds or not all(isinstance(v, int) and 0 <= v < 2 ** 31 for v in seeds):
+        raise ConfigError(f"--seeds {list(seeds)!r}: accepted are integers in [0, 2^31), e.g. 1,2,3")
     out = Path(out_dir)
     check_output_dir(out, "--out")
-    results = [run_hill(float(h), seed=seed, lam=lam) for h in heights_m]
+    results = [run_hill(float(h), seed=seed, lam=lam) for seed in seeds for h in heights_m]
     rows = study_rows(results)
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "terrain.csv", _csv_text(results))
-    write_text_atomic(out / "terrain.json", json.dumps(json_safe({"seed": seed, "lambda": lam, "rows": rows}),
+    write_text_atomic(out / "terrain.json", json.dumps(json_safe({"seeds": list(seeds), "lambda": lam, "rows": rows}),
                                                        indent=1, allow_nan=False) + "\n")
     write_text_atomic(out / "terrain.md", markdown(rows))
-    _figure(results, out / "terrain.png")
+    _figure([r for r in results if r.seed == seeds[0]], out / "terrain.png")  # the first seed
     return rows, out
 
 
-def _heights(text: str) -> list[float]:
-    try:
-        return [float(v) for v in text.split(",") if v.strip()]
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: accepted is a comma-separated list of heights [m], e.g. 5,20") \
-            from None
+def _list_of(kind: type, what: str, example: str) -> Any:
+    """argparse type: a comma-separated list of ``kind`` values."""
+    def parse(text: str) -> list[Any]:
+        try:
+            return [kind(v) for v in text.split(",") if v.strip()]
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r}: accepted is a comma-separated list of {what}, e.g. "
+                                             f"{example}") from None
+    return parse
 
 
 def add_terrain_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``covert-sumo terrain``."""
-    parser.add_argument("--heights", type=_heights, default=list(DEFAULT_HEIGHTS_M), metavar="H,H",
+    parser.add_argument("--heights", type=_list_of(float, "heights [m]", "5,20"), default=list(DEFAULT_HEIGHTS_M), metavar="H,H",
                         help="hill heights [m] (default 0,5,20: a flat control, the paper's 5 m hill, a higher one)")
-    parser.add_argument("--seed", type=int, default=1, help="SUMO and planner seed (default 1)")
+    parser.add_argument("--seeds", type=_list_of(int, "integer seeds", "1,2,3"), default=[1], metavar="S,S",
+                        help="SUMO and planner seeds, one study per seed (default 1)")
     parser.add_argument("--lambda", dest="lam", type=float, default=5.0, metavar="LAMBDA", help="lambda (default 5)")
     parser.add_argument("--out", metavar="DIR", default="results/terrain", help="output folder (default results/terrain)")
 
 
 def terrain_command(args: argparse.Namespace) -> int:
     """Run the study of parsed ``terrain`` arguments and print its table; returns 0."""
-    rows, out = terrain_study(args.heights, args.out, seed=args.seed, lam=args.lam)
+    rows, out = terrain_study(args.heights, args.out, seeds=args.seeds, lam=args.lam)
     print("hill road (600 m, hill over x = 100..300 m), UAV h = 40 m; both altitude modes fly the same horizontal "
           "track; means over the slots with the target on the hill (every slot on the flat road); "
           "change = mean |sea-level - kept| / mean kept")

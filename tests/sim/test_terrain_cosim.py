@@ -113,7 +113,7 @@ def test_terrain_study_writes_its_outputs(tmp_path, hills) -> None:
     assert len(table) == 2 * len(hills[5.0].series["sea-level"]["d"])
     report = write_report(tmp_path).read_text()  # the terrain claim of results/REPORT.md comes from terrain.json
     line = next(x for x in report.splitlines() if x.startswith("| Terrain"))
-    assert "does not hold with our 3-D definitions" in line and "5 m hill" in line
+    assert "does not hold with our 3-D definitions" in line and "in 1 of 1 (hill, seed) studies (5 m hills)" in line
     assert "![terrain](terrain/terrain.png)" in report
     with pytest.raises(ConfigError, match=r"--heights \[50\.0\]: accepted are hill heights in \[0, 35\] m"):
         terrain_study([50.0], tmp_path / "other")
