@@ -55,18 +55,17 @@ def write_atomic(path: str | os.PathLike[str], write: Callable[[Path], object], 
     return target
 
 
-def _synced_writer(data: bytes) -> Callable[[Path], None]:
-    def write(tmp: Path) -> None:
-        with open(tmp, "wb") as stream:
-            stream.write(data)
-            stream.flush()
-            os.fsync(stream.fileno())
-    return write
+def write_synced(path: str | os.PathLike[str], data: bytes) -> None:
+    """Write ``data`` to ``path`` and flush it to disk (not atomic by itself: for files in a staging folder)."""
+    with open(path, "wb") as stream:
+        stream.write(data)
+        stream.flush()
+        os.fsync(stream.fileno())
 
 
 def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically (flushed to disk before the rename)."""
-    return write_atomic(path, _synced_writer(data))
+    return write_atomic(path, lambda tmp: write_synced(tmp, data))
 
 
 def write_text_atomic(path: str | os.PathLike[str], text: str) -> Path:

@@ -4,8 +4,9 @@ From ``results/<run>/`` (``steps.csv``, ``summary.json``, ``uav_fcd.xml``; see
 :mod:`covert_sumo.sim.output`) and the run's SUMO network, :func:`export_run` writes into the
 same folder (or ``out_dir``):
 
-- ``tracks.geojson`` — RFC 7946 FeatureCollection in lon/lat (WGS 84; positions carry the
-  altitude z [m] of ``steps.csv`` as their third value): the target's and the UAV's tracks as LineStrings, one Point per observation k with that row's metrics as
+- ``tracks.geojson`` — RFC 7946 FeatureCollection in lon/lat (WGS 84; on networks with
+  elevation, built with a DEM, positions carry z [m] above sea level as their third value; the
+  per-point properties always have ``target_z`` and ``uav_z``): the target's and the UAV's tracks as LineStrings, one Point per observation k with that row's metrics as
   properties (d, α, |Δα|, |Δd|, κ, ν, in-zone flag, phase, replan reason, ...), and the
   nominal zone Φ(q[k]) (annulus R1..R2, sector μ behind the measured target, the zone the
   in-zone flag is measured against) as a Polygon at each replan. Tracks use the lon/lat
@@ -250,20 +251,21 @@ def _finite(*values: Any) -> bool:
     return all(isinstance(v, float) and math.isfinite(v) for v in values)
 
 
-def _position(row: dict[str, Any], role: str) -> list[float]:
-    """[lon, lat] [deg] of the target or the UAV in a ``steps.csv`` row, with z [m] as a third value where known."""
+def _position(row: dict[str, Any], role: str, with_z: bool) -> list[float]:
+    """[lon, lat] [deg] of the target or the UAV in a ``steps.csv`` row, and z [m] above sea level if ``with_z``."""
     position = [_round(row[f"{role}_lon"]), _round(row[f"{role}_lat"])]
-    z = row.get(f"{role}_z")
-    return position + [round(z, 3)] if _finite(z) else position
+    return position + [round(row[f"{role}_z"], 3)] if with_z else position
 
 
 def geojson_dict(run: RunData, geo: NetGeo) -> dict[str, Any]:
     """The GeoJSON FeatureCollection of a run (see module docstring)."""
     rows = run.rows
     r1, r2, mu = run.shape
+    altitudes = track_altitudes(run)
+    with_z = altitudes is not None and altitudes[1]  # RFC 7946 z is above sea level: only known with elevation
     features: list[dict[str, Any]] = []
     for role, colour, label in (("target", TARGET_COLOUR, "target (SUMO vehicle)"), ("uav", UAV_COLOUR, "UAV")):
-        coords = [_position(r, role) for r in rows if _finite(r.get(f"{role}_lon"), r.get(f"{role}_lat"))]
+        coords = [_position(r, role, with_z) for r in rows if _finite(r.get(f"{role}_lon"), r.get(f"{role}_lat"))]
         features.append({"type": "Feature", "id": f"{role}-track",
                          "geometry": {"type": "LineString", "coordinates": coords},
                          "properties": {"kind": "track", "role": role, "name": f"{label} track",
@@ -276,7 +278,7 @@ def geojson_dict(run: RunData, geo: NetGeo) -> dict[str, Any]:
         props = {"kind": "step", "role": "uav", "marker-color": UAV_COLOUR, "marker-size": "small"}
         props.update({k: v for k, v in r.items()})
         features.append({"type": "Feature", "id": f"step-{r['slot']}",
-                         "geometry": {"type": "Point", "coordinates": _position(r, "uav")},
+                         "geometry": {"type": "Point", "coordinates": _position(r, "uav", with_z)},
                          "properties": props})
     for r in rows:
         if not r.get("replanned"):
@@ -401,6 +403,8 @@ def _fix_gpx(path: Path, base: dt.datetime, run: RunData) -> None:
 
     altitudes = track_altitudes(run)
     elevations = altitudes[0] if altitudes is not None and altitudes[1] else {}  # GPX ele: above sea level only
+    counts = {trk.findtext("name"): len(trk.findall(".//trkpt")) for trk in root.iter("trk")}
+    elevations = {role: zs for role, zs in elevations.items() if counts.get(role) == len(zs)}  # else no <ele>
     points: dict[str, int] = {}
 
     def copy(src: ET.Element, dst: ET.Element, track: str | None = None) -> None:
@@ -411,8 +415,7 @@ def _fix_gpx(path: Path, base: dt.datetime, run: RunData) -> None:
                 track = child.findtext("name")
             if child.tag == "trkpt" and track in elevations:
                 k = points[track] = points.get(track, -1) + 1
-                if k < len(elevations[track]):
-                    ET.SubElement(node, f"{{{GPX10_NS}}}ele").text = f"{elevations[track][k]:.3f}"
+                ET.SubElement(node, f"{{{GPX10_NS}}}ele").text = f"{elevations[track][k]:.3f}"
             text = child.text
             if child.tag == "time" and text:
                 try:

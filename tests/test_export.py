@@ -92,19 +92,16 @@ def test_geojson_tracks_points_zones(oakland) -> None:
     for role, track in tracks.items():
         coords = track["geometry"]["coordinates"]
         assert track["geometry"]["type"] == "LineString" and len(coords) == n
-        assert all(_in_range(lon, lat) for lon, lat, _ in coords)
-        assert coords[5] == pytest.approx([run.rows[5][f"{role}_lon"], run.rows[5][f"{role}_lat"],
-                                           run.rows[5][f"{role}_z"]], abs=1e-3)
-    assert all(u[2] - t[2] == pytest.approx(40.0) for u, t in zip(tracks["uav"]["geometry"]["coordinates"],
-                                                                   tracks["target"]["geometry"]["coordinates"]))
+        assert all(_in_range(lon, lat) for lon, lat in coords)  # flat network: no z (RFC 7946 z is above sea level)
+        assert coords[5] == pytest.approx([run.rows[5][f"{role}_lon"], run.rows[5][f"{role}_lat"]], abs=1e-7)
     # the target drives: its track spans tens of metres (1e-4 deg ~ 9-11 m here)
     t = tracks["target"]["geometry"]["coordinates"]
-    assert math.dist(t[0][:2], t[-1][:2]) > 1e-4
+    assert math.dist(t[0], t[-1]) > 1e-4
     steps = kinds["step"]
     assert len(steps) == n and all(f["geometry"]["type"] == "Point" for f in steps)
     props = steps[3]["properties"]
     for key in ("time_s", "slot", "d", "alpha", "abs_dalpha", "abs_dd", "disguise", "uav_speed", "in_zone",
-                "phase", "energy_j", "target_lon", "target_lat"):
+                "phase", "energy_j", "target_lon", "target_lat", "target_z", "uav_z", "d_3d", "disguise_3d"):
         assert key in props
     assert props["slot"] == 3 and props["d"] == pytest.approx(run.rows[3]["d"])
     assert isinstance(props["in_zone"], bool) and steps[-1]["properties"]["uav_speed"] is None

@@ -34,7 +34,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from ..atomic import fsync_dir
+from ..atomic import fsync_dir, write_synced
 from ..errors import CovertSumoError
 
 DONE, FAILED, PARTIAL, MISSING = "done", "failed", "partial", "missing"
@@ -111,10 +111,7 @@ class RunStore:
         stage.mkdir()
         try:
             for name, data in files.items():
-                with open(stage / name, "wb") as stream:
-                    stream.write(data)
-                    stream.flush()
-                    os.fsync(stream.fileno())
+                write_synced(stage / name, data)
             fsync_dir(stage)
             if final.exists():
                 if self.state(key) == DONE:  # never replace a finished run

@@ -79,7 +79,7 @@ from typing import Any
 import numpy as np
 import sumolib
 
-from covert_sumo.config import Disguise, PlannerConfig, UavLimits
+from covert_sumo.config import Disguise, PlannerConfig, UavLimits, is_number
 from covert_sumo.errors import ConfigError, RouteError, SimulationError
 from covert_sumo.geometry import sumo_angle_to_heading, wrap_angle
 from covert_sumo.mission import REPLAN_MODES, CovertTracker, MissionResult, SlotDecision, finish_mission
@@ -211,8 +211,7 @@ class RunConfig:
         Disguise(self.eta, self.lam)  # validates eta
         check_altitude_mode(self.altitude_mode)
         if self.altitude_asl_m is not None:
-            if not (isinstance(self.altitude_asl_m, (int, float)) and not isinstance(self.altitude_asl_m, bool)
-                    and math.isfinite(self.altitude_asl_m)):
+            if not is_number(self.altitude_asl_m):
                 raise ConfigError(f"altitude_asl_m = {self.altitude_asl_m!r}: accepted is a finite number [m]")
             if self.altitude_mode != "sea-level":
                 raise ConfigError(f"altitude_asl_m = {self.altitude_asl_m!r} with altitude_mode = "
@@ -617,9 +616,10 @@ def record_target(config: RunConfig, connection: ModuleType | None = None
 def run_mission(config: RunConfig, connection: ModuleType | None = None) -> tuple[MissionResult, dict[str, list[Any]]]:
     """Co-simulate one mission; returns the result and per-step columns (K+1 rows, poses' times).
 
-    Columns: time_s, target_z, target_lon, target_lat, target_speed, target_edge, target_lane,
-    target_lane_pos, target_route_index, uav_z, uav_lon, uav_lat (NaN lon/lat on networks without
-    geo projection). ``result.summary`` gains the run's facts: end_reason, sim_seconds, wall_s,
+    Columns: time_s, target_z, target_pitch, target_lon, target_lat, target_speed, target_edge,
+    target_lane, target_lane_pos, target_route_index, target_faster_than_vmax, uav_z, uav_lon, uav_lat
+    (NaN lon/lat on networks without geo projection), d_3d, elevation and, per slot (None in the
+    last row), abs_dalpha_3d, abs_dd_3d, disguise_3d, climb_rate_mps (:mod:`covert_sumo.terrain`). ``result.summary`` gains the run's facts: end_reason, sim_seconds, wall_s,
     real_time_factor (simulated seconds / wall seconds of the whole call, network loading and the
     oracle's recording run included), network, from_osm, route, route_length_m, ...
     """

@@ -311,7 +311,8 @@ def fetch_osm(place: str | None = None, bbox: str | Sequence[float] | None = Non
                                 "expected an area with public roads open to cars")
         staged = Path(work) / "staged"
         if out.name.endswith(".gz"):
-            with raw.open("rb") as src, gzip.open(staged, "wb") as dst:
+            with raw.open("rb") as src, open(staged, "wb") as stream, \
+                    gzip.GzipFile(filename="", mode="wb", fileobj=stream, mtime=0) as dst:  # no time in the header
                 shutil.copyfileobj(src, dst)
         else:
             os.replace(raw, staged)

@@ -8,7 +8,7 @@ are cached under a key made of the input bytes, the option list and the SUMO ver
 written atomically, so a second call returns the cached file without running netconvert.
 With ``heightmap`` (a GeoTIFF digital elevation model, tested in WGS 84 lon/lat) netconvert
 gives every node and lane point its z (``--heightmap.geotiff``); the DEM's bytes are part of
-the cache key, and a DEM that covers none of the roads is refused.
+the cache key, and a DEM that does not cover all the roads is refused.
 :func:`load_network` reads a ``.net.xml`` with sumolib; :func:`resolve_network` accepts
 either an OSM extract or a ready network.
 """
@@ -299,14 +299,51 @@ def _convert_osm(osm_xml: Path, source: Path, target: Path, heightmap: Path | No
     write_atomic(target, convert, suffix=".tmp.net.xml")
 
 
+GEOGRAPHIC_MODEL = 2  # GeoTIFF GTModelTypeGeoKey (1024) of a lon/lat raster
+
+
+def dem_extent_lonlat(heightmap: Path) -> tuple[float, float, float, float] | None:
+    """(west, south, east, north) [deg] of a north-up lon/lat GeoTIFF; None if it is projected or unreadable here.
+
+    From the tags ModelPixelScale (33550), ModelTiepoint (33922) and GeoKeyDirectory (34735).
+    """
+    from PIL import Image
+
+    try:
+        with Image.open(heightmap) as image:
+            tags, (width, height) = image.tag_v2, image.size
+            scale, tie, keys = tags.get(33550), tags.get(33922), tags.get(34735)
+    except Exception:  # noqa: BLE001 - Pillow cannot read every GeoTIFF GDAL can; the coverage check then falls back
+        return None
+    if not (scale and tie and keys and len(scale) >= 2 and len(tie) >= 6 and len(keys) >= 4):
+        return None
+    entries = {keys[i]: keys[i + 3] for i in range(4, len(keys) - 3, 4) if keys[i + 1] == 0}  # value in place
+    if entries.get(1024) != GEOGRAPHIC_MODEL:
+        return None
+    west = float(tie[3]) - float(tie[0]) * float(scale[0])
+    north = float(tie[4]) + float(tie[1]) * float(scale[1])
+    return west, north - height * float(scale[1]), west + width * float(scale[0]), north
+
+
 def _check_dem_coverage(net: sumolib.net.Net, heightmap: Path) -> None:
-    """:class:`InputFileError` when the DEM gave no road a z (netconvert leaves z = 0 outside a heightmap)."""
-    if any(point[2] != 0.0 for edge in net.getEdges() for lane in edge.getLanes() for point in lane.getShape3D()):
-        return
-    (x0, y0), (x1, y1) = net.getBBoxXY()
-    (w, s), (e, n) = net.convertXY2LonLat(x0, y0), net.convertXY2LonLat(x1, y1)
-    raise InputFileError(f"{heightmap}: gives no road of the extract an elevation (every z is 0); expected a "
-                         f"GeoTIFF (WGS 84 lon/lat) covering lon {w:.4f}..{e:.4f}, lat {s:.4f}..{n:.4f}")
+    """:class:`InputFileError` when the DEM does not cover every road (netconvert leaves z = 0 outside it).
+
+    For a lon/lat GeoTIFF the roads' lon/lat box must lie inside the raster; for another
+    projection only a DEM that gives no road an elevation (every z is 0) can be recognised.
+    """
+    points = [p for edge in net.getEdges() for lane in edge.getLanes() for p in lane.getShape3D()]
+    lon, lat = zip(*(net.convertXY2LonLat(x, y) for x, y, _ in points))
+    roads = (min(lon), min(lat), max(lon), max(lat))
+    where = f"lon {roads[0]:.4f}..{roads[2]:.4f}, lat {roads[1]:.4f}..{roads[3]:.4f}"
+    extent = dem_extent_lonlat(heightmap)
+    if extent is not None:
+        w, s, e, n = extent
+        if not (w <= roads[0] and s <= roads[1] and roads[2] <= e and roads[3] <= n):
+            raise InputFileError(f"{heightmap}: covers lon {w:.4f}..{e:.4f}, lat {s:.4f}..{n:.4f}, not all the roads "
+                                 f"({where}); expected a GeoTIFF DEM covering the whole extract")
+    elif all(p[2] == 0.0 for p in points):
+        raise InputFileError(f"{heightmap}: gives no road of the extract an elevation (every z is 0); expected a "
+                             f"GeoTIFF covering {where}")
 
 
 def _raise_if_disconnected(osm_xml: Path, source: Path, tmp_net: Path) -> None:

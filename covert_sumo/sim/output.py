@@ -55,6 +55,7 @@ import covert_sumo
 from covert_sumo.atomic import current_umask
 from covert_sumo.config import check_output_dir
 from covert_sumo.errors import OutputError
+from covert_sumo.export import FILE_NAMES as EXPORT_FILES
 from covert_sumo.geometry import heading_to_sumo_angle, relative_angle, relative_distance
 from covert_sumo.metrics import CAUSE_APPROACH
 from covert_sumo.mission import MissionResult
@@ -288,8 +289,9 @@ def write_results(out_dir: str | os.PathLike[str], result: MissionResult, column
             return final
         for name in files:
             os.replace(stage / name, final / name)
-        if PARQUET_FILE not in files and (final / PARQUET_FILE).exists():
-            (final / PARQUET_FILE).unlink()  # a stale table of an earlier run
+        for name in (PARQUET_FILE, *EXPORT_FILES.values()):  # an earlier run's table and exports would not match
+            if name not in files:
+                (final / name).unlink(missing_ok=True)
     finally:
         if stage.exists():
             shutil.rmtree(stage, ignore_errors=True)
@@ -300,7 +302,9 @@ def default_run_name(config: Any) -> str:
     """``<route>-<planner>-<predictor>-lam<lambda>-seed<seed>`` (file-name safe).
 
     An ``auto`` or custom route on a given ``osm``/``net`` file is named after the file too
-    (``<file stem>-auto-...``), so runs on different maps do not share a folder.
+    (``<file stem>-auto-...``), so runs on different maps do not share a folder; a receding
+    horizon, a sea-level altitude and a heightmap add ``-receding``, ``-sea-level`` and
+    ``-dem<stem>``.
     """
     route = config.route_label
     source = config.osm or config.net
@@ -312,6 +316,10 @@ def default_run_name(config: Any) -> str:
     name = f"{route}-{config.planner}-{config.predictor}-lam{config.lam:g}-seed{config.seed}"
     if config.replan != "horizon":
         name += f"-{config.replan}"
+    if config.altitude_mode != "above-target":
+        name += f"-{config.altitude_mode}"
+    if config.heightmap:
+        name += f"-dem{Path(config.heightmap).stem}"
     return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name)
 
 

@@ -6,7 +6,8 @@ altitude mode (:mod:`covert_sumo.terrain`): ``sea-level`` (constant altitude, h 
 the road's start) and ``above-target`` (height above the target kept at h). The planner is
 horizontal, so both runs fly the same horizontal track (checked: every horizontal metric is
 equal); what changes is how the target sees the UAV. For each H the study reports, over the
-slots in which the target is on the hill (z > 1 cm; every slot when H = 0), the mean |Δd3| and |Δα3| of both modes
+slots in which the target is on the hill (z > 1 cm at either end of the slot; every slot when
+H = 0), the mean |Δd3| and |Δα3| of both modes
 and how much height-keeping changes them: mean over those slots of |x_sea-level − x_kept|,
 relative to the mean of x_kept.
 
@@ -26,6 +27,7 @@ import io
 import json
 import math
 import os
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,7 +36,7 @@ from typing import Any
 import numpy as np
 
 from covert_sumo.atomic import write_atomic, write_text_atomic
-from covert_sumo.config import check_output_dir
+from covert_sumo.config import check_output_dir, is_number
 from covert_sumo.errors import ConfigError
 from covert_sumo.serialise import csv_cell, json_safe
 from covert_sumo.terrain import ALTITUDE_MODES
@@ -53,7 +55,7 @@ class HillResult:
     hill_m: float
     seed: int  # SUMO and planner seed (the target's driver randomness)
     series: dict[str, dict[str, np.ndarray]]  # mode -> column -> values (K+1 poses; slot columns NaN-padded)
-    on_hill: np.ndarray  # slot indices k with the target on the hill at t_k (every slot on a flat road)
+    on_hill: np.ndarray  # slots k with the target on the hill at t_k or t_k+1 (every slot on a flat road)
     horizontal_equal: bool  # every horizontal metric equal in both modes
     in_zone_share: float
 
@@ -96,8 +98,9 @@ def run_hill(hill_m: float, *, seed: int = 1, lam: float = 5.0, network_dir: str
     n = min(len(kept["d"]), len(level["d"]))
     equal = len(kept["d"]) == len(level["d"]) and all(
         np.array_equal(kept[c], level[c], equal_nan=True) for c in (*HORIZONTAL, "d"))
-    target_z = kept["target_z"][: n - 1]
-    on_hill = np.flatnonzero(target_z > ON_HILL_Z_M) if hill_m > 0.0 else np.arange(n - 1)  # flat: every slot
+    target_z = kept["target_z"][:n]
+    climbing = np.maximum(target_z[:-1], target_z[1:]) > ON_HILL_Z_M  # on the hill at either end of slot k
+    on_hill = np.flatnonzero(climbing) if hill_m > 0.0 else np.arange(n - 1)  # flat: every slot
     return HillResult(hill_m, seed, series, on_hill, equal, min(shares))
 
 
@@ -124,6 +127,25 @@ def markdown(rows: Sequence[dict[str, Any]]) -> str:
         f"{r['dd3_kept']:.3f} / {r['dd3_sea_level']:.3f} | {100 * r['dd3_change']:.1f} % | "
         f"{r['dalpha3_kept']:.4f} / {r['dalpha3_sea_level']:.4f} | {100 * r['dalpha3_change']:.1f} % | "
         f"{'yes' if r['horizontal_equal'] else 'NO'} |\n" for r in rows)
+    return head + body
+
+
+def summary_markdown(rows: Sequence[dict[str, Any]]) -> str:
+    """Per hill height over the seeds: runs, lowest in-zone share, change of |Δd3| and |Δα3| (range, mean)."""
+    heights = sorted({r["hill_m"] for r in rows})
+    head = ("| hill | runs | in zone (lowest) | change of \\|Δd3\\| (range, mean) | change of \\|Δα3\\| (range, mean) | "
+            "horizontal track equal |\n|---|---|---|---|---|---|\n")
+
+    def spread(values: list[float]) -> str:
+        lo, hi, mean = 100 * min(values), 100 * max(values), 100 * sum(values) / len(values)
+        return f"{lo:.1f} %" if hi - lo < 0.05 else f"{lo:.1f}–{hi:.1f} %, {mean:.1f} %"
+
+    body = ""
+    for h in heights:
+        group = [r for r in rows if r["hill_m"] == h]
+        body += (f"| {h:g} m | {len(group)} × 2 | {100 * min(r['in_zone_share'] for r in group):.1f} % | "
+                 f"{spread([r['dd3_change'] for r in group])} | {spread([r['dalpha3_change'] for r in group])} | "
+                 f"{'yes' if all(r['horizontal_equal'] for r in group) else 'NO'} |\n")
     return head + body
 
 
@@ -169,6 +191,8 @@ def terrain_study(heights_m: Sequence[float] = DEFAULT_HEIGHTS_M, out_dir: str |
                           "40 m above the road's start), e.g. 5,20")
     if not seeds or not all(isinstance(v, int) and 0 <= v < 2 ** 31 for v in seeds):
         raise ConfigError(f"--seeds {list(seeds)!r}: accepted are integers in [0, 2^31), e.g. 1,2,3")
+    if not (is_number(lam) and lam >= 0.0):
+        raise ConfigError(f"--lambda {lam!r}: accepted is a finite number >= 0")
     out = Path(out_dir)
     check_output_dir(out, "--out")
     results = [run_hill(float(h), seed=seed, lam=lam) for seed in seeds for h in heights_m]
@@ -204,11 +228,15 @@ def add_terrain_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def terrain_command(args: argparse.Namespace) -> int:
-    """Run the study of parsed ``terrain`` arguments and print its table; returns 0."""
+    """Run the study of parsed ``terrain`` arguments and print its tables and wall time; returns 0."""
+    t0 = time.perf_counter()
     rows, out = terrain_study(args.heights, args.out, seeds=args.seeds, lam=args.lam)
     print("hill road (600 m, hill over x = 100..300 m), UAV h = 40 m; both altitude modes fly the same horizontal "
           "track; means over the slots with the target on the hill (every slot on the flat road); "
           "change = mean |sea-level - kept| / mean kept")
     print(markdown(rows), end="")
-    print(f"output: {out}")
+    if len(args.seeds) > 1:
+        print(f"over seeds {','.join(map(str, args.seeds))}:")
+        print(summary_markdown(rows), end="")
+    print(f"output: {out} ({time.perf_counter() - t0:.0f} s wall)")
     return 0

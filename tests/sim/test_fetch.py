@@ -58,9 +58,12 @@ def test_the_same_area_fetched_twice_gives_the_same_bytes(tmp_path) -> None:
     cache = tmp_path / "osmnx"
     prime_bbox(cache, BBOX)
     first = fetch.fetch_osm(bbox=BBOX, out_path=tmp_path / "a.osm", cache_dir=cache)
-    time.sleep(1.1)  # osmnx stamps elements with the write time to the second
+    first_gz = fetch.fetch_osm(bbox=BBOX, out_path=tmp_path / "a.osm.gz", cache_dir=cache)
+    time.sleep(1.1)  # osmnx stamps elements, and gzip its header, with the write time to the second
     second = fetch.fetch_osm(bbox=BBOX, out_path=tmp_path / "b.osm", cache_dir=cache)
+    second_gz = fetch.fetch_osm(bbox=BBOX, out_path=tmp_path / "b.osm.gz", cache_dir=cache)
     assert first.read_bytes() == second.read_bytes()
+    assert first_gz.read_bytes() == second_gz.read_bytes()
     root = ET.parse(first).getroot()
     assert all("timestamp" not in e.attrib and list(e.attrib) == sorted(e.attrib) for e in root.iter())
 

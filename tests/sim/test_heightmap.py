@@ -9,6 +9,7 @@ netconvert's ``--heightmap.geotiff``, reads.
 from __future__ import annotations
 
 import csv
+import json
 import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -82,6 +83,9 @@ def test_mission_over_real_terrain(dem, tmp_path, capsys) -> None:
     d, d3 = float(rows[10]["d"]), float(rows[10]["d_3d"])
     assert d3 == pytest.approx(math.hypot(d, 100.0 - target_z[10]), rel=1e-8)
     assert "altitude 100.0 m above sea level" in capsys.readouterr().out
+    geojson = json.loads((out / "tracks.geojson").read_text())
+    track = next(f for f in geojson["features"] if f["id"] == "target-track")["geometry"]["coordinates"]
+    assert [p[2] for p in track] == pytest.approx(target_z, abs=1e-3)  # with a DEM z is above sea level
     if trace_exporter_path() is None:
         return
     kml, gpx = (ET.parse(out / name).getroot() for name in ("tracks.kml", "tracks.gpx"))
@@ -98,10 +102,13 @@ def test_bad_heightmaps_are_refused_in_one_line(dem, tmp_path, capsys) -> None:
     text = tmp_path / "dem.tif"
     text.write_text("not a raster\n")
     far = write_dem(tmp_path / "far.tif", (10.0, 50.0, 10.1, 50.1), lambda lon: 100.0 + 0.0 * lon, (20, 20))
+    half = write_dem(tmp_path / "half.tif", (BOX[0], BOX[1], -122.30, BOX[3]), ramp, (50, 50))  # the west half
     cases = [
         (["--heightmap", str(text)], f"{text}: not a TIFF file; expected a GeoTIFF"),
-        (["--heightmap", str(far)], f"{far}: gives no road of the extract an elevation (every z is 0); expected a "
-                                    "GeoTIFF (WGS 84 lon/lat) covering lon -122."),
+        (["--heightmap", str(far)], f"{far}: covers lon 10.0000..10.1000, lat 50.0000..50.1000, not all the roads "
+                                    "(lon -122."),
+        (["--heightmap", str(half)], f"{half}: covers lon -122.3200..-122.3000, lat 37.8000..37.8200, not all the "
+                                     "roads (lon -122."),
         (["--heightmap", str(tmp_path / "missing.tif")], "missing.tif: heightmap not found"),
     ]
     for flags, message in cases:

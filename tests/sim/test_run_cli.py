@@ -32,11 +32,7 @@ LAT_RANGE = (37.80, 37.82)
 
 @pytest.fixture
 def net_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
-    """Build the fetched extracts' SUMO networks in ``tmp_path``, not in networks/.cache.
-
-    Every fetch writes new bytes (osmnx stamps the time into the XML), so each test run would
-    add a network to the repository's content-addressed cache.
-    """
+    """Build the fetched extracts' SUMO networks in ``tmp_path``, not in networks/.cache (tests leave no trace)."""
     from covert_sumo.sim import network
 
     cache = tmp_path / "net-cache"
@@ -229,3 +225,23 @@ def test_default_run_names_tell_the_maps_apart() -> None:
         "West-Oakland-auto-heading-route-aware-lam5-seed1"
     assert default_run_name(RunConfig(net="/x/hill5m.net.xml", route=("W2E",), seed=3)) == \
         "hill5m-custom-heading-route-aware-lam5-seed3"
+
+
+def test_a_rerun_into_the_same_folder_leaves_no_stale_export(tmp_path, capsys) -> None:
+    out = tmp_path / "run"
+    args = ["run", "--osm", str(WEST_OAKLAND_OSM), "--route", "west-oakland-2", "--max-slots", "15", "--out", str(out)]
+    assert main(args) == 0
+    assert (out / "tracks.geojson").is_file() and (out / "replay.html").is_file()
+    assert main([*args, "--no-export"]) == 0
+    assert not any((out / name).exists() for name in ("tracks.geojson", "tracks.kml", "tracks.gpx", "replay.html"))
+    assert (out / "steps.csv").is_file()
+    capsys.readouterr()
+
+
+def test_run_names_tell_altitude_and_terrain_apart() -> None:
+    from covert_sumo.sim.cosim import RunConfig
+    from covert_sumo.sim.output import default_run_name
+
+    assert default_run_name(RunConfig(altitude_mode="sea-level")).endswith("-seed1-sea-level")
+    assert default_run_name(RunConfig(osm="networks/West-Oakland.osm.gz", route="auto", heightmap="/x/srtm.tif")) == \
+        "West-Oakland-auto-heading-route-aware-lam5-seed1-demsrtm"

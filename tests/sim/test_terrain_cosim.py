@@ -35,6 +35,7 @@ def test_hill_network_has_the_elevation_sumo_reports(tmp_path) -> None:
     assert z.max() == pytest.approx(5.0, abs=0.05) and z.min() == pytest.approx(0.0, abs=1e-9)
     assert np.degrees(pitch).max() == pytest.approx(math.degrees(math.atan(math.pi * 5.0 / 200.0)), abs=0.5)
     assert pitch.min() < -0.05  # and down again
+    assert np.corrcoef(pitch[1:-1], np.diff(z)[1:])[0, 1] > 0.9  # pitch up where z rises: the sign is right
     assert np.allclose(np.array(columns["uav_z"]) - z, 40.0)  # above-target: h kept
 
 
@@ -117,3 +118,38 @@ def test_terrain_study_writes_its_outputs(tmp_path, hills) -> None:
     assert "![terrain](terrain/terrain.png)" in report
     with pytest.raises(ConfigError, match=r"--heights \[50\.0\]: accepted are hill heights in \[0, 35\] m"):
         terrain_study([50.0], tmp_path / "other")
+
+
+def _terrain_claim(tmp_path, rows) -> str:
+    import json
+
+    folder = tmp_path / "terrain"
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "terrain.json").write_text(json.dumps({"seeds": [1], "lambda": 5, "rows": rows}))
+    text = write_report(tmp_path).read_text()
+    return next(x for x in text.splitlines() if x.startswith("| Terrain"))
+
+
+def _row(hill, dd, da, seed=1):
+    return {"hill_m": hill, "seed": seed, "slots_on_hill": 14, "horizontal_equal": True, "in_zone_share": 1.0,
+            "dd3_kept": 5.0, "dd3_sea_level": 5.1, "dd3_change": dd, "dalpha3_kept": 0.1, "dalpha3_sea_level": 0.1,
+            "dalpha3_change": da}
+
+
+@pytest.mark.parametrize("rows, verdict", [
+    ([_row(5, 0.01, 0.03), _row(20, 0.02, 0.10)], "| holds |"),
+    ([_row(5, 0.01, 0.03), _row(20, 0.20, 0.10)], "partly: height-keeping changes \\|Δd3\\| more than \\|Δα3\\| in 1 of 2"),
+    ([_row(20, 0.20, 0.10), _row(5, 0.05, 0.03), _row(0, 0.0, 0.0), _row(8, None, None)],
+     "does not hold with our 3-D definitions: height-keeping changes \\|Δd3\\| more than \\|Δα3\\| in 2 of 2"),
+])
+def test_terrain_verdicts(tmp_path, rows, verdict) -> None:
+    """The verdict follows the numbers; rows in any order, the flat control and null (NaN) changes left out."""
+    assert verdict in _terrain_claim(tmp_path, rows)
+    report = (tmp_path / "REPORT.md").read_text()
+    assert "Both changes grow with the hill's height" in report
+
+
+def test_terrain_study_refuses_a_bad_lambda_before_any_run(tmp_path) -> None:
+    with pytest.raises(ConfigError, match=r"--lambda nan: accepted is a finite number >= 0"):
+        terrain_study([5.0], tmp_path / "t", lam=math.nan)
+    assert not (tmp_path / "t").exists()
