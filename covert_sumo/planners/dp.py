@@ -185,7 +185,8 @@ class ForwardDP:
 
         A look-ahead stage without labels (e.g. an empty zone ahead) fails the hard search too,
         so the soft search plans instead: ending the look-ahead there and keeping the tracking
-        stages was measured worse over seeds 1-10 of the six known routes (in zone 95.8 % against
+        stages (commit 7e2eb84, reverted in 9deb8eb) was measured worse with ``covert-sumo run
+        --route R --seed S`` over seeds 1-10 of the six known routes (in zone 95.8 % against
         96.2 %, 33 against 37 runs meeting both targets, though 736 against 1119 recovery plans).
         """
         alpha0, dist0 = _relative(zones[0], np.array([start.x]), np.array([start.y]))
