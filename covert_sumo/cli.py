@@ -11,7 +11,6 @@ from __future__ import annotations
 import argparse
 import sys
 import traceback
-from pathlib import Path
 from typing import NoReturn
 
 from .config import check_output_dir, check_output_file
@@ -78,16 +77,8 @@ def _batch(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .sim.output import default_run_name
-    from .sim.run_cli import config_from_args, run_command
+    from .sim.run_cli import run_command
 
-    config = config_from_args(args)  # every value checked before SUMO starts
-    if args.out:
-        check_output_dir(args.out, "--out")
-    elif config.out:
-        check_output_dir(config.out, f"{args.config}: out")
-    else:
-        check_output_dir(Path("results") / default_run_name(config), "output folder")
     return run_command(args)
 
 

@@ -345,9 +345,15 @@ def export_lines(out_dir: Path) -> list[str]:
 
 def run_command(args: argparse.Namespace) -> int:
     """Fetch the map (--place/--bbox), run the mission, write and export its results, print the summary; returns 0."""
-    plan = plan_from_args(args)
+    plan = plan_from_args(args)  # every value checked before the download and SUMO
     config = plan.config
-    check_output_dir(config.out or Path("results") / default_run_name(config), "output folder")  # before fetch, SUMO
+    if getattr(args, "out", None):  # the output folder too, named as the user gave it
+        label = "--out"
+    elif config.out:
+        label = f"{args.config}: out"
+    else:
+        label = "output folder"
+    check_output_dir(config.out or Path("results") / default_run_name(config), label)
     if plan.fetch is not None:
         fetch_extract(plan.fetch)
     result, columns = run_mission(config)
