@@ -1,5 +1,6 @@
 """Batch experiments: scenario validation, stable keys, atomic resumable runs, interruption, Dask = local."""
 
+import csv
 import json
 import math
 import os
@@ -275,6 +276,11 @@ route = ["{",".join(route)}", "no-such-edge"]
     assert sorted(r["failed"] for r in rows) == [0.0, 1.0]
     store = RunStore(result.folder)
     assert store.state(by_route["no-such-edge"]) == "failed"  # rerun on the next start (see the rerun test)
+    with (result.folder / "runs.csv").open() as stream:
+        runs = {r["key"]: r for r in csv.DictReader(stream)}
+    ok = runs[by_route[",".join(route)]]
+    assert float(ok["min_height_above_target_m"]) == pytest.approx(40.0)  # the 3-D view of a sumo run
+    assert float(ok["mean_disguise_3d"]) > 0.0 and runs[by_route["no-such-edge"]]["mean_disguise_3d"] == ""
 
 
 INTERRUPT = """

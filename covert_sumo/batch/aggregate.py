@@ -42,6 +42,9 @@ METRICS: tuple[tuple[str, str, int], ...] = (
     ("planner_ms_median", "planner ms (median)", 0),
 )
 NONDETERMINISTIC = ("planner_ms_median",)
+# sumo runs only (covert_sumo.terrain): the 3-D view beside the horizontal metrics, in runs.csv (empty for synthetic runs)
+VIEW_3D_METRICS = ("mean_abs_dalpha_3d", "mean_abs_dd_3d", "mean_disguise_3d", "min_height_above_target_m",
+                   "climb_energy_j")
 _SCALE = {"energy_j": 1e-3, "in_zone_share": 100.0}
 
 
@@ -180,7 +183,7 @@ def markdown_table(records: list[dict[str, Any]], group_by: list[str]) -> str:
 
 def runs_csv_text(rows: list[dict[str, Any]], axes: list[str]) -> str:
     metric_keys = [m for m, _, _ in METRICS] + ["approach_slots", "replans", "out_of_zone_physics",
-                                                "out_of_zone_planning", "slots", "length_m"]
+                                                "out_of_zone_planning", "slots", "length_m", *VIEW_3D_METRICS]
     cols = ["key", "state", *axes, *metric_keys, "wall_s", "error"]
     recs = []
     for r in rows:
