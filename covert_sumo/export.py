@@ -24,7 +24,7 @@ same folder (or ``out_dir``):
   networks with elevation (built with a DEM), where GPX trackpoints also get ``<ele>``.
 - ``replay.html`` — one self-contained page (no network access, data embedded as JSON): the
   road network's lanes, the target and UAV moving with a time slider and a play button, the
-  zone at each slot, the curves of κ, d and ν below, and the OSM attribution. ``#t=K`` in the
+  zone at each slot, the curves of κ, d, ν and the UAV's height above the target below, and the OSM attribution. ``#t=K`` in the
   URL shows slot K (``#t=K&play`` also starts playing). For tests the page reports itself in
   ``<output id="status" data-ready data-errors data-slot data-target data-uav>``.
 
@@ -518,7 +518,9 @@ def replay_data(run: RunData, net_path: Path | None) -> dict[str, Any]:
         "replan": [r.get("replan_reason") or "" for r in rows],
         "metrics": {"kappa": [_num(r.get("disguise")) for r in rows],
                     "d": [_num(r.get("d")) for r in rows],
-                    "nu": [_num(r.get("uav_speed")) for r in rows]},
+                    "nu": [_num(r.get("uav_speed")) for r in rows],
+                    "h": [_num(r["uav_z"] - r["target_z"]) if _finite(r.get("uav_z"), r.get("target_z")) else None
+                          for r in rows]},
         "summary": {k: m.get(k) for k in ("slots", "approach_slots", "in_zone_share", "mean_speed",
                                           "mean_disguise", "mean_abs_dd", "mean_abs_dalpha", "end_reason")},
     }
@@ -664,7 +666,7 @@ window.addEventListener("unhandledrejection", function (e) { window.__replayRepo
   #attribution { position: absolute; right: 6px; bottom: 4px; font-size: 11px; background: rgba(255,255,255,.8); padding: 1px 4px; }
   #legend { position: absolute; left: 8px; top: 6px; font-size: 12px; background: rgba(255,255,255,.85); padding: 3px 6px; }
   .sw { display: inline-block; width: 14px; height: 4px; vertical-align: middle; margin: 0 3px 0 8px; }
-  #charts { display: grid; grid-template-columns: repeat(3, 1fr); gap: 6px; padding: 6px 12px; }
+  #charts { display: grid; grid-template-columns: repeat(4, 1fr); gap: 6px; padding: 6px 12px; }
   .chart { background: #fff; border: 1px solid #ddd; }
   .chart svg { display: block; width: 100%; height: 130px; }
   .chart .label { font-size: 12px; padding: 2px 6px; }
@@ -701,6 +703,7 @@ window.addEventListener("unhandledrejection", function (e) { window.__replayRepo
   <div class="chart"><div class="label" id="label-kappa"></div><svg id="chart-kappa" xmlns="http://www.w3.org/2000/svg"></svg></div>
   <div class="chart"><div class="label" id="label-d"></div><svg id="chart-d" xmlns="http://www.w3.org/2000/svg"></svg></div>
   <div class="chart"><div class="label" id="label-nu"></div><svg id="chart-nu" xmlns="http://www.w3.org/2000/svg"></svg></div>
+  <div class="chart"><div class="label" id="label-h"></div><svg id="chart-h" xmlns="http://www.w3.org/2000/svg"></svg></div>
 </div>
 <output id="status" data-ready="0" data-errors="0" hidden></output>
 <script type="application/json" id="replay-data">@@DATA@@</script>
@@ -759,7 +762,8 @@ window.addEventListener("unhandledrejection", function (e) { window.__replayRepo
     head.setAttribute("y2", (p[1] + len * Math.sin(p[2])).toFixed(2));
   }
 
-  var charts = [["kappa", "\u03ba disguise", ""], ["d", "d distance", " m"], ["nu", "\u03bd UAV speed", " m/s"]];
+  var charts = [["kappa", "\u03ba disguise", ""], ["d", "d distance", " m"], ["nu", "\u03bd UAV speed", " m/s"],
+                ["h", "UAV height above the target", " m"]];
   var CW = 400, CH = 130, PAD = 30;
   function chart(key) {
     var svg = $("chart-" + key), vals = D.metrics[key];

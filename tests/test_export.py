@@ -175,7 +175,7 @@ def test_replay_is_self_contained(oakland) -> None:
     data = json.loads(re.search(r'<script type="application/json" id="replay-data">(.*?)</script>', html, re.S)
                       .group(1).replace("<\\/", "</"))
     assert len(data["time"]) == len(data["target"]) == len(data["uav"]) == SLOTS + 1
-    assert len(data["lanes"]) > 20 and set(data["metrics"]) == {"kappa", "d", "nu"}
+    assert len(data["lanes"]) > 20 and set(data["metrics"]) == {"kappa", "d", "nu", "h"}
 
 
 def test_synthetic_network_gets_replay_only(straight, tmp_path) -> None:
