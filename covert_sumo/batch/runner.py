@@ -253,12 +253,21 @@ def _pool_pass(payloads: list[dict[str, Any]], jobs: int, sink: Sink,
     pending: dict[Future[dict[str, Any]], dict[str, Any]] = {}
     finished = 0
     lost: list[dict[str, Any]] = []
-    try:
+
+    def fill() -> list[dict[str, Any]]:
+        """Submit until ``jobs`` runs are in flight; the run refused by a pool broken meanwhile, if any."""
         for payload in upcoming:
-            pending[pool.submit(worker, payload)] = payload
+            try:
+                pending[pool.submit(worker, payload)] = payload
+            except BrokenProcessPool:  # a worker died since the last wait: the pool takes nothing more
+                return [payload]
             if len(pending) == jobs:
                 break
-        while pending:
+        return []
+
+    try:
+        refused = fill()
+        while pending or refused:
             procs = list(getattr(pool, "_processes", {}).values()) or procs
             done, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in done:
@@ -272,13 +281,10 @@ def _pool_pass(payloads: list[dict[str, Any]], jobs: int, sink: Sink,
                     outcome = failed_outcome(payload, exc)
                 sink(outcome)
                 finished += 1
-            if lost:
+            if lost or refused:
                 lost += pending.values()  # the pool is broken: every run in it is lost
-                return lost, list(upcoming), finished
-            for payload in upcoming:  # keep the pool full
-                pending[pool.submit(worker, payload)] = payload
-                if len(pending) == jobs:
-                    break
+                return lost, refused + list(upcoming), finished
+            refused = fill()  # keep the pool full
         clean = True
         return None
     finally:
