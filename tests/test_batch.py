@@ -459,3 +459,21 @@ def test_a_run_that_kills_its_worker_is_recorded_failed_and_the_batch_goes_on(tm
     with pytest.raises(RuntimeError, match="keep dying before finishing any run"):
         run_batch(load_scenario(write(tmp_path, CRASH.replace('"crash"', '"never"'))), tmp_path / "out", jobs=2,
                   progress=False, worker=always_abort)
+
+
+def test_resuming_a_batch_made_by_other_code_warns(tmp_path):
+    from covert_sumo.batch.runner import stale_code_warning
+
+    folder = tmp_path / "b"
+    folder.mkdir()
+    old = {"ran": 5, "code": {"git_commit": "a" * 40, "git_modified": []}}
+    same = {"ran": 3, "code": {"git_commit": "b" * 40, "git_modified": []}}
+    (folder / "sessions.jsonl").write_text(json.dumps(same) + "\n")
+    now = {"git_commit": "b" * 40, "git_modified": []}
+    assert stale_code_warning("x", folder, now, kept=3) == ""  # one code version only
+    (folder / "sessions.jsonl").write_text(json.dumps(old) + "\n" + json.dumps(same) + "\n")
+    text = stale_code_warning("x", folder, now, kept=8)
+    assert text.startswith("batch x: warning: 8 finished run(s) are kept") and "commit aaaaaaa; now bbbbbbb" in text
+    assert stale_code_warning("x", folder, now, kept=0) == ""  # nothing kept: nothing stale
+    assert "+modified" in stale_code_warning("x", folder, {**now, "git_modified": ["covert_sumo/dp.py"]}, kept=8)
+    assert stale_code_warning("x", folder, {"covert_sumo": "0.1.0"}, kept=8) == ""  # not a git checkout: unknown

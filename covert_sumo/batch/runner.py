@@ -423,6 +423,9 @@ def run_batch(scenario: Scenario, out: str | os.PathLike[str] | None = None, *, 
             print(f"batch {scenario.name}: {len(scenario.runs)} runs ({counts[DONE]} done, {counts[FAILED]} failed "
                   f"before, {counts[PARTIAL]} partial, {counts[MISSING]} new); {len(todo)} to run on {where} with "
                   f"{jobs} worker(s); output {folder}", file=sys.stderr)
+        warning = stale_code_warning(scenario.name, folder, code, skipped)
+        if warning:
+            print(warning, file=stream or sys.stderr)
         bar.show(force=True)
         ran = 0
 
@@ -456,6 +459,25 @@ def run_batch(scenario: Scenario, out: str | os.PathLike[str] | None = None, *, 
                 log.write(json.dumps(session) + "\n")
         result = write_aggregate(folder)
     return BatchResult(scenario.name, folder, len(scenario.runs), skipped, ran, failed, wall, False, result["paths"])
+
+
+def stale_code_warning(name: str, folder: Path, code: dict[str, Any], kept: int) -> str:
+    """A warning line when runs kept from earlier sessions were made by other code ("" if none or unknown).
+
+    Run keys hash the configuration, not the code, so a resumed batch keeps results of older code.
+    """
+    if kept == 0 or "git_commit" not in code:
+        return ""
+    now = (code["git_commit"], tuple(code.get("git_modified", ())))
+    other = [s for s in sessions(folder) if s.get("ran") and "git_commit" in (s.get("code") or {})
+             and (s["code"]["git_commit"], tuple(s["code"].get("git_modified", ()))) != now]
+    if not other:
+        return ""
+    commits = sorted({s["code"]["git_commit"][:7] + ("+modified" if s["code"].get("git_modified") else "")
+                      for s in other})
+    return (f"batch {name}: warning: {kept} finished run(s) are kept from earlier sessions, some made by other code "
+            f"(commit {', '.join(commits)}; now {now[0][:7]}{'+modified' if now[1] else ''}); delete {folder} to "
+            "rerun them with this code")
 
 
 def sessions(folder: str | os.PathLike[str]) -> list[dict[str, Any]]:
