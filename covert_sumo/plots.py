@@ -38,7 +38,8 @@ BAR_METRICS = (("mean_disguise", "disguise κ (/slot)"), ("mean_speed", "average
 KINDS = ("trajectories", "timeseries", "bars")
 
 
-def _pyplot() -> Any:
+def pyplot() -> Any:
+    """matplotlib.pyplot on the non-interactive Agg backend (figures are only written to files)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -120,7 +121,7 @@ def _bounds(runs: list[dict[str, Any]]) -> tuple[float, float, float, float]:
 
 def trajectory_figure(panels: list[tuple[str, list[dict[str, Any]]]], out: str | os.PathLike[str]) -> Path:
     """One panel per (title, runs): the target's track (blue, dashed) and each run's UAV track."""
-    plt = _pyplot()
+    plt = pyplot()
     n = len(panels)
     cols = min(3, n)
     rows = int(math.ceil(n / cols))
@@ -157,18 +158,14 @@ def trajectory_figure(panels: list[tuple[str, list[dict[str, Any]]]], out: str |
             ax.axis("off")
         if osm:
             fig.text(0.99, 0.005, OSM_ATTRIBUTION, ha="right", va="bottom", fontsize=7)
-        fig.tight_layout()
-        out = Path(out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        write_atomic(out, fig.savefig, suffix=out.suffix)  # suffix: matplotlib's format
+        return save_figure(fig, out)
     finally:
         plt.close(fig)
-    return out
 
 
 def timeseries_figure(series: list[tuple[str, dict[str, Any]]], out: str | os.PathLike[str]) -> Path:
     """Per-slot ν [m/s], |Δd| [m/slot], |Δα| [rad/slot] of each (label, run), as in Figs. 9-11(b-d)."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), dpi=110, sharex=True)
     try:
         for i, (label, run) in enumerate(series):
@@ -182,13 +179,17 @@ def timeseries_figure(series: list[tuple[str, dict[str, Any]]], out: str | os.Pa
             ax.grid(alpha=0.3)
         axes[-1].set_xlabel("time slot", fontsize=8)
         axes[0].legend(fontsize=6, loc="upper right", ncol=2)
-        fig.tight_layout()
-        out = Path(out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        write_atomic(out, fig.savefig, suffix=out.suffix)  # suffix: matplotlib's format
+        return save_figure(fig, out)
     finally:
         plt.close(fig)
-    return out
+
+
+def save_figure(fig: Any, out: str | os.PathLike[str]) -> Path:
+    """Lay out ``fig`` and save it to ``out`` atomically (its folder created; the format from the suffix)."""
+    fig.tight_layout()
+    path = Path(out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return write_atomic(path, fig.savefig, suffix=path.suffix)  # suffix: matplotlib's format
 
 
 def _text(value: Any) -> str:
@@ -204,7 +205,7 @@ def bars_figure(records: list[dict[str, Any]], group_by: list[str], out: str | o
     The x axis is the first group key that is not ``planner``; the bars at each x are the
     combinations of the other group keys.
     """
-    plt = _pyplot()
+    plt = pyplot()
     others = [g for g in group_by if g != "planner"]
     x_key = others[0] if others else (group_by[0] if group_by else None)
     hue_keys = [g for g in group_by if g != x_key]
@@ -241,13 +242,9 @@ def bars_figure(records: list[dict[str, Any]], group_by: list[str], out: str | o
         axes.flat[0].legend(fontsize=6, loc="best")
         if title:
             fig.suptitle(title, fontsize=9)
-        fig.tight_layout()
-        out = Path(out)
-        out.parent.mkdir(parents=True, exist_ok=True)
-        write_atomic(out, fig.savefig, suffix=out.suffix)  # suffix: matplotlib's format
+        return save_figure(fig, out)
     finally:
         plt.close(fig)
-    return out
 
 
 def _parse_where(where: list[str]) -> dict[str, str]:

@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from covert_sumo.atomic import write_atomic, write_text_atomic
+from covert_sumo.atomic import write_text_atomic
 from covert_sumo.config import check_output_dir, is_number
 from covert_sumo.errors import ConfigError
 from covert_sumo.serialise import csv_cell, json_safe
@@ -161,10 +161,9 @@ def _csv_text(results: Sequence[HillResult]) -> str:
 
 
 def _figure(results: Sequence[HillResult], path: Path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from covert_sumo.plots import pyplot, save_figure
 
+    plt = pyplot()
     fig, axes = plt.subplots(len(results), 2, figsize=(10, 3.2 * len(results)), squeeze=False, dpi=110)
     try:
         for row, r in zip(axes, results):
@@ -176,8 +175,7 @@ def _figure(results: Sequence[HillResult], path: Path) -> None:
                 ax.set_title(f"hill {r.hill_m:g} m: {label}", fontsize=9)
                 ax.set_xlabel("slot")
                 ax.legend(fontsize=7)
-        fig.tight_layout()
-        write_atomic(path, fig.savefig, suffix=".png")
+        save_figure(fig, path)
     finally:
         plt.close(fig)
 
