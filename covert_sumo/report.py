@@ -488,6 +488,89 @@ def _section_planners(b: Batch | None, report_dir: Path) -> tuple[list[str], lis
     return out, [(claim, verdict, detail)]
 
 
+IN_ZONE_TARGET = 0.95  # co-simulation targets per run: in zone after the approach ...
+PLANNING_TARGET = 0.01  # ... and planning/prediction out-of-zone slots, as shares of the tracked slots
+SWING_AHEAD_SLOTS = 2  # how far ahead of an out-of-zone stretch a zone faster than Vmax is looked for
+
+
+def _tracked(m: dict[str, Any]) -> int:
+    return int(m["slots"]) - int(m["approach_slots"])
+
+
+def _meets(m: dict[str, Any], planning: int | None = None) -> bool:
+    """The run meets both co-simulation targets (with ``planning`` slots instead of its own count, if given)."""
+    plan = int(m["out_of_zone_planning"]) if planning is None else planning
+    return float(m["in_zone_share"]) >= IN_ZONE_TARGET and plan <= PLANNING_TARGET * _tracked(m)
+
+
+def planning_before_swing(steps: dict[str, np.ndarray], v_max: float, ahead: int = SWING_AHEAD_SLOTS) -> int:
+    """Planning slots in out-of-zone stretches whose first slot comes at most ``ahead`` slots before a zone
+    faster than Vmax (covert_sumo.metrics looks back only, so these count as planning there).
+
+    Row k of ``steps.csv`` holds the UAV at t_k (``out_cause``) and the zone speed over [t_k, t_k+1].
+    """
+    cause, speed = steps["out_cause"], steps["zone_speed"]
+    count, k = 0, 1
+    while k < len(cause):
+        if cause[k] == "planning" and cause[k - 1] != "planning":
+            end = k
+            while end < len(cause) and cause[end] == "planning":
+                end += 1
+            if np.any(speed[k:k + ahead] > v_max):
+                count += end - k
+            k = end
+        else:
+            k += 1
+    return count
+
+
+def _section_seeds(b: Batch | None) -> tuple[list[str], list[tuple[str, str, str]]]:
+    """The six known routes x seeds: pooled in-zone share, physics/planning shares, runs meeting both targets."""
+    from .plots import load_run
+
+    out = ["## Co-simulation over seeds: the six known routes, SUMO seeds 1–10", ""]
+    if b is None:
+        return out + ["Not measured: run `covert-sumo batch scenarios/co-sim-seeds.toml`.", ""], []
+    out += [b.status_line(), "",
+            f"Per run the targets are ≥ {100 * IN_ZONE_TARGET:.0f} % of the slots after the approach in zone and "
+            f"≤ {100 * PLANNING_TARGET:.0f} % of them out of zone for planning/prediction. Pooled over the runs: in "
+            "zone, physics / planning as shares of the tracked slots, and the runs meeting both targets. 'Before a "
+            f"swing': planning slots of out-of-zone stretches that start at most {SWING_AHEAD_SLOTS} slots before the "
+            "zone moves faster than Vmax (the metric looks back only, so it counts them as planning); 'if physics': "
+            "the runs meeting both targets if those were counted as physics.", "",
+            "| route | predictor | runs | in zone | physics / planning | runs meeting both | planning slots | "
+            "before a swing | runs meeting, if physics |", "|---|---|---|---|---|---|---|---|---|"]
+    settings = [("route-aware", False, "route-aware (driver)"), ("route-aware", True, "route-aware + signal timing"),
+                ("oracle", False, "oracle")]
+    for predictor, timing, label in settings:
+        totals = [0, 0, 0, 0, 0, 0, 0, 0]  # runs, tracked, inside, physics, planning, meeting, before, if-physics
+        for route in [*b.values("route"), None]:
+            if route is None:
+                rows_t = totals
+                name = "**all**"
+            else:
+                runs = b.finished_rows(route=route, predictor=predictor, prediction_signal_timing=timing)
+                if not runs:
+                    continue
+                rows_t = [0] * 8
+                for r in runs:
+                    m = r["metrics"]
+                    run = load_run(b.folder / "runs" / r["key"])
+                    before = planning_before_swing(run["steps"], float(run["summary"]["config"]["limits"]["v_max"]))
+                    values = (1, _tracked(m), round(float(m["in_zone_share"]) * _tracked(m)),
+                              int(m["out_of_zone_physics"]), int(m["out_of_zone_planning"]), int(_meets(m)), before,
+                              int(_meets(m, int(m["out_of_zone_planning"]) - before)))
+                    rows_t = [a + v for a, v in zip(rows_t, values)]
+                totals = [a + v for a, v in zip(totals, rows_t)]
+                name = str(route)
+            n, tracked, inside, phys, plan, meeting, before, if_phys = rows_t
+            if n == 0:
+                continue
+            out.append(f"| {name} | {label} | {n} | {100 * inside / tracked:.1f} % | {100 * phys / tracked:.1f} % / "
+                       f"{100 * plan / tracked:.1f} % | {meeting} | {plan} | {before} | {if_phys} |")
+    return out + [""], []
+
+
 def _section_terrain(results: Path, report_dir: Path) -> tuple[list[str], list[tuple[str, str, str]]]:
     """The terrain claim from ``<results>/terrain/terrain.json`` (``covert-sumo terrain``)."""
     import json
@@ -534,7 +617,8 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
     results = Path(results)
     path = Path(out) if out else results / "REPORT.md"
     report_dir = path.resolve().parent
-    batches = {name: _load(results, name) for name in ("paper-fig6", "paper-fig8", "turns", "real-roads", "planners")}
+    batches = {name: _load(results, name) for name in ("paper-fig6", "paper-fig8", "turns", "real-roads", "planners",
+                                                         "co-sim-seeds")}
     if not any(batches.values()) and not (results / "terrain" / "terrain.json").is_file():
         raise InputFileError(f"{results / 'batch'}: no batch folders (nor {results / 'terrain' / 'terrain.json'}); run "
                              "e.g. `covert-sumo batch scenarios/paper-fig8.toml` or `covert-sumo terrain` first")
@@ -547,7 +631,8 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                  _section_turns(batches["real-roads"], report_dir, "## Fig. 11: real roads in SUMO (Helsinki, "
                                 "West-Oakland; route-aware predictor)", "Real roads: consistent disguise through the turn "
                                 "at an intersection (Fig. 11)", "route"),
-                 _section_planners(batches["planners"], report_dir)):
+                 _section_planners(batches["planners"], report_dir),
+                 _section_seeds(batches["co-sim-seeds"])):
         sections.append(part[0])
         claims += part[1]
     terrain_lines, terrain_claims = _section_terrain(results, report_dir)

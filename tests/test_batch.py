@@ -12,6 +12,7 @@ import time
 from io import StringIO
 from pathlib import Path
 
+import numpy as np
 import pytest
 from scipy import stats
 
@@ -60,7 +61,7 @@ def write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
 
 # -- scenario files ----------------------------------------------------------------------------------------------
 @pytest.mark.parametrize("name, runs", [("paper-fig6", 8), ("paper-fig8", 1800), ("turns", 84), ("planners", 24),
-                                        ("real-roads", 18)])
+                                        ("real-roads", 18), ("co-sim-seeds", 180)])
 def test_shipped_scenarios_load_with_unique_keys(name, runs):
     sc = load_scenario(ROOT / "scenarios" / f"{name}.toml")
     assert sc.name == name and len(sc) == runs
@@ -477,3 +478,42 @@ def test_resuming_a_batch_made_by_other_code_warns(tmp_path):
     assert stale_code_warning("x", folder, now, kept=0) == ""  # nothing kept: nothing stale
     assert "+modified" in stale_code_warning("x", folder, {**now, "git_modified": ["covert_sumo/dp.py"]}, kept=8)
     assert stale_code_warning("x", folder, {"covert_sumo": "0.1.0"}, kept=8) == ""  # not a git checkout: unknown
+
+
+def test_planning_slots_before_a_swing():
+    from covert_sumo.report import planning_before_swing
+
+    cause = np.array(["", "", "planning", "planning", "", "planning", "", "", "planning", ""], dtype=object)
+    speed = np.array([1.0, 1.0, 5.0, 30.0, 1.0, 1.0, 1.0, 1.0, 1.0, 25.0])
+    # the stretch at rows 2-3 meets a zone faster than 20 m/s within 2 slots of its start (row 3); the
+    # one at row 5 does not (rows 5-6); the one at row 8 does (row 9)
+    assert planning_before_swing({"out_cause": cause, "zone_speed": speed}, 20.0) == 3
+    assert planning_before_swing({"out_cause": cause, "zone_speed": speed}, 20.0, ahead=1) == 0
+
+
+def test_report_pools_the_co_sim_seeds_batch(tmp_path):
+    from covert_sumo.report import write_report
+    from covert_sumo.sim import synthetic
+
+    net, route = synthetic.t_intersection(tmp_path / "net")
+    text = f"""
+[scenario]
+name = "co-sim-seeds"
+kind = "sumo"
+group_by = ["route", "predictor", "prediction_signal_timing"]
+[run]
+net = "{net}"
+route = "{",".join(route)}"
+max_slots = 30
+[grid]
+seed = [1, 2]
+predictor = ["route-aware", "oracle"]
+""" + SMALL_PLANNER
+    result = run_batch(load_scenario(write(tmp_path, text)), tmp_path / "results" / "batch", jobs=2, progress=False)
+    assert result.failed == 0
+    report = write_report(tmp_path / "results").read_text()
+    section = report[report.index("## Co-simulation over seeds"):]
+    rows = [line for line in section.splitlines() if line.startswith("| ") and "route-aware (driver)" in line]
+    assert len(rows) == 2 and rows[1].startswith("| **all** | route-aware (driver) | 2 |")
+    assert any(line.startswith("| **all** | oracle | 2 |") for line in section.splitlines())
+    assert "route-aware + signal timing" not in section  # not in this batch
