@@ -366,15 +366,22 @@ def add_fetch_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-build", action="store_true", help="do not build the SUMO network after the download")
 
 
-def fetch_command(args: argparse.Namespace) -> int:
-    """Fetch the extract, build its SUMO network (unless --no-build), print both paths; returns 0."""
-    out = fetch_osm(place=args.place, bbox=args.bbox, out_path=args.out, cache_dir=args.cache_dir)
+def fetch_and_print(place: str | None, bbox: str | Sequence[float] | None, out_path: str | os.PathLike[str] | None,
+                    cache_dir: str | os.PathLike[str] | None, *, build: bool = True) -> Path:
+    """:func:`fetch_osm`, then print the extract, its source record, the network (if ``build``) and the attribution."""
+    out = fetch_osm(place=place, bbox=bbox, out_path=out_path, cache_dir=cache_dir)
     record = json.loads(source_path(out).read_text(encoding="utf-8"))
     print(f"extract: {out} ({record['nodes']} nodes, {record['ways']} ways"
           f"{', from the osmnx cache' if record['from_cache'] else ''}); source: {source_path(out)}")
-    if not args.no_build:
+    if build:
         from covert_sumo.sim.network import build_network
 
         print(f"network: {build_network(out)}")
     print(f"map data {OSM_ATTRIBUTION}")
+    return out
+
+
+def fetch_command(args: argparse.Namespace) -> int:
+    """``covert-sumo osm fetch``: fetch the extract, build its SUMO network (unless --no-build), print; returns 0."""
+    fetch_and_print(args.place, args.bbox, args.out, args.cache_dir, build=not args.no_build)
     return 0

@@ -50,7 +50,7 @@ from covert_sumo.export import export_report
 from covert_sumo.planners import PLANNERS
 from covert_sumo.mission import REPLAN_MODES
 from covert_sumo.sim.cosim import PREDICTORS, RunConfig, run_mission
-from covert_sumo.sim.fetch import default_out_path, fetch_command, parse_bbox
+from covert_sumo.sim.fetch import default_out_path, fetch_and_print, parse_bbox
 from covert_sumo.sim.network import default_cache_dir
 from covert_sumo.sim.output import default_run_name, write_run
 from covert_sumo.sim.predictor import SPEED_MODELS
@@ -325,8 +325,7 @@ def summary_lines(result_summary: dict[str, Any], slot_s: float, out_dir: Path |
 
 def fetch_extract(query: OsmQuery) -> None:
     """Download the ``--place``/``--bbox`` extract and print it as ``osm fetch`` does (path, source, attribution)."""
-    fetch_command(argparse.Namespace(place=query.place, bbox=query.bbox, out=query.out_path,
-                                     cache_dir=query.cache_dir, no_build=True))  # run_mission builds it
+    fetch_and_print(query.place, query.bbox, query.out_path, query.cache_dir, build=False)  # run_mission builds it
 
 
 def export_lines(out_dir: Path) -> list[str]:
