@@ -2,26 +2,39 @@
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
+# What `make test` runs before pytest: empty for now; `lint` once the tree passes it
+# (`make test TEST_FIRST=lint` runs both today).
+TEST_FIRST ?=
 
-.PHONY: demo test bench clean
+.PHONY: demo test lint bench clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
-$(VENV)/.installed: pyproject.toml | $(BIN)/python
+$(VENV)/.installed: pyproject.toml setup.py | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e .
 	touch $@
 
-$(VENV)/.installed-test: pyproject.toml $(VENV)/.installed
+$(VENV)/.installed-test: pyproject.toml setup.py $(VENV)/.installed
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $@
 
 demo: $(VENV)/.installed
 	$(BIN)/covert-sumo run
 
-test: $(VENV)/.installed-test
+test: $(VENV)/.installed-test $(TEST_FIRST)
 	$(BIN)/python -m pytest
+
+# ruff (style, imports, bugbear, numpydoc docstrings), mypy (strict on the numerical core) and
+# the import contracts (layers core < results < sim < batch < studies/export < cli); all three
+# run and report before the target fails. Configuration: pyproject.toml.
+lint: $(VENV)/.installed-test
+	@status=0; \
+	echo "ruff check covert_sumo tests setup.py"; $(BIN)/ruff check covert_sumo tests setup.py || status=1; \
+	echo "mypy"; $(BIN)/mypy || status=1; \
+	echo "lint-imports"; $(BIN)/lint-imports --no-cache || status=1; \
+	exit $$status
 
 bench: $(VENV)/.installed
 	$(BIN)/covert-sumo bench

@@ -16,8 +16,9 @@ import time
 import numpy as np
 
 from . import __version__
-from .config import FINE_PLANNER, PlannerConfig, UavLimits
+from .config import FINE_PLANNER, Disguise, PlannerConfig, UavLimits
 from .experiments import synthetic_mission
+from .model import Mission, PlannerChoice, SyntheticRoad
 from .kinematics import solve_slot_reference, solve_slots
 
 
@@ -50,7 +51,8 @@ def solver_throughput(n_fast: int = 1_000_000, n_ref: int = 3_000, repeats: int 
 
 def replan_latency(config: PlannerConfig, lam: float = 5.0) -> dict[str, float]:
     """Median and p95 planner time [ms] over the replans of a 90-slot Road 1 mission."""
-    res = synthetic_mission("road1", lam, slots=90, config=config)
+    res = synthetic_mission(Mission(road=SyntheticRoad("road1", 90), planner=PlannerChoice("heading", config),
+                                    disguise=Disguise(lam=lam)))
     ms = np.array([d.planner_ms for d in res.decisions if d.replan_reason])
     transitions = [d.plan.diagnostics.transitions for d in res.decisions if d.replan_reason]
     candidates = [max(d.plan.diagnostics.candidates[: config.horizon_slots]) for d in res.decisions if d.replan_reason]

@@ -36,10 +36,14 @@ def _floats(text: str) -> list[float]:
 def _sweep(args: argparse.Namespace) -> int:
     from .config import PlannerConfig
     from .experiments import lambda_table, markdown_table
+    from .flags import given
+    from .model import synthetic
 
-    cfg = PlannerConfig()
-    rows = lambda_table(args.road, _floats(args.lambdas), slots=args.slots, planner=args.planner, config=cfg)
-    print(f"road {args.road}, {args.slots} slots, planner {args.planner}, perfect prediction, grid "
+    mission = synthetic(values=given(args))
+    cfg, road = mission.planner.options, mission.road
+    assert isinstance(cfg, PlannerConfig) and road is not None
+    rows = lambda_table(mission, _floats(args.lambdas))
+    print(f"road {road.name}, {road.slots} slots, planner {mission.planner.name}, perfect prediction, grid "
           f"{cfg.grid_radial}x{cfg.grid_angular} + primitives, {cfg.heading_bins} heading bins, "
           f"N={cfg.horizon_slots} + {cfg.lookahead_slots} look-ahead; means after the approach phase")
     print(markdown_table(rows))
@@ -77,13 +81,13 @@ def _batch(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .sim.run_cli import run_command
+    from .run_cli import run_command
 
     return run_command(args)
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from .plots import plot_command
+    from .studies.plots import plot_command
 
     if args.out:
         check_output_dir(args.out, "--out")
@@ -94,7 +98,7 @@ def _plot(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
-    from .report import write_report
+    from .studies.report import write_report
 
     if args.out:
         check_output_file(args.out, "--out")
@@ -106,14 +110,14 @@ def _report(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="covert-sumo", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    from .sim.run_cli import add_run_arguments
+    from .run_cli import add_run_arguments
 
     add_run_arguments(sub.add_parser("run", help="co-simulate a mission in SUMO (default: Helsinki route 1)"))
     sweep = sub.add_parser("sweep", help="lambda sweep on a synthetic road (Table II), printed as Markdown")
-    sweep.add_argument("--road", default="road1", help="straight, road1, road2, road3 or turn90")
-    sweep.add_argument("--lambdas", default="0.1,0.2,0.5,1,2,5,10,15")
-    sweep.add_argument("--slots", type=int, default=90)
-    sweep.add_argument("--planner", default="heading")
+    sweep.add_argument("--lambdas", default="0.1,0.2,0.5,1,2,5,10,15", help="the lambdas of the sweep")
+    from .flags import add_model_flags
+
+    add_model_flags(sweep, skip=("sim",))
     bench = sub.add_parser("bench", help="solver throughput and replan latency")
     bench.add_argument("--json", action="store_true", help="print JSON instead of text")
     batch = sub.add_parser("batch", help="run a scenario grid (scenarios/*.toml), resumable, locally or on Dask")
@@ -139,7 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .export import add_export_arguments
 
     add_export_arguments(sub.add_parser("export", help="GeoJSON, KML, GPX and an HTML replay of a run folder"))
-    from .sim.terrain_study import add_terrain_arguments
+    from .studies.terrain_study import add_terrain_arguments
 
     add_terrain_arguments(sub.add_parser("terrain", help="Figs. 13-14: a hill road flown at sea-level altitude and "
                                                          "at a kept height above the target"))
@@ -171,7 +175,7 @@ def main(argv: list[str] | None = None) -> int:
 
             return fetch_command(args)
         if args.command == "terrain":
-            from .sim.terrain_study import terrain_command
+            from .studies.terrain_study import terrain_command
 
             return terrain_command(args)
         if args.command == "export":

@@ -1,4 +1,4 @@
-"""Configuration as frozen dataclasses with units; built from dicts (TOML) with unknown keys rejected.
+"""The UAV's, the disguise's and the DP planner's parameters (frozen, declared sections), and output paths.
 
 Defaults are the paper's simulation set-up (Section IV): slot 1 s, Vmax 20 m/s,
 Wmax 1 rad/s, eta 50, R1 50 m, R2 80 m, mu pi/4, N 5, h 40 m.
@@ -6,44 +6,26 @@ Wmax 1 rad/s, eta 50, R1 50 m, R2 80 m, mu pi/4, N 5, h 40 m.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, TypeVar
 
 from .errors import ConfigError, OutputError
-
-T = TypeVar("T")
-
-
-def is_number(value: Any) -> bool:
-    """True for a finite int or float (not a bool)."""
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def is_int(value: Any) -> bool:
-    """True for an int that is not a bool."""
-    return isinstance(value, int) and not isinstance(value, bool)
+from .params import Section, param
 
 
 @dataclass(frozen=True)
-class UavLimits:
+class UavLimits(Section):
     """UAV model (1): slot length, speed and turn-rate limits, flight height."""
 
-    slot_s: float = 1.0  # delta [s]
-    v_max: float = 20.0  # Vmax [m/s]
-    w_max: float = 1.0  # Wmax [rad/s]
-    altitude_m: float = 40.0  # h above the target [m]
+    slot_s: float = param(1.0, unit="s", gt=0.0, help="slot length delta (also SUMO's step length)")
+    v_max: float = param(20.0, unit="m/s", gt=0.0, help="Vmax, the UAV's largest speed")
+    w_max: float = param(1.0, unit="rad/s", gt=0.0, help="Wmax, the UAV's largest turn rate")
+    altitude_m: float = param(40.0, unit="m", ge=0.0, help="flight height h above the target")
 
-    def __post_init__(self) -> None:
-        for name in ("slot_s", "v_max", "w_max"):
-            value = getattr(self, name)
-            if not (is_number(value) and value > 0.0):
-                raise ConfigError(f"{name} = {value!r}: accepted is a finite number > 0")
-        if not (is_number(self.altitude_m) and self.altitude_m >= 0.0):
-            raise ConfigError(f"altitude_m = {self.altitude_m!r}: accepted is a finite number >= 0 [m]")
+    def check(self) -> None:
+        """One slot turns less than a half turn."""
         if self.w_max * self.slot_s >= math.pi:
             raise ConfigError(
                 f"w_max * slot_s = {self.w_max * self.slot_s!r} rad: accepted is < pi (one slot turns less than a half turn)"
@@ -51,65 +33,39 @@ class UavLimits:
 
 
 @dataclass(frozen=True)
-class Disguise:
+class Disguise(Section):
     """Weights of the disguise metric (6) and objective (11)."""
 
-    eta: float = 50.0  # weight of |d alpha| against |d d| [m/rad]
-    lam: float = 5.0  # lambda: disguise against trajectory length [-]
-
-    def __post_init__(self) -> None:
-        for name in ("eta", "lam"):
-            value = getattr(self, name)
-            if not (is_number(value) and value >= 0.0):
-                raise ConfigError(f"{name} = {value!r}: accepted is a finite number >= 0")
+    eta: float = param(50.0, unit="m/rad", ge=0.0, help="weight of |d alpha| against |d d| in the disguise metric")
+    lam: float = param(5.0, ge=0.0, key="lambda", flag="--lambda",
+                       help="lambda: weight of the disguise against trajectory length")
 
 
 @dataclass(frozen=True)
-class PlannerConfig:
-    """Candidate set, state and look-ahead of the forward DP (see ``planners.dp``)."""
+class PlannerConfig(Section):
+    """Candidate set, state and look-ahead of the forward DP (see ``planners.dp``); the built-in planners' parameters."""
 
-    horizon_slots: int = 5  # N: slots with the disguise objective
-    lookahead_slots: int = 5  # extra zero-weight viability stages (>= a U-turn, pi / (Wmax*delta))
-    grid_radial: int = 12  # polar grid: radii per zone
-    grid_angular: int = 16  # polar grid: bearings per radius
-    heading_bins: int = 12  # labels per candidate point (heading mode)
-    primitive_parents: int = 24  # labels per stage whose motion primitives become candidates
-    primitive_speeds: int = 5  # speeds in the primitive fan (geometric, 2 %..100 % of Vmax)
-    primitive_arcs: int = 5  # signed arc angles in the fan, -T..T
-    beam: int = 600  # most labels kept per stage (paper-chain labels always kept)
-    lookahead_grid_radial: int = 6  # coarser grid for the look-ahead stages
-    lookahead_grid_angular: int = 8
-    recovery_penalty_per_m: float = 1000.0  # soft DP: cost per metre outside a zone
+    horizon_slots: int = param(5, ge=1, unit="slots", help="N: slots with the disguise objective")
+    lookahead_slots: int = param(5, ge=0, unit="slots",
+                                 help="extra zero-weight viability stages (>= a U-turn, pi / (Wmax*delta))")
+    grid_radial: int = param(12, ge=1, help="polar grid: radii per zone")
+    grid_angular: int = param(16, ge=1, help="polar grid: bearings per radius")
+    heading_bins: int = param(12, ge=1, help="labels per candidate point (heading mode)")
+    primitive_parents: int = param(24, ge=0, help="labels per stage whose motion primitives become candidates")
+    primitive_speeds: int = param(5, ge=1, help="speeds in the primitive fan (geometric, 2 %..100 % of Vmax)")
+    primitive_arcs: int = param(5, ge=1, help="signed arc angles in the fan, -T..T")
+    beam: int = param(600, ge=1, help="most labels kept per stage (paper-chain labels always kept)")
+    lookahead_grid_radial: int = param(6, ge=1, help="radii of the coarser look-ahead grid")
+    lookahead_grid_angular: int = param(8, ge=1, help="bearings of the coarser look-ahead grid")
+    recovery_penalty_per_m: float = param(1000.0, gt=0.0, unit="1/m", help="soft DP: cost per metre outside a zone")
 
-    def __post_init__(self) -> None:
-        for f in dataclasses.fields(self):
-            value = getattr(self, f.name)
-            if f.name == "recovery_penalty_per_m":
-                if not (is_number(value) and value > 0):
-                    raise ConfigError(f"{f.name} = {value!r}: accepted is a finite number > 0")
-            elif f.name in ("lookahead_slots", "primitive_parents"):
-                if not (is_int(value) and value >= 0):
-                    raise ConfigError(f"{f.name} = {value!r}: accepted is an integer >= 0")
-            elif not (is_int(value) and value >= 1):
-                raise ConfigError(f"{f.name} = {value!r}: accepted is an integer >= 1")
+    @property
+    def zones_per_replan(self) -> int:
+        """Zones a replan needs: N objective stages plus the look-ahead."""
+        return self.horizon_slots + self.lookahead_slots
 
 
 FINE_PLANNER = PlannerConfig(grid_radial=32, grid_angular=32, heading_bins=16, beam=1500)
-
-
-def from_dict(cls: type[T], data: dict[str, Any], where: str) -> T:
-    """Build dataclass ``cls`` from ``data``; unknown keys raise ConfigError naming ``where``."""
-    names = {f.name for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
-    unknown = sorted(set(data) - names)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key {unknown[0]!r}; accepted keys: {', '.join(sorted(names))}")
-    try:
-        return cls(**data)
-    except ConfigError as exc:  # a value out of range: name the file and table too
-        text = str(exc)
-        raise ConfigError(text if text.startswith(where) else f"{where}: {text}") from None
-    except TypeError as exc:
-        raise ConfigError(f"{where}: {exc}") from None
 
 
 def _nearest_existing(path: Path) -> Path:

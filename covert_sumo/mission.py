@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -23,13 +22,15 @@ import numpy.typing as npt
 from .config import Disguise, UavLimits
 from .errors import ConfigError
 from .metrics import SlotMetrics, slot_metrics, summarise
-from .planners.plan import APPROACH, RECOVERY, TRACK, Plan, UavState
-from .prediction import OraclePredictor, Prediction, Predictor, TargetObservation
+from .model import REPLAN_MODES, Mission
+from .planners import make_planner
+from .planners.plan import APPROACH, RECOVERY, TRACK, Plan, Planner, UavState, WarmStart
+from .prediction import PREDICTORS, OraclePredictor, Prediction, PredictionContext, Predictor, TargetObservation
+from .roads import Polyline, constant_speed_track
 from .zones import Zone, ZoneShape, feasible_zone
 
 FloatArray = npt.NDArray[np.float64]
-
-REPLAN_MODES = ("horizon", "receding")
+PAPER_START = UavState(60.0, 0.0, math.pi)  # p[0] = (60, 0) m, theta[0] = pi (paper §IV)
 
 
 @dataclass(frozen=True)
@@ -51,11 +52,10 @@ class SlotDecision:
 class CovertTracker:
     """Per-slot decision logic around a planner and a predictor."""
 
-    planner: Any  # anything with plan(start, zones, warm_start=None) -> Plan
+    planner: Planner
     predictor: Predictor
     shape: ZoneShape
     state: UavState
-    horizon_slots: int  # zones requested per replan (N + look-ahead)
     replan_mode: str = "horizon"
     _plan: Plan | None = None
     _step: int = 0
@@ -112,7 +112,7 @@ class CovertTracker:
             return "receding", err
         return self.extra_replan_reason(observation, err), err
 
-    def _unflown_waypoints(self) -> tuple[FloatArray, FloatArray] | None:
+    def _unflown_waypoints(self) -> WarmStart | None:
         """Waypoints of the plan in force not flown yet, then its look-ahead tail."""
         if self._plan is None:
             return None
@@ -124,7 +124,7 @@ class CovertTracker:
         reason, err = self._replan_reason(observation)
         ms = 0.0
         if reason:
-            self._prediction = self.predictor.predict(observation, self.horizon_slots)
+            self._prediction = self.predictor.predict(observation, self.planner.zones_per_replan)
             zones = self.zones_for(observation, self._prediction)
             self._plan = self.planner.plan(self.state, zones, warm_start=self._unflown_waypoints())
             self._step = 0
@@ -168,8 +168,7 @@ def finish_mission(target_pose: FloatArray, start: UavState, decisions: list[Slo
 
 def fly_track(
     track: FloatArray,
-    planner: Any,
-    horizon_slots: int,
+    planner: Planner,
     limits: UavLimits,
     disguise: Disguise,
     shape: ZoneShape,
@@ -178,7 +177,27 @@ def fly_track(
     replan_mode: str = "horizon",
 ) -> MissionResult:
     """Fly the online loop against a known target track (K+1 poses); oracle prediction by default."""
-    tracker = CovertTracker(planner, predictor or OraclePredictor(track), shape, start, horizon_slots, replan_mode)
+    tracker = CovertTracker(planner, predictor or OraclePredictor(track), shape, start, replan_mode)
     speeds = np.concatenate([np.hypot(*np.diff(track[:, :2], axis=0).T) / limits.slot_s, [0.0]])
     decisions = [tracker.step(TargetObservation(k, *track[k], speed=float(speeds[k]))) for k in range(len(track) - 1)]
     return finish_mission(track, start, decisions, limits, disguise, shape, tracker.recovery_replans)
+
+
+def fly_synthetic(mission: Mission, road: Polyline, start: UavState = PAPER_START) -> MissionResult:
+    """Fly ``mission`` on a synthetic ``road`` covered in ``mission.road.slots`` slots (the paper's start by default).
+
+    The predictor is the mission's (the true track by default, the paper's perfect prediction);
+    a predictor that needs a road map is refused.
+    """
+    slots = mission.road.slots if mission.road is not None else 90
+    track = constant_speed_track(road, slots)
+    planner = make_planner(mission.planner.name, mission.uav, mission.disguise, mission.planner.options, mission.seed)
+    entry = PREDICTORS.get(mission.prediction.name)
+    missing = entry.needs - {"true_track"}
+    if missing:
+        raise ConfigError(f"predictor {entry.name!r} needs {', '.join(sorted(missing))}, which a synthetic road does "
+                          f"not have; accepted here: "
+                          f"{', '.join(n for n in PREDICTORS.names() if not PREDICTORS.get(n).needs - {'true_track'})}")
+    predictor = entry.factory(mission.prediction.options, PredictionContext(mission.uav, mission.zone, track))
+    return fly_track(track, planner, mission.uav, mission.disguise, mission.zone, start, predictor,
+                     mission.replanning.mode)

@@ -1,22 +1,65 @@
-"""Target prediction: the interface and the map-free predictors (paper §II-B, (3)).
+"""Target prediction: the observation, the predictor seam and its registry, the map-free predictors (paper §II-B, (3)).
 
 A predictor turns the latest observation of the target into poses for the next
 slots, each with an uncertainty disc radius that grows by a bounded amount per slot.
-The oracle (the paper's perfect-prediction assumption) and a constant-velocity
-extrapolation live here; the route-aware predictor needs the road map and lives in
-``covert_sumo.sim.predictor``.
+Predictors are plug-ins: :data:`PREDICTORS` maps a name to the predictor's parameter
+class (a :class:`~covert_sumo.params.Section`) and a factory ``(params, context) ->
+Predictor``. The oracle (the paper's perfect-prediction assumption) and a
+constant-velocity extrapolation are registered here; the route-aware predictor needs the
+road map and is registered by ``covert_sumo.sim.predictor``.
+
+What a tracker observes of a target on a road (lane, lane position, the lights ahead, its
+own speed history, ...) is a typed :class:`RoadObservation`, filled by the SUMO layer and
+read by the map-based predictors; the map-free ones use only the pose and speed.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any, Protocol
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
 
+from .config import UavLimits
+from .errors import ConfigError
+from .params import Section, param
+from .registry import Registry
+from .zones import ZoneShape, check_uncertainty
+
 FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SignalAhead:
+    """A traffic light ahead of the target: what the camera sees and the map gives."""
+
+    distance_m: float  # to its stop line along the road [m]
+    state: str  # SUMO link state now (r, y, G, ...)
+    switches: tuple[tuple[float, str], ...] | None = None  # (seconds from now, state); with signal timing only
+
+
+@dataclass(frozen=True)
+class RoadObservation:
+    """The target on the road network at one observation (map matching plus what a tracker records)."""
+
+    edge_id: str
+    lane_id: str
+    lane_pos_m: float  # position of the front along the lane [m]
+    route_index: int | None = None  # index of the edge in the target's route, where the route is known
+    z_m: float = 0.0  # height of the front above the network's datum [m]
+    pitch_rad: float = 0.0  # road slope under the car [rad]
+    signals_ahead: tuple[SignalAhead, ...] = ()  # nearest first
+    speed_history_mps: tuple[float, ...] = ()  # measured speeds of the last slots, current last [m/s]
+    lane_history: tuple[str, ...] = ()  # the lanes of those slots
+    vehicle_class: str = "passenger"
+    vehicle_length_m: float | None = None
+    max_accel_mps2: float | None = None  # the vehicle class's acceleration [m/s^2]
+    max_decel_mps2: float | None = None  # the vehicle class's comfortable deceleration [m/s^2]
+    accel_mps2: float | None = None  # measured acceleration now [m/s^2]
+    allowed_speed_mps: float | None = None  # the lane limit times the driver's speed factor [m/s]
 
 
 @dataclass(frozen=True)
@@ -28,7 +71,7 @@ class TargetObservation:
     y: float  # [m]
     heading: float  # phi [rad]
     speed: float  # [m/s]
-    extra: dict[str, Any] = field(default_factory=dict)  # e.g. SUMO edge, lane, lane position
+    road: RoadObservation | None = None  # on a road network (None on synthetic roads)
 
 
 @dataclass(frozen=True)
@@ -41,11 +84,46 @@ class Prediction:
 
 
 class Predictor(Protocol):
-    """Anything with ``predict(observation, horizon) -> Prediction``."""
+    """Anything with a ``name`` and ``predict(observation, horizon) -> Prediction``."""
 
     name: str
 
-    def predict(self, observation: TargetObservation, horizon: int) -> Prediction: ...
+    def predict(self, observation: TargetObservation, horizon: int) -> Prediction:
+        """Poses and uncertainty for the next ``horizon`` slots."""
+        ...
+
+
+@dataclass(frozen=True)
+class PredictionContext:
+    """What a predictor factory may use besides its parameters: the UAV's limits, the zone, the truth if known."""
+
+    limits: UavLimits
+    shape: ZoneShape
+    track: FloatArray | None = None  # (K+1, 3) true target track (for the oracle), where known
+
+
+PredictorFactory = Callable[[Section, PredictionContext], Predictor]
+PREDICTORS: Registry[PredictorFactory] = Registry("predictor")
+TRUE_TRACK, ROAD_MAP = "true_track", "road_map"  # what a predictor may need from the world (Entry.needs)
+
+
+@dataclass(frozen=True)
+class UncertaintyParams(Section):
+    """Bounded uncertainty growth of an extrapolating predictor: e_k = base + growth * k."""
+
+    base_m: float = param(0.5, unit="m", ge=0.0, help="uncertainty e_1 - growth at the first predicted slot")
+    growth_m_per_slot: float = param(1.0, unit="m/slot", ge=0.0, help="uncertainty growth per predicted slot")
+    heading_uncertainty_rad: float = param(0.0, unit="rad", ge=0.0, help="heading uncertainty sigma added to every slot")
+
+    def check_zone(self, shape: ZoneShape, where: str = "prediction") -> None:
+        """ConfigError when the first slot's uncertainty leaves no zone of ``shape``."""
+        check_uncertainty(shape, self.base_m + self.growth_m_per_slot, self.heading_uncertainty_rad,
+                          f"e1 = {where}.base_m + {where}.growth_m_per_slot")
+
+
+@dataclass(frozen=True)
+class NoParams(Section):
+    """A plug-in without parameters."""
 
 
 def growing_uncertainty(horizon: int, base_m: float, growth_m_per_slot: float) -> FloatArray:
@@ -67,11 +145,11 @@ class OraclePredictor:
 
 @dataclass
 class ConstantVelocityPredictor:
-    """Straight-line extrapolation at the measured speed and heading; ignores the map."""
+    """Straight-line extrapolation at the measured speed and heading; ignores the map (and heading uncertainty)."""
 
     slot_s: float = 1.0
-    base_m: float = 0.5  # uncertainty at the first predicted slot [m]
-    growth_m_per_slot: float = 1.0  # uncertainty growth [m/slot]
+    base_m: float = UncertaintyParams.base_m  # uncertainty at the first predicted slot [m]
+    growth_m_per_slot: float = UncertaintyParams.growth_m_per_slot  # uncertainty growth [m/slot]
     name: str = "constant-velocity"
 
     def predict(self, observation: TargetObservation, horizon: int) -> Prediction:
@@ -80,3 +158,20 @@ class ConstantVelocityPredictor:
                           observation.y + steps * math.sin(observation.heading),
                           np.full(horizon, observation.heading)], axis=1)
         return Prediction(poses, growing_uncertainty(horizon, self.base_m, self.growth_m_per_slot), np.zeros(horizon))
+
+
+def _oracle(params: Section, context: PredictionContext) -> Predictor:
+    if context.track is None:
+        raise ConfigError("predictor 'oracle': this mission has no true target track to read")
+    return OraclePredictor(context.track)
+
+
+def _constant_velocity(params: Section, context: PredictionContext) -> Predictor:
+    assert isinstance(params, UncertaintyParams)
+    return ConstantVelocityPredictor(context.limits.slot_s, params.base_m, params.growth_m_per_slot)
+
+
+PREDICTORS.register("oracle", NoParams, _oracle, needs=frozenset({TRUE_TRACK}),
+                    summary="the true future track (perfect prediction)")
+PREDICTORS.register("constant-velocity", UncertaintyParams, _constant_velocity,
+                    summary="straight line at the measured speed and heading, no map")

@@ -21,29 +21,23 @@ import numpy.typing as npt
 
 from .errors import ConfigError
 from .geometry import wrap_angle
+from .params import Section, param
 
 FloatArray = npt.NDArray[np.float64]
 
 
 @dataclass(frozen=True)
-class ZoneShape:
+class ZoneShape(Section):
     """Size of the zone: radii [m] and sector width mu [rad] (paper: 50 m, 80 m, pi/4)."""
 
-    r1_m: float = 50.0
-    r2_m: float = 80.0
-    mu_rad: float = math.pi / 4.0
+    r1_m: float = param(50.0, unit="m", ge=0.0, help="R1, the zone's inner radius")
+    r2_m: float = param(80.0, unit="m", help="R2, the zone's outer radius (> R1)")
+    mu_rad: float = param(math.pi / 4.0, unit="rad", gt=0.0, lt=2.0 * math.pi, help="mu, the zone's sector width")
 
-    def __post_init__(self) -> None:
-        for name, unit in (("r1_m", "m"), ("r2_m", "m"), ("mu_rad", "rad")):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)):
-                raise ConfigError(f"{name} = {value!r}: accepted is a finite number [{unit}]")
-        if not self.r1_m >= 0.0:
-            raise ConfigError(f"r1_m = {self.r1_m!r}: accepted is r1_m >= 0")
+    def check(self) -> None:
+        """R2 > R1."""
         if not self.r2_m > self.r1_m:
             raise ConfigError(f"r2_m = {self.r2_m!r}, r1_m = {self.r1_m!r}: accepted is r2_m > r1_m")
-        if not 0.0 < self.mu_rad < 2.0 * math.pi:
-            raise ConfigError(f"mu_rad = {self.mu_rad!r}: accepted is 0 < mu_rad < 2*pi")
 
 
 @dataclass(frozen=True)

@@ -394,7 +394,7 @@ def test_dask_local_cluster_gives_the_same_aggregate_as_local_processes(tiny_bat
 
 # -- figures and report -------------------------------------------------------------------------------------------
 def test_plot_batch_and_run_folders(tiny_batch, tmp_path):
-    from covert_sumo.plots import plot_command
+    from covert_sumo.studies.plots import plot_command
 
     _, result = tiny_batch
     paths = plot_command(result.folder, out_dir=tmp_path / "figs")
@@ -413,7 +413,7 @@ def test_plot_batch_and_run_folders(tiny_batch, tmp_path):
 
 
 def test_report_compares_with_the_paper_from_the_batch_outputs(tiny_batch, tmp_path):
-    from covert_sumo.report import write_report
+    from covert_sumo.studies.report import write_report
 
     _, result = tiny_batch
     shutil.copytree(result.folder, tmp_path / "batch" / "paper-fig8")
@@ -481,7 +481,7 @@ def test_resuming_a_batch_made_by_other_code_warns(tmp_path):
 
 
 def test_planning_slots_before_a_swing():
-    from covert_sumo.report import planning_before_swing
+    from covert_sumo.studies.report import planning_before_swing
 
     cause = np.array(["", "", "planning", "planning", "", "planning", "", "", "planning", ""], dtype=object)
     speed = np.array([1.0, 1.0, 5.0, 30.0, 1.0, 1.0, 1.0, 1.0, 1.0, 25.0])
@@ -492,7 +492,7 @@ def test_planning_slots_before_a_swing():
 
 
 def test_report_pools_the_co_sim_seeds_batch(tmp_path):
-    from covert_sumo.report import write_report
+    from covert_sumo.studies.report import write_report
     from covert_sumo.sim import synthetic
 
     net, route = synthetic.t_intersection(tmp_path / "net")

@@ -223,9 +223,9 @@ def test_bad_route_in_config_file(cli, inputs, tmp_path) -> None:
 @pytest.mark.parametrize("toml, needles", [
     ("[zone]\nr1_m = 80.0\nr2_m = 50.0\n", ["[zone]", "r2_m = 50.0, r1_m = 80.0", "accepted is r2_m > r1_m"]),
     ("[zone]\nr1_m = 50.0\nr2_m = 50.0\n", ["[zone]", "accepted is r2_m > r1_m"]),
-    ("[zone]\nr1_m = -1.0\n", ["[zone]", "r1_m = -1.0", "accepted is r1_m >= 0"]),
-    ("[zone]\nmu_rad = 0.0\n", ["[zone]", "mu_rad = 0.0", "accepted is 0 < mu_rad < 2*pi"]),
-    ("[zone]\nmu_rad = 6.5\n", ["[zone]", "mu_rad = 6.5", "accepted is 0 < mu_rad < 2*pi"]),
+    ("[zone]\nr1_m = -1.0\n", ["[zone]", "r1_m = -1.0", "accepted is a finite number >= 0 [m]"]),
+    ("[zone]\nmu_rad = 0.0\n", ["[zone]", "mu_rad = 0.0", "accepted is a finite number > 0 and < 6.28319 [rad]"]),
+    ("[zone]\nmu_rad = 6.5\n", ["[zone]", "mu_rad = 6.5", "accepted is a finite number > 0 and < 6.28319 [rad]"]),
     ("[zone]\nmu_rad = 'wide'\n", ["[zone]", "mu_rad = 'wide'", "accepted is a finite number"]),
     ("[zone]\nr2_m = nan\n", ["[zone]", "r2_m = nan", "accepted is a finite number"]),
     ("[limits]\nv_max = 0.0\n", ["[limits]", "v_max = 0.0", "accepted is a finite number > 0"]),
@@ -243,7 +243,7 @@ def test_bad_route_in_config_file(cli, inputs, tmp_path) -> None:
     ("lambda = -1.0\n", ["lambda = -1.0", "accepted is a finite number >= 0"]),
     ("lambda = 'high'\n", ["lambda = 'high'", "accepted is a finite number >= 0"]),
     ("eta = -1.0\n", ["eta = -1.0", "accepted is a finite number >= 0"]),
-    ("seed = 'one'\n", ["seed = 'one'", "accepted is an integer in [0, 2^31)"]),
+    ("seed = 'one'\n", ["seed = 'one'", "accepted is an integer >= 0 and < 2147483648"]),
     ("max_slots = 0\n", ["max_slots = 0", "accepted is an integer >= 1"]),
     ("slots_to_finish = 0\n", ["slots_to_finish = 0", "accepted is an integer >= 1"]),
     ("planner = 'magic'\n", ["planner = 'magic'", "accepted are"]),
@@ -267,7 +267,7 @@ def test_bad_parameter_in_config_file(cli, inputs, tmp_path, toml, needles) -> N
     (["--lambda", "-1"], ["lambda = -1.0", "accepted is a finite number >= 0"]),
     (["--lambda", "nan"], ["lambda = nan", "accepted is a finite number >= 0"]),
     (["--lambda", "lots"], ["argument --lambda: invalid float value: 'lots'", "see covert-sumo run --help"]),
-    (["--seed", "-1"], ["seed = -1", "accepted is an integer in [0, 2^31)"]),
+    (["--seed", "-1"], ["seed = -1", "accepted is an integer >= 0 and < 2147483648"]),
     (["--seed", "x"], ["argument --seed: invalid int value: 'x'"]),
     (["--max-slots", "0"], ["max_slots = 0", "accepted is an integer >= 1"]),
     (["--slots-to-finish", "0"], ["slots_to_finish = 0"]),
@@ -403,7 +403,7 @@ def test_a_bug_exits_1_with_its_traceback(cli, monkeypatch) -> None:
 
 
 def test_a_bug_during_a_run_exits_1_and_writes_nothing(cli, inputs, tmp_path, monkeypatch) -> None:
-    from covert_sumo.sim import run_cli
+    from covert_sumo import run_cli
 
     def broken(config, connection=None):
         raise RuntimeError("simulated bug in the co-simulation")

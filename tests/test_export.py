@@ -26,7 +26,8 @@ from covert_sumo import export
 from covert_sumo.config import PlannerConfig
 from covert_sumo.errors import ConfigError, InputFileError
 from covert_sumo.sim import synthetic
-from covert_sumo.sim.cosim import RunConfig, run_mission
+from covert_sumo.model import sumo
+from covert_sumo.sim.cosim import run_mission
 from covert_sumo.sim.network import NETWORKS_DIR
 from covert_sumo.sim.output import write_run
 
@@ -48,8 +49,8 @@ GPX_NS = {"g": export.GPX10_NS}
 def oakland(tmp_path_factory) -> tuple[Path, list]:
     """(run folder, exported files) of a 30-slot mission on West-Oakland route west-oakland-1."""
     base = tmp_path_factory.mktemp("export-oakland")
-    config = RunConfig(osm=str(NETWORKS_DIR / "West-Oakland.osm.gz"), route="west-oakland-1", max_slots=SLOTS,
-                       planner_config=SMALL, cache_dir=str(base / "net-cache"))
+    config = sumo({"osm": str(NETWORKS_DIR / "West-Oakland.osm.gz"), "route": "west-oakland-1", "max_slots": SLOTS,
+                   "planner_config": SMALL, "cache_dir": str(base / "net-cache")})
     result, columns = run_mission(config)
     run_dir = write_run(config, result, columns, base / "run")
     return run_dir, export.export_run(run_dir)
@@ -60,7 +61,7 @@ def straight(tmp_path_factory) -> Path:
     """Run folder of a short mission on a synthetic straight road (no geo projection)."""
     base = tmp_path_factory.mktemp("export-straight")
     net, route = synthetic.straight_road(base / "net", 300.0)
-    config = RunConfig(net=str(net), route=tuple(route), slots_to_finish=SLOTS, planner_config=SMALL)
+    config = sumo({"net": str(net), "route": tuple(route), "slots_to_finish": SLOTS, "planner_config": SMALL})
     result, columns = run_mission(config)
     return write_run(config, result, columns, base / "run")
 

@@ -1,7 +1,7 @@
 """Issue 5, faults during a run: the run ends cleanly and keeps its metrics; results are written atomically.
 
 Faults are injected with :class:`FaultyConnection`, a stand-in for the ``libsumo`` module
-(``run_mission(connection=...)``, or ``cosim._default_connection`` patched for the CLI and the
+(``run_mission(connection=...)``, or ``cosim.default_connection`` patched for the CLI and the
 batch worker) that makes SUMO teleport or remove the target, never insert it, or lose the
 connection at a chosen SUMO step. Interrupted writes are simulated by making one step of a
 writer raise ``KeyboardInterrupt``.
@@ -21,11 +21,12 @@ import pytest
 
 from covert_sumo.cli import main
 from covert_sumo.config import PlannerConfig
-from covert_sumo.sim import cosim, output, synthetic
-from covert_sumo.sim.cosim import RunConfig, run_mission
+from covert_sumo.sim import cosim, output, session, synthetic
+from covert_sumo.model import Mission, sumo
+from covert_sumo.sim.cosim import run_mission
 
 SMALL = PlannerConfig(grid_radial=6, grid_angular=8, heading_bins=6, beam=200, lookahead_slots=3)
-TARGET = cosim.TARGET_ID
+TARGET = session.TARGET_ID
 FAULT_STEP = 12  # SUMO step at which the fault starts (the target is inserted at step 1)
 
 
@@ -78,14 +79,13 @@ def road(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[str]]:
     return synthetic.straight_road(tmp_path_factory.mktemp("faults-net"), 400.0)
 
 
-def _config(road: tuple[Path, list[str]], **kw: Any) -> RunConfig:
+def _config(road: tuple[Path, list[str]], **kw: Any) -> Mission:
     net, route = road
-    return RunConfig(net=str(net), route=tuple(route), slots_to_finish=30, planner="follow-me",
-                     predictor="constant-velocity", planner_config=SMALL, **kw)
+    return sumo({"net": str(net), "route": tuple(route), "slots_to_finish": 30, "planner": "follow-me", "predictor": "constant-velocity", "planner_config": SMALL, **kw})
 
 
 def _inject(monkeypatch: pytest.MonkeyPatch, fault: str, at: int = FAULT_STEP) -> None:
-    monkeypatch.setattr(cosim, "_default_connection", lambda gui: FaultyConnection(fault, at))
+    monkeypatch.setattr(cosim, "default_connection", lambda gui: FaultyConnection(fault, at))
 
 
 def _run_cli(road, out: Path, capsys) -> tuple[int, str, list[str]]:
@@ -216,8 +216,7 @@ def test_target_faster_than_vmax_is_flagged_per_slot(road, tmp_path) -> None:
     from covert_sumo.config import UavLimits
 
     net, route = road  # SUMO's default car at the 13.89 m/s lane limit against a 9 m/s UAV
-    config = RunConfig(net=str(net), route=tuple(route), planner="follow-me", predictor="constant-velocity",
-                       planner_config=SMALL, limits=UavLimits(v_max=9.0))
+    config = sumo({"net": str(net), "route": tuple(route), "planner": "follow-me", "predictor": "constant-velocity", "planner_config": SMALL, "limits": UavLimits(v_max=9.0)})
     result, columns = run_mission(config)
     s = result.summary
     fast = [v > 9.0 for v in columns["target_speed"]]

@@ -5,6 +5,7 @@ import pytest
 
 from covert_sumo.energy import RotorcraftModel
 from covert_sumo.experiments import synthetic_mission
+from covert_sumo.model import synthetic
 from covert_sumo.metrics import CAUSE_PHYSICS, CAUSE_PLANNING
 
 
@@ -14,7 +15,7 @@ LAMBDAS = [0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 15.0]
 @pytest.mark.parametrize("road", ["straight", "road1"])
 @pytest.mark.parametrize("lam", LAMBDAS)
 def test_uav_stays_in_zone_for_every_lambda(road, lam):
-    res = synthetic_mission(road, lam, slots=90)
+    res = synthetic_mission(synthetic(road, 90, {"lambda": lam}))
     s = res.summary
     assert s["approach_slots"] < 15  # the paper's start (60, 0), heading pi, is outside the first zone
     assert s["in_zone_share"] >= 0.99
@@ -24,7 +25,7 @@ def test_uav_stays_in_zone_for_every_lambda(road, lam):
 
 @pytest.mark.parametrize("lam", LAMBDAS)
 def test_sharp_turn_out_of_zone_slots_are_physics_not_planning(lam):
-    res = synthetic_mission("turn90", lam, slots=90)
+    res = synthetic_mission(synthetic("turn90", 90, {"lambda": lam}))
     m, s = res.metrics, res.summary
     assert s["zone_faster_than_vmax_slots"] >= 1  # the zone really swings faster than Vmax at the turn
     first = s["approach_slots"]
@@ -35,20 +36,20 @@ def test_sharp_turn_out_of_zone_slots_are_physics_not_planning(lam):
 
 
 def test_disguise_grows_with_lambda_at_the_low_end():
-    low = synthetic_mission("road1", 0.2, slots=90).summary
-    high = synthetic_mission("road1", 5.0, slots=90).summary
+    low = synthetic_mission(synthetic("road1", 90, {"lambda": 0.2})).summary
+    high = synthetic_mission(synthetic("road1", 90, {"lambda": 5.0})).summary
     assert high["mean_disguise"] > low["mean_disguise"] and high["mean_speed"] > low["mean_speed"]
 
 
 def test_receding_horizon_replans_every_slot_and_stays_feasible():
-    res = synthetic_mission("road1", 5.0, slots=40, replan_mode="receding")
+    res = synthetic_mission(synthetic("road1", 40, {"lambda": 5.0, "replan": "receding"}))
     reasons = [d.replan_reason for d in res.decisions]
     assert all(reasons)
     assert res.summary["in_zone_share"] >= 0.99
 
 
 def test_metrics_are_consistent_with_the_flown_track():
-    res = synthetic_mission("road2", 5.0, slots=60)
+    res = synthetic_mission(synthetic("road2", 60, {"lambda": 5.0}))
     m = res.metrics
     assert np.allclose(m.disguise, 50.0 * m.abs_dalpha + m.abs_dd)
     assert np.allclose(m.objective, m.speed - 5.0 * m.disguise)
@@ -63,7 +64,7 @@ def test_subclass_replan_trigger_through_the_public_hook():
     from dataclasses import dataclass
 
     from covert_sumo.config import Disguise, PlannerConfig, UavLimits
-    from covert_sumo.experiments import PAPER_START
+    from covert_sumo.mission import PAPER_START
     from covert_sumo.mission import CovertTracker
     from covert_sumo.planners import make_planner
     from covert_sumo.prediction import OraclePredictor, TargetObservation
@@ -83,7 +84,7 @@ def test_subclass_replan_trigger_through_the_public_hook():
     config, limits = PlannerConfig(), UavLimits()
     track = constant_speed_track(paper_road("road1"), 30)
     tracker = EveryThird(make_planner("heading", limits, Disguise(lam=5.0), config, 0), OraclePredictor(track),
-                         ZoneShape(), PAPER_START, config.horizon_slots + config.lookahead_slots)
+                         ZoneShape(), PAPER_START)
     reasons = [tracker.step(TargetObservation(k, *track[k], speed=10.0)).replan_reason for k in range(30)]
     assert reasons[0] == "initial"
     assert tracker.asked > 0

@@ -42,7 +42,7 @@ shape_st = st.builds(lambda r1, width, mu: ZoneShape(r1, r1 + width, mu),
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(planner=st.sampled_from(PLANNERS), limits=limits_st, shape=shape_st, lam=st.floats(0.0, 30.0),
+@given(planner=st.sampled_from(PLANNERS.names()), limits=limits_st, shape=shape_st, lam=st.floats(0.0, 30.0),
        seed=st.integers(0, 2**31 - 1), uncertainty_growth=st.floats(0.0, 6.0),
        heading_uncertainty=st.floats(0.0, 0.5), target_speed=st.floats(0.0, 30.0))
 def test_random_problems_always_give_a_flyable_plan(planner, limits, shape, lam, seed, uncertainty_growth,
@@ -75,12 +75,12 @@ def soak(n_missions, slots, seed):
     limits, shape = UavLimits(), ZoneShape()
     for _ in range(n_missions):
         track = random_track(rng, slots, limits.slot_s)
-        planner = str(rng.choice(PLANNERS))
+        planner = str(rng.choice(PLANNERS.names()))
         predictor = OraclePredictor(track) if rng.uniform() < 0.5 else ConstantVelocityPredictor()
         start = UavState(float(rng.uniform(-150, 150)), float(rng.uniform(-150, 150)), float(rng.uniform(-3, 3)))
         dis = Disguise(lam=float(rng.uniform(0, 15)))
         res = fly_track(track, make_planner(planner, limits, dis, SMALL, seed=int(rng.integers(1000))),
-                        SMALL.horizon_slots + SMALL.lookahead_slots, limits, dis, shape, start, predictor=predictor,
+                        limits, dis, shape, start, predictor=predictor,
                         replan_mode=str(rng.choice(["horizon", "receding"])))
         m = res.metrics
         assert len(m.speed) == slots

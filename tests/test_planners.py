@@ -40,7 +40,7 @@ def assert_flyable(plan, zones, limits=LIMITS):
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
-    planner=st.sampled_from(PLANNERS),
+    planner=st.sampled_from(PLANNERS.names()),
     target_speed=st.floats(0.0, 15.0),
     target_heading=st.floats(-math.pi, math.pi),
     start_rho=st.floats(0.0, 150.0),

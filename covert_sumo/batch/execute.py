@@ -19,8 +19,6 @@ Files of a run folder:
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import os
 import platform
@@ -36,14 +34,9 @@ from typing import Any
 import numpy as np
 
 import covert_sumo
-from covert_sumo.serialise import csv_cell, json_safe
-
-SYNTHETIC_STEP_COLUMNS = (
-    "slot", "target_x", "target_y", "target_heading", "uav_x", "uav_y", "uav_heading", "uav_speed", "turn_rate",
-    "arc_angle", "d", "alpha", "abs_dalpha", "abs_dd", "disguise", "objective_term", "energy_j", "in_zone",
-    "out_cause", "phase", "replanned", "replan_reason", "planner_ms", "zone_speed",
-)
-
+from covert_sumo.model import Mission
+from covert_sumo.results.writer import steps_csv_bytes
+from covert_sumo.serialise import json_safe
 
 def _versions() -> dict[str, str]:
     out = {"covert_sumo": covert_sumo.__version__, "python": platform.python_version(), "numpy": np.__version__}
@@ -54,81 +47,38 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def synthetic_steps_csv(result: Any, w_max: float) -> bytes:
-    """``steps.csv`` of a synthetic mission (rows k = 0..K; slot columns empty in the last row)."""
-    from ..geometry import relative_angle, relative_distance
-
-    m, dec = result.metrics, result.decisions
-    target, uav = result.target_pose, result.uav_pose
-    d = relative_distance(uav[:, :2], target[:, :2])
-    alpha = relative_angle(uav[:, :2], target[:, :2], target[:, 2])
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(SYNTHETIC_STEP_COLUMNS)
-    for k in range(len(target)):
-        row: dict[str, Any] = {"slot": k, "target_x": target[k, 0], "target_y": target[k, 1],
-                               "target_heading": target[k, 2], "uav_x": uav[k, 0], "uav_y": uav[k, 1],
-                               "uav_heading": uav[k, 2], "d": d[k], "alpha": alpha[k]}
-        if k >= 1:
-            row.update({"in_zone": bool(m.in_zone[k - 1]), "out_cause": m.out_cause[k - 1]})
-        if k < len(dec):
-            dk = dec[k]
-            row.update({"uav_speed": dk.speed, "turn_rate": dk.turn_sign * w_max if dk.arc_angle > 0 else 0.0,
-                        "arc_angle": dk.arc_angle, "phase": dk.phase, "replanned": bool(dk.replan_reason),
-                        "replan_reason": dk.replan_reason, "planner_ms": dk.planner_ms,
-                        "abs_dalpha": m.abs_dalpha[k], "abs_dd": m.abs_dd[k], "disguise": m.disguise[k],
-                        "objective_term": m.objective[k], "energy_j": m.energy_j[k], "zone_speed": m.zone_speed[k]})
-        writer.writerow([csv_cell(row.get(c)) for c in SYNTHETIC_STEP_COLUMNS])
-    return buf.getvalue().encode("utf-8")
+def _mission(config: dict[str, Any]) -> Mission:
+    """The mission of a run's resolved configuration (:meth:`RunSpec.config`, without ``road_def``)."""
+    return Mission.from_mapping({k: v for k, v in config.items() if k != "road_def"}, "run config")
 
 
 def run_synthetic(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, bytes], dict[str, Any]]:
     """Fly one synthetic mission: (metrics, files, extra summary fields)."""
-    from ..config import Disguise, PlannerConfig, UavLimits
-    from ..experiments import PAPER_START, synthetic_mission
+    from ..mission import fly_synthetic
+    from ..roads import paper_road
+    from ._roads import custom_road
 
-    planner_config = PlannerConfig(**config["planner_config"])
-    limits = UavLimits(**config["limits"])
-    if config.get("road_def") is None:
-        result = synthetic_mission(config["road"], config["lambda"], config["slots"], config["planner"],
-                                   config=planner_config, limits=limits, seed=config["seed"],
-                                   replan_mode=config["replan"])
-    else:  # a hand-made road: synthetic_mission's loop on the scenario's polyline
-        from ..mission import fly_track
-        from ..planners import make_planner
-        from ..roads import constant_speed_track
-        from ..zones import ZoneShape
-        from ._roads import custom_road
-
-        road = custom_road(**config["road_def"])
-        disguise = Disguise(lam=config["lambda"])
-        plan = make_planner(config["planner"], limits, disguise, planner_config, config["seed"])
-        track = constant_speed_track(road, config["slots"])
-        result = fly_track(track, plan, planner_config.horizon_slots + planner_config.lookahead_slots, limits,
-                           disguise, ZoneShape(), PAPER_START, replan_mode=config["replan"])
+    mission = _mission(config)
+    assert mission.road is not None
+    road_def = config.get("road_def")
+    road = custom_road(**road_def) if road_def is not None else paper_road(mission.road.name)
+    result = fly_synthetic(mission, road)
+    slot_s = mission.uav.slot_s
     step = np.hypot(*np.diff(result.target_pose[:, :2], axis=0).T)
-    metrics = {**result.summary, "target_speed_mps": float(np.mean(step) / limits.slot_s),
-               "sim_seconds": len(result.decisions) * limits.slot_s}
-    return metrics, {"steps.csv": synthetic_steps_csv(result, limits.w_max)}, {}
+    metrics = {**result.summary, "target_speed_mps": float(np.mean(step) / slot_s),
+               "sim_seconds": len(result.decisions) * slot_s}
+    return metrics, {"steps.csv": steps_csv_bytes(result, w_max=mission.uav.w_max)}, {}
 
 
 def run_sumo(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, bytes], dict[str, Any]]:
     """Co-simulate one SUMO mission: (metrics, files, extra summary fields)."""
-    from ..config import PlannerConfig, UavLimits
-    from ..sim.cosim import RunConfig, run_mission
+    from ..sim.cosim import run_mission
     from ..sim.output import write_run
-    from ..zones import ZoneShape
 
-    kwargs = dict(config)
-    kwargs["planner_config"] = PlannerConfig(**kwargs["planner_config"])
-    kwargs["limits"] = UavLimits(**kwargs["limits"])
-    kwargs["shape"] = ZoneShape(**kwargs["shape"])
-    if isinstance(kwargs.get("route"), list):
-        kwargs["route"] = tuple(kwargs["route"])
-    run = RunConfig(**kwargs)
-    result, columns = run_mission(run)
+    mission = _mission(config)
+    result, columns = run_mission(mission)
     with tempfile.TemporaryDirectory(prefix="covert-sumo-run-") as tmp:
-        folder = write_run(run, result, columns, out_dir=Path(tmp) / "run")
+        folder = write_run(mission, result, columns, out_dir=Path(tmp) / "run")
         files = {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
     sumo_summary = json.loads(files.pop("summary.json"))
     metrics = dict(sumo_summary.get("metrics", result.summary))

@@ -347,13 +347,13 @@ def _prepare_networks(todo: list[RunSpec]) -> None:
     sources = set()
     for spec in todo:
         if spec.kind == "sumo":
-            osm = spec.config.get("osm")
-            net = spec.config.get("net")
-            if osm is None and net is None:
-                from ..sim.cosim import RunConfig
+            from ..model import Simulation
+            from ..sim.cosim import network_source
 
-                route = spec.config.get("route")
-                osm = RunConfig(route=tuple(route) if isinstance(route, list) else route).network_source()[0]
+            sim = spec.config["sim"]
+            route = sim.get("route")
+            osm, net = network_source(Simulation(osm=sim.get("osm"), net=sim.get("net"),
+                                                 route=tuple(route) if isinstance(route, list) else route))
             if osm is not None and net is None:
                 sources.add(osm)
     if sources:

@@ -17,24 +17,27 @@ A scenario declares what every run shares and which keys vary::
     planner = ["heading", "random"]
     seed = { start = 1, count = 100 }   # a range: start, count (, step)
 
-    [planner_config]                 # covert_sumo.config.PlannerConfig keys, for every run
-    [limits]                         # covert_sumo.config.UavLimits keys
-    [zone]                           # covert_sumo.zones.ZoneShape keys (sumo runs only)
+    [planner]                        # any section of the mission model (covert_sumo.model), for every run
+    beam = 800                       # (the old [planner_config] and [limits] tables are accepted too)
     [roads.road4]                    # hand-made road (synthetic runs only), see batch._roads
     points = [[-100, 0], [100, 0], [100, -200]]
     turn_radius_m = 15
 
 ``[[grid]]`` (an array of tables) declares several products whose union is the grid, e.g.
 one seed for a deterministic planner and many for the random benchmark; in a grid block a
-scalar is a one-value axis. Run keys:
+scalar is a one-value axis. Run keys are the dotted paths of the mission model
+(:mod:`covert_sumo.model`: ``disguise.lambda``, ``planner.name``, ``planner.beam``,
+``prediction.speed_model``, ``sim.route``, ``road.name``, ...; in TOML ``disguise.lambda = [1, 5]``
+works as written) and the old flat keys as aliases (``lambda``, ``planner``, ``predictor``,
+``route``, ``road``, ``slots``, ...: :data:`covert_sumo.model.ALIASES`); the labels in
+``runs.csv`` and ``group_by`` use the key as the file writes it. Kinds:
 
-- ``synthetic`` (:func:`covert_sumo.experiments.synthetic_mission`, perfect prediction, the
-  paper's start p[0] = (60, 0), θ[0] = π): ``road`` (straight, road1..road3, turn90 or a
-  ``[roads.NAME]``), ``slots`` (slots to cover the road, i.e. target speed), ``lambda``,
-  ``planner``, ``seed``, ``replan``.
-- ``sumo`` (:func:`covert_sumo.sim.cosim.run_mission`): the fields of
-  :class:`~covert_sumo.sim.cosim.RunConfig` (``lambda`` for ``lam``) except ``gui``, ``out``,
-  ``cache_dir`` and the tables; relative ``osm``/``net`` paths are relative to the scenario file.
+- ``synthetic`` (:func:`covert_sumo.mission.fly_synthetic`, perfect prediction by default, the
+  paper's start p[0] = (60, 0), θ[0] = π): every path but ``sim.*``; ``road`` is straight,
+  road1..road3, turn90 or a ``[roads.NAME]``, ``slots`` the slots to cover it (the target's speed).
+- ``sumo`` (:func:`covert_sumo.sim.cosim.run_mission`): every path but ``road.*``,
+  ``sim.gui`` and ``sim.cache_dir``; relative ``osm``/``net``/``heightmap`` paths are relative
+  to the scenario file.
 
 Every value is checked when the file is loaded, before any run starts; unknown keys, bad
 values, empty lists, duplicate runs and an empty grid raise :class:`ConfigError` naming the
@@ -47,7 +50,6 @@ mission always lands in the same folder, whichever scenario or machine declared 
 
 from __future__ import annotations
 
-import dataclasses
 import hashlib
 import itertools
 import json
@@ -58,41 +60,33 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from ..config import Disguise, PlannerConfig, UavLimits, from_dict
 from ..errors import ConfigError, CovertSumoError, InputFileError
-from ..mission import REPLAN_MODES
-from ..planners import PLANNERS
-from ..zones import ZoneShape
+from ..flags import model_flags
+from ..model import ALIASES, Mission, merge, mission_dict, nest, path_of
+from ..params import flatten, is_int
 from ._roads import validate_road
 
-SCHEMA_VERSION = 1  # part of every run key: bump when a run's meaning changes
+SCHEMA_VERSION = 2  # part of every run key: bump when a run's meaning changes (2: the mission model's keys)
 KINDS = ("synthetic", "sumo")
-TOP_KEYS = ("scenario", "run", "grid", "planner_config", "limits", "zone", "roads")
+SECTIONS = ("uav", "disguise", "zone", "planner", "prediction", "replanning", "altitude", "sim", "road")
+TOP_KEYS = ("scenario", "run", "grid", "roads", "planner_config", "limits", *SECTIONS)
 SCENARIO_KEYS = ("name", "kind", "description", "group_by")
 PAPER_ROADS = ("straight", "road1", "road2", "road3", "turn90")
-SYNTHETIC_DEFAULTS: dict[str, Any] = {"road": "road1", "slots": 90, "lambda": 5.0, "planner": "heading",
-                                      "seed": 0, "replan": "horizon"}
-_SUMO_EXCLUDED = ("gui", "out", "cache_dir", "planner_config", "limits", "shape")
+_SUMO_EXCLUDED = ("sim.gui", "sim.cache_dir")  # how a run is watched or cached is not what it is
 RANGE_KEYS = ("start", "count", "step")
 
 
-def _is_int(value: Any) -> bool:
-    return isinstance(value, int) and not isinstance(value, bool)
+def _is_range(value: Any) -> bool:
+    return isinstance(value, dict) and "start" in value and set(value) <= set(RANGE_KEYS)
 
 
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-
-
-def sumo_run_keys() -> dict[str, str]:
-    """Scenario key -> RunConfig field for sumo runs."""
-    from ..sim.cosim import RunConfig
-
-    keys = {}
-    for f in dataclasses.fields(RunConfig):
-        if f.name not in _SUMO_EXCLUDED:
-            keys["lambda" if f.name == "lam" else f.name] = f.name
-    return keys
+def run_keys(kind: str) -> tuple[str, ...]:
+    """The keys a scenario of ``kind`` accepts in [run]/[grid]: the model's dotted paths and the old aliases."""
+    skip = ("sim",) if kind == "synthetic" else ("road", *_SUMO_EXCLUDED)
+    paths = [flag.path for flag in model_flags(skip=skip)]
+    aliases = [key for key, path in ALIASES.items()
+               if key not in ("planner_config", "limits") and any(p == path or p.startswith(path + ".") for p in paths)]
+    return tuple(dict.fromkeys([*aliases, *paths]))
 
 
 def canonical(value: Any) -> Any:
@@ -190,7 +184,7 @@ def _axis_values(where: str, key: str, value: Any) -> list[Any]:
             raise ConfigError(f"{where} {key} = {value!r}: a range needs integer keys start and count "
                               f"(and optionally step); got {', '.join(unknown) or 'no count/start'}")
         start, count, step = value["start"], value["count"], value.get("step", 1)
-        if not (_is_int(start) and _is_int(count) and _is_int(step) and step != 0):
+        if not (is_int(start) and is_int(count) and is_int(step) and step != 0):
             raise ConfigError(f"{where} {key} = {value!r}: accepted are integers start, count and step != 0")
         if count < 1:
             raise ConfigError(f"{where} {key} = {value!r}: count = {count}: empty range; accepted is count >= 1")
@@ -198,68 +192,26 @@ def _axis_values(where: str, key: str, value: Any) -> list[Any]:
     return [value]
 
 
-def _table(cls: type, tables: dict[str, Any], name: str, path: Path) -> Any:
-    """Dataclass ``cls`` from table [name]; errors name the file and the table."""
-    where = f"{path} [{name}]"
-    try:
-        return from_dict(cls, tables.get(name, {}), where)
-    except ConfigError as exc:
-        text = str(exc)
-        raise ConfigError(text if text.startswith(where) else f"{where}: {text}") from None
-
-
 class _Resolver:
-    """Turns the run keys of one run into its resolved configuration and identity."""
+    """Turns the run keys of one run into its mission, resolved configuration and identity."""
 
     def __init__(self, path: Path, kind: str, tables: dict[str, Any], roads: dict[str, dict[str, Any]]) -> None:
         self.path, self.kind, self.roads = path, kind, roads
         self.where = str(path)
-        self.planner_config = _table(PlannerConfig, tables, "planner_config", path)
-        self.limits = _table(UavLimits, tables, "limits", path)
-        self.shape = _table(ZoneShape, tables, "zone", path)
+        self.keys = run_keys(kind)
         self._digests: dict[str, str] = {}
-        if kind == "synthetic":
-            if "zone" in tables:
-                raise ConfigError(f"{path}: [zone] applies to sumo runs only (synthetic missions use the paper's "
-                                  "zone, R1 50 m, R2 80 m, mu pi/4)")
-            self.keys = dict.fromkeys(SYNTHETIC_DEFAULTS)
-        else:
-            if roads:
-                raise ConfigError(f"{path}: [roads] applies to synthetic runs only; sumo runs take osm/net and route")
-            self.keys = sumo_run_keys()
+        if kind == "synthetic" and "sim" in tables:
+            raise ConfigError(f"{path}: [sim] applies to sumo runs only; synthetic runs take road and slots")
+        if kind == "sumo" and (roads or "road" in tables):
+            raise ConfigError(f"{path}: [roads]/[road] apply to synthetic runs only; sumo runs take osm/net and route")
+        self.tables = {key: tables[key] for key in (*SECTIONS, "planner_config", "limits") if key in tables}
+        self.base = {"road": {}} if kind == "synthetic" else {"sim": {}}
 
     def check_key(self, key: str, section: str) -> None:
         if key not in self.keys:
             raise ConfigError(f"{self.where}: {section} unknown key {key!r}; accepted keys for {self.kind} runs: "
-                              f"{', '.join(sorted(self.keys))}")
+                              f"{', '.join(self.keys)}")
 
-    # -- synthetic ------------------------------------------------------------------------------------------
-    def _synthetic(self, values: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-        v = {**SYNTHETIC_DEFAULTS, **values}
-        road = v["road"]
-        if not isinstance(road, str) or not (road in PAPER_ROADS or road in self.roads):
-            extra = f", or a [roads.NAME] of this file ({', '.join(sorted(self.roads))})" if self.roads else \
-                ", or a hand-made road declared as [roads.NAME]"
-            raise ConfigError(f"road = {road!r}: accepted are {', '.join(PAPER_ROADS)}{extra}")
-        if not (_is_int(v["slots"]) and v["slots"] >= 1):
-            raise ConfigError(f"slots = {v['slots']!r}: accepted is an integer >= 1")
-        lam = v["lambda"]
-        if not _is_number(lam):
-            raise ConfigError(f"lambda = {lam!r}: accepted is a finite number >= 0")
-        Disguise(lam=float(lam))
-        if v["planner"] not in PLANNERS:
-            raise ConfigError(f"planner = {v['planner']!r}: accepted are {', '.join(PLANNERS)}")
-        if not (_is_int(v["seed"]) and 0 <= v["seed"] < 2 ** 31):
-            raise ConfigError(f"seed = {v['seed']!r}: accepted is an integer in [0, 2^31)")
-        if v["replan"] not in REPLAN_MODES:
-            raise ConfigError(f"replan = {v['replan']!r}: accepted are {', '.join(REPLAN_MODES)}")
-        config = {"road": road, "road_def": self.roads.get(road), "slots": v["slots"], "lambda": float(lam),
-                  "planner": v["planner"], "seed": v["seed"], "replan": v["replan"],
-                  "planner_config": dataclasses.asdict(self.planner_config),
-                  "limits": dataclasses.asdict(self.limits)}
-        return config, {"schema": SCHEMA_VERSION, "kind": "synthetic", **config}
-
-    # -- sumo -----------------------------------------------------------------------------------------------
     def _file_path(self, key: str, value: Any) -> str:
         if not isinstance(value, str) or not value:
             raise ConfigError(f"{key} = {value!r}: accepted is a path to an existing file")
@@ -276,33 +228,42 @@ class _Resolver:
             self._digests[path] = file_digest(path)
         return self._digests[path]
 
-    def _sumo(self, values: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-        from ..sim.cosim import RunConfig
-
-        kwargs: dict[str, Any] = {}
+    def mission(self, values: dict[str, Any]) -> Mission:
+        """The mission of one run's key values (aliases or dotted paths) over the scenario's tables."""
+        raw = merge(self.base, self.tables)
         for key, value in values.items():
-            if key in ("osm", "net", "heightmap") and value is not None:
+            path = path_of(key)
+            if path in ("sim.osm", "sim.net", "sim.heightmap") and value is not None:
                 value = self._file_path(key, value)
-            if key == "route" and isinstance(value, list):
-                value = tuple(value)
-            kwargs[self.keys[key]] = value
-        if kwargs.get("route") is None:
-            kwargs["route"] = "auto" if (kwargs.get("osm") or kwargs.get("net")) else RunConfig.route
-        run = RunConfig(planner_config=self.planner_config, limits=self.limits, shape=self.shape, **kwargs)
-        config = run.to_dict()
-        for name in ("gui", "out", "cache_dir"):
-            config.pop(name, None)
-        osm, net = run.network_source()
-        identity = {k: v for k, v in config.items() if k not in ("osm", "net", "heightmap")}
-        identity["network"] = {"kind": "osm" if osm else "net",
-                               "sha256": self._digest(osm or net) if (osm or net) else None}
-        if run.heightmap is not None:  # keyed by content, as the network files (older keys stay valid without one)
-            identity["network"]["heightmap_sha256"] = self._digest(run.heightmap)
-        return config, {"schema": SCHEMA_VERSION, "kind": "sumo", **identity}
+            raw = merge(raw, nest(path, value))
+        return Mission.from_mapping(raw, "run")
 
     def resolve(self, values: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
         """(config, identity) of one run's key values; ConfigError/InputFileError on a bad value."""
-        return self._synthetic(values) if self.kind == "synthetic" else self._sumo(values)
+        mission = self.mission(values)
+        config = mission_dict(mission)
+        if self.kind == "synthetic":
+            assert mission.road is not None
+            road = mission.road.name
+            if not (road in PAPER_ROADS or road in self.roads):
+                extra = f", or a [roads.NAME] of this file ({', '.join(sorted(self.roads))})" if self.roads else \
+                    ", or a hand-made road declared as [roads.NAME]"
+                raise ConfigError(f"road = {road!r}: accepted are {', '.join(PAPER_ROADS)}{extra}")
+            config["road_def"] = self.roads.get(road)
+            return config, {"schema": SCHEMA_VERSION, "kind": "synthetic", **config}
+        from ..sim.cosim import network_source
+
+        assert mission.sim is not None
+        for path in _SUMO_EXCLUDED:
+            config["sim"].pop(path.split(".", 1)[1], None)
+        osm, net = network_source(mission.sim)
+        identity = {k: v for k, v in config.items() if k != "sim"}
+        identity["sim"] = {k: v for k, v in config["sim"].items() if k not in ("osm", "net", "heightmap")}
+        identity["network"] = {"kind": "osm" if osm else "net",
+                               "sha256": self._digest(osm or net) if (osm or net) else None}
+        if mission.sim.heightmap is not None:  # keyed by content, as the network files
+            identity["network"]["heightmap_sha256"] = self._digest(mission.sim.heightmap)
+        return config, {"schema": SCHEMA_VERSION, "kind": "sumo", **identity}
 
 
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
@@ -313,7 +274,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     unknown = sorted(set(data) - set(TOP_KEYS))
     if unknown:
         raise ConfigError(f"{where}: unknown key {unknown[0]!r}; accepted top-level keys/tables: {', '.join(TOP_KEYS)}")
-    for table in ("scenario", "run", "planner_config", "limits", "zone", "roads"):
+    for table in ("scenario", "run", "roads", "planner_config", "limits", *SECTIONS):
         if table in data and not isinstance(data[table], dict):
             raise ConfigError(f"{where}: key {table!r} must be a table [{table}]")
     head = data.get("scenario", {})
@@ -337,7 +298,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
         roads[road_name] = validate_road(road_name, table, where)
 
     resolver = _Resolver(file, kind, data, roads)
-    base = data.get("run", {})
+    base = flatten(data.get("run", {}))
     for key in base:
         resolver.check_key(key, "[run]")
     blocks = data.get("grid")
@@ -357,7 +318,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
         if not block:
             raise ConfigError(f"{where}: {label} is empty; accepted is at least one key, e.g. seed = [1, 2, 3]")
         lists = {}
-        for key, value in block.items():
+        for key, value in flatten(block, leaf=_is_range).items():
             resolver.check_key(key, label)
             if key in base:
                 raise ConfigError(f"{where}: key {key!r} is in both [run] and {label}; give it in one of them")
@@ -416,10 +377,9 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
 
 
 def _label(key: str, values: dict[str, Any], config: dict[str, Any]) -> Any:
-    """Value of run key ``key`` for labels: as given, else the resolved default."""
-    if key in values:
-        v = values[key]
-        return list(v) if isinstance(v, tuple) else v
-    field_name = "lam" if key == "lambda" else key
-    v = config.get(key, config.get(field_name))
+    """Value of run key ``key`` for labels: as given, else the resolved value at its path."""
+    v: Any = values[key] if key in values else config
+    if key not in values:
+        for part in path_of(key).split("."):
+            v = v.get(part) if isinstance(v, dict) else None
     return list(v) if isinstance(v, tuple) else v

@@ -36,6 +36,11 @@ class _ReferenceFollower:
     def __init__(self, limits: UavLimits, disguise: Disguise, config: PlannerConfig) -> None:
         self.limits, self.disguise, self.config = limits, disguise, config
 
+    @property
+    def zones_per_replan(self) -> int:
+        """N objective slots plus the look-ahead (the reference followers fly only the first N)."""
+        return self.config.zones_per_replan
+
     def reference_point(self, k: int, zone: Zone, state: UavState) -> tuple[float, float]:
         raise NotImplementedError
 

@@ -137,6 +137,11 @@ class ForwardDP:
         self._total_turn = max_turn_per_slot(limits.slot_s, limits.w_max)
         self._bins = config.heading_bins if mode == "heading" else 1
 
+    @property
+    def zones_per_replan(self) -> int:
+        """N objective stages plus the zero-weight look-ahead."""
+        return self.config.zones_per_replan
+
     # ------------------------------------------------------------------ public
     def plan(self, start: UavState, zones: list[Zone], warm_start: tuple[FloatArray, FloatArray] | None = None) -> Plan:
         """Plan the next ``horizon_slots`` slots from ``start``; zones[0] is the current zone.

@@ -1,7 +1,7 @@
-"""Planner interface: the UAV state, the plan a planner returns, and its diagnostics.
+"""Planner interface: the :class:`Planner` protocol, the UAV state, the plan a planner returns, and its diagnostics.
 
-Every planner (the DP variants and the baselines) has ``plan(start, zones) -> Plan``,
-where ``zones[0]`` is the zone at the current slot (around the measured target) and
+Every planner (the DP variants, the baselines, a plug-in) has
+``plan(start, zones, warm_start=None) -> Plan`` and ``zones_per_replan``, where ``zones[0]`` is the zone at the current slot (around the measured target) and
 ``zones[k]``, k >= 1, the zone of predicted slot k. A plan always holds at least one
 flyable slot; ``Plan.phase`` says per slot whether it tracks the zone or is an
 approach/recovery manoeuvre that ends outside its zone.
@@ -9,7 +9,9 @@ approach/recovery manoeuvre that ends outside its zone.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -22,6 +24,7 @@ from ..zones import Zone
 FloatArray = npt.NDArray[np.float64]
 
 TRACK, APPROACH, RECOVERY = "track", "approach", "recovery"
+WarmStart = tuple[FloatArray, FloatArray]  # waypoints (x, y) [m] of the previous plan not flown yet
 
 
 @dataclass(frozen=True)
@@ -127,3 +130,21 @@ def disguise_sum(x: FloatArray, y: FloatArray, zones: list[Zone], eta: float) ->
     alpha = relative_angle(p, q, phi)
     dist = np.hypot(p[:, 0] - q[:, 0], p[:, 1] - q[:, 1])
     return float(np.sum(eta * np.abs(wrap_angle(np.diff(alpha))) + np.abs(np.diff(dist))))
+
+
+class Planner(Protocol):
+    """What the online loop needs of a planner."""
+
+    name: str
+
+    @property
+    def zones_per_replan(self) -> int:
+        """Zones ``plan`` wants: the current one plus this many predicted slots (objective + look-ahead)."""
+        ...
+
+    def plan(self, start: UavState, zones: Sequence[Zone], warm_start: WarmStart | None = None) -> Plan:
+        """Plan from ``start``; ``zones[0]`` is the current zone, ``zones[k]`` that of predicted slot k.
+
+        ``warm_start``: the previous plan's waypoints not flown yet (a planner may ignore it).
+        """
+        ...

@@ -41,8 +41,8 @@ from typing import Any
 import covert_sumo
 from covert_sumo.atomic import current_umask
 from covert_sumo.errors import ConfigError, NetworkError
+from covert_sumo.results.schema import OSM_ATTRIBUTION
 
-OSM_ATTRIBUTION = "© OpenStreetMap contributors, ODbL 1.0"
 OSM_COPYRIGHT_URL = "https://www.openstreetmap.org/copyright"
 ODBL_URL = "https://opendatacommons.org/licenses/odbl/1-0/"
 NETWORK_TYPE = "drive"

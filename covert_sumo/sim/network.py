@@ -30,13 +30,14 @@ from typing import IO
 import sumo
 import sumolib
 
+from covert_sumo import settings
 from covert_sumo.atomic import write_atomic
 from covert_sumo.errors import ConfigError, InputFileError, NetworkError
 
 SUMO_HOME = Path(sumo.SUMO_HOME)
 SUMO_VERSION = version("eclipse-sumo")
 NETCONVERT = SUMO_HOME / "bin" / "netconvert"
-NETWORKS_DIR = Path(__file__).resolve().parents[2] / "networks"
+NETWORKS_DIR = settings.NETWORKS_DIR  # the shipped extracts, in a checkout or an installed wheel
 OSM_TYPEMAP = SUMO_HOME / "data" / "typemap" / "osmNetconvert.typ.xml"
 PASSENGER = "passenger"
 NETCONVERT_TIMEOUT_S = 600.0
@@ -108,10 +109,8 @@ def _netconvert_failure(source: Path, result: subprocess.CompletedProcess[str], 
 
 
 def default_cache_dir() -> Path:
-    """``networks/.cache`` under the repository root if writable, else ``~/.cache/covert_sumo``."""
-    if NETWORKS_DIR.is_dir() and os.access(NETWORKS_DIR, os.W_OK):
-        return NETWORKS_DIR / ".cache"
-    return Path.home() / ".cache" / "covert_sumo"
+    """Return the network cache folder, :func:`covert_sumo.settings.cache_dir` (``networks/.cache`` in a checkout)."""
+    return settings.cache_dir()
 
 
 def _prepare_cache_dir(cache_dir: str | os.PathLike[str] | None) -> Path:

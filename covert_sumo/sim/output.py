@@ -1,5 +1,7 @@
-"""Results of a co-simulated mission: ``steps.csv``, ``summary.json``, ``uav_fcd.xml``, ``tracks.png``
-and, where pyarrow is importable, ``steps.parquet`` (the same table, typed; skipped silently otherwise).
+"""Results of a co-simulated mission: the run folder, with the schema and writer of :mod:`covert_sumo.results`.
+
+The folder holds ``steps.csv``, ``summary.json``, ``uav_fcd.xml``, ``tracks.png`` and, where
+pyarrow is importable, ``steps.parquet`` (the same table, typed; skipped silently otherwise).
 
 :func:`write_results` writes the files into a hidden staging folder next to the output
 folder and then moves them in with ``os.replace`` (the whole folder at once if it did not
@@ -35,8 +37,6 @@ north), type, speed [m/s], lon/lat when geo-referenced; the target also has lane
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 import os
@@ -55,121 +55,35 @@ import covert_sumo
 from covert_sumo.atomic import current_umask
 from covert_sumo.config import check_output_dir
 from covert_sumo.errors import OutputError
-from covert_sumo.export import FILE_NAMES as EXPORT_FILES
-from covert_sumo.geometry import heading_to_sumo_angle, relative_angle, relative_distance
-from covert_sumo.metrics import CAUSE_APPROACH
+from covert_sumo.geometry import heading_to_sumo_angle
 from covert_sumo.mission import MissionResult
-from covert_sumo.serialise import csv_cell, json_safe
-from covert_sumo.zones import ZoneShape, feasible_zone
-
-OSM_ATTRIBUTION = "© OpenStreetMap contributors, ODbL 1.0"
-UAV_TYPE = "uav"
-FILES = ("steps.csv", "summary.json", "uav_fcd.xml", "tracks.png")
-PARQUET_FILE = "steps.parquet"  # written too where pyarrow is importable
-STEP_COLUMNS = (
-    "time_s", "slot",
-    "target_x", "target_y", "target_z", "target_pitch", "target_lon", "target_lat", "target_heading", "target_speed",
-    "target_edge", "target_lane", "target_faster_than_vmax",
-    "uav_x", "uav_y", "uav_z", "uav_lon", "uav_lat", "uav_heading", "uav_speed", "uav_climb_rate", "turn_rate",
-    "arc_angle", "d", "alpha", "d_3d", "elevation", "abs_dalpha", "abs_dd", "disguise",
-    "abs_dalpha_3d", "abs_dd_3d", "disguise_3d", "objective_term", "energy_j",
-    "in_zone", "out_cause", "phase", "replanned", "replan_reason", "prediction_error_m", "planner_ms", "zone_speed",
+from covert_sumo.model import Mission, mission_dict
+from covert_sumo.results.figure import tracks_png
+from covert_sumo.results.schema import (
+    EXPORT_FILES,
+    FCD_XML,
+    NONDETERMINISTIC_COLUMNS,
+    RUN_FILES,
+    STEP_COLUMNS,
+    STEPS_CSV,
+    STEPS_PARQUET,
+    SUMMARY_JSON,
+    TRACKS_PNG,
 )
-NONDETERMINISTIC_COLUMNS = ("planner_ms",)
-_STRING_COLUMNS = ("target_edge", "target_lane", "out_cause", "phase", "replan_reason")
-_BOOL_COLUMNS = ("in_zone", "replanned", "target_faster_than_vmax")
-_INT_COLUMNS = ("slot",)
+from covert_sumo.results.writer import SumoColumns, step_table, steps_csv_text, write_steps_parquet
+from covert_sumo.serialise import json_safe
+from covert_sumo.sim.cosim import cached_network, route_label, sim_of
+from covert_sumo.zones import ZoneShape
+
+__all__ = ["FILES", "NONDETERMINISTIC_COLUMNS", "PARQUET_FILE", "STEP_COLUMNS", "default_run_name", "fcd_xml_text",
+           "summary_dict", "write_results", "write_run"]
+
+UAV_TYPE = "uav"
+FILES = RUN_FILES  # steps.csv, summary.json, uav_fcd.xml, tracks.png
+PARQUET_FILE = STEPS_PARQUET  # written too where pyarrow is importable
 
 
-def step_rows(result: MissionResult, columns: dict[str, list[Any]], w_max: float, shape: ZoneShape) -> list[dict[str, Any]]:
-    """The rows of ``steps.csv`` (see module docstring)."""
-    m, dec = result.metrics, result.decisions
-    target, uav = result.target_pose, result.uav_pose
-    n = len(target)
-    d = relative_distance(uav[:, :2], target[:, :2])
-    alpha = relative_angle(uav[:, :2], target[:, :2], target[:, 2])
-    inside0 = bool(feasible_zone(target[0, :2], float(target[0, 2]), shape).contains(uav[0, 0], uav[0, 1]))
-    rows = []
-    for k in range(n):
-        row: dict[str, Any] = {
-            "time_s": columns["time_s"][k], "slot": k,
-            "target_x": target[k, 0], "target_y": target[k, 1], "target_z": columns["target_z"][k],
-            "target_pitch": columns["target_pitch"][k],
-            "target_lon": columns["target_lon"][k], "target_lat": columns["target_lat"][k],
-            "target_heading": target[k, 2], "target_speed": columns["target_speed"][k],
-            "target_edge": columns["target_edge"][k], "target_lane": columns["target_lane"][k],
-            "target_faster_than_vmax": columns["target_faster_than_vmax"][k] if "target_faster_than_vmax" in columns
-            else None,
-            "uav_x": uav[k, 0], "uav_y": uav[k, 1], "uav_z": columns["uav_z"][k],
-            "uav_lon": columns["uav_lon"][k], "uav_lat": columns["uav_lat"][k], "uav_heading": uav[k, 2],
-            "d": d[k], "alpha": alpha[k], "d_3d": columns["d_3d"][k], "elevation": columns["elevation"][k],
-            "in_zone": bool(m.in_zone[k - 1]) if k >= 1 else inside0,
-            "out_cause": m.out_cause[k - 1] if k >= 1 else ("" if inside0 else CAUSE_APPROACH),
-        }
-        if k < n - 1:
-            dk = dec[k]
-            row.update({
-                "uav_speed": dk.speed, "turn_rate": dk.turn_sign * w_max if dk.arc_angle > 0 else 0.0,
-                "arc_angle": dk.arc_angle, "phase": dk.phase, "replanned": bool(dk.replan_reason),
-                "replan_reason": dk.replan_reason, "prediction_error_m": dk.prediction_error_m,
-                "planner_ms": dk.planner_ms,
-                "abs_dalpha": m.abs_dalpha[k], "abs_dd": m.abs_dd[k], "disguise": m.disguise[k],
-                "abs_dalpha_3d": columns["abs_dalpha_3d"][k], "abs_dd_3d": columns["abs_dd_3d"][k],
-                "disguise_3d": columns["disguise_3d"][k], "uav_climb_rate": columns["climb_rate_mps"][k],
-                "objective_term": m.objective[k], "energy_j": m.energy_j[k], "zone_speed": m.zone_speed[k],
-            })
-        rows.append(row)
-    return rows
-
-
-def steps_csv_text(result: MissionResult, columns: dict[str, list[Any]], w_max: float, shape: ZoneShape) -> str:
-    """``steps.csv`` as text."""
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(STEP_COLUMNS)
-    for row in step_rows(result, columns, w_max, shape):
-        writer.writerow([csv_cell(row.get(c)) for c in STEP_COLUMNS])
-    return buf.getvalue()
-
-
-def _parquet_value(name: str, value: Any) -> Any:
-    if value is None:
-        return None
-    if name in _STRING_COLUMNS:
-        return str(value)
-    if name in _BOOL_COLUMNS:
-        return bool(value)
-    if name in _INT_COLUMNS:
-        return int(value)
-    value = float(value)
-    return value if math.isfinite(value) else None
-
-
-def write_steps_parquet(path: str | os.PathLike[str], result: MissionResult, columns: dict[str, list[Any]],
-                        w_max: float, shape: ZoneShape) -> bool:
-    """Write the ``steps.csv`` table as Parquet (types in the module docstring); False if pyarrow is missing."""
-    try:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-    except ImportError:
-        return False
-    rows = step_rows(result, columns, w_max, shape)
-
-    def kind(name: str) -> Any:
-        if name in _STRING_COLUMNS:
-            return pa.string()
-        if name in _BOOL_COLUMNS:
-            return pa.bool_()
-        return pa.int64() if name in _INT_COLUMNS else pa.float64()
-
-    schema = pa.schema([(name, kind(name)) for name in STEP_COLUMNS])
-    table = pa.table({name: [_parquet_value(name, row.get(name)) for row in rows] for name in STEP_COLUMNS},
-                     schema=schema)
-    pq.write_table(table, path)
-    return True
-
-
-def fcd_xml_text(result: MissionResult, columns: dict[str, list[Any]], target_type: str = "covert_target") -> str:
+def fcd_xml_text(result: MissionResult, columns: SumoColumns, target_type: str = "covert_target") -> str:
     """SUMO FCD XML of the UAV and the target, one timestep per observation."""
     target, uav, dec = result.target_pose, result.uav_pose, result.decisions
     geo = any(math.isfinite(v) for v in columns["target_lon"])
@@ -218,50 +132,7 @@ def summary_dict(result: MissionResult, config_dict: dict[str, Any], files: list
     })
 
 
-def _draw_network(ax: Any, net: sumolib.net.Net) -> None:
-    from matplotlib.collections import LineCollection
-    segments = [np.asarray(lane.getShape())[:, :2] for edge in net.getEdges(withInternal=False)
-                for lane in edge.getLanes()]
-    ax.add_collection(LineCollection(segments, colors="0.7", linewidths=0.4, zorder=1))
-
-
-def tracks_png(path: Path, result: MissionResult, net: sumolib.net.Net | None, from_osm: bool, title: str) -> None:
-    """Plot the road network (thin grey lanes), the target's and the UAV's tracks into ``path``."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    target, uav = result.target_pose, result.uav_pose
-    fig, ax = plt.subplots(figsize=(8, 8), dpi=120)
-    try:
-        if net is not None:
-            _draw_network(ax, net)
-        ax.plot(target[:, 0], target[:, 1], "-", color="tab:red", lw=1.6, label="target (SUMO)", zorder=3)
-        ax.plot(uav[:, 0], uav[:, 1], "-", color="tab:blue", lw=1.0, label="UAV", zorder=4)
-        ax.plot(*target[0, :2], "o", color="tab:red", ms=5, zorder=5)
-        ax.plot(*uav[0, :2], "o", color="tab:blue", ms=5, zorder=5)
-        out = ~result.metrics.in_zone
-        if out.any():
-            ax.plot(uav[1:][out, 0], uav[1:][out, 1], "x", color="tab:orange", ms=4, label="UAV out of zone", zorder=6)
-        both = np.vstack([target[:, :2], uav[:, :2]])
-        lo, hi = both.min(axis=0) - 100.0, both.max(axis=0) + 100.0
-        ax.set_xlim(lo[0], hi[0])
-        ax.set_ylim(lo[1], hi[1])
-        ax.set_aspect("equal")
-        ax.set_xlabel("x [m]")
-        ax.set_ylabel("y [m]")
-        ax.set_title(title, fontsize=9)
-        ax.legend(loc="upper left", fontsize=8)
-        if from_osm:
-            ax.text(0.99, 0.01, OSM_ATTRIBUTION, transform=ax.transAxes, ha="right", va="bottom", fontsize=7,
-                    bbox={"facecolor": "white", "alpha": 0.7, "edgecolor": "none"})
-        fig.tight_layout()
-        fig.savefig(path)
-    finally:
-        plt.close(fig)
-
-
-def write_results(out_dir: str | os.PathLike[str], result: MissionResult, columns: dict[str, list[Any]],
+def write_results(out_dir: str | os.PathLike[str], result: MissionResult, columns: SumoColumns,
                   config_dict: dict[str, Any], *, w_max: float, shape: ZoneShape, net: sumolib.net.Net | None = None,
                   title: str = "") -> Path:
     """Write the result files into ``out_dir`` (atomically, see module docstring); returns ``out_dir``."""
@@ -275,15 +146,15 @@ def write_results(out_dir: str | os.PathLike[str], result: MissionResult, column
                           "folder path you can write to") from None
     os.chmod(stage, 0o777 & ~current_umask())  # mkdtemp creates 0700; the result folder gets the usual permissions
     try:
-        (stage / "steps.csv").write_text(steps_csv_text(result, columns, w_max, shape), encoding="utf-8")
-        (stage / "uav_fcd.xml").write_text(fcd_xml_text(result, columns), encoding="utf-8")
+        (stage / STEPS_CSV).write_text(steps_csv_text(result, columns, w_max=w_max, shape=shape), encoding="utf-8")
+        (stage / FCD_XML).write_text(fcd_xml_text(result, columns), encoding="utf-8")
         from_osm = bool(result.summary.get("from_osm", False))
-        tracks_png(stage / "tracks.png", result, net, from_osm, title)
+        tracks_png(stage / TRACKS_PNG, result, net, from_osm, title)
         files = list(FILES)
-        if write_steps_parquet(stage / PARQUET_FILE, result, columns, w_max, shape):
+        if write_steps_parquet(stage / PARQUET_FILE, step_table(result, columns, w_max=w_max, shape=shape)):
             files.append(PARQUET_FILE)
         summary = summary_dict(result, config_dict, files)
-        (stage / "summary.json").write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n", encoding="utf-8")
+        (stage / SUMMARY_JSON).write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n", encoding="utf-8")
         if not final.exists():
             os.replace(stage, final)
             return final
@@ -298,7 +169,7 @@ def write_results(out_dir: str | os.PathLike[str], result: MissionResult, column
     return final
 
 
-def default_run_name(config: Any) -> str:
+def default_run_name(mission: Mission) -> str:
     """``<route>-<planner>-<predictor>-lam<lambda>-seed<seed>`` (file-name safe).
 
     An ``auto`` or custom route on a given ``osm``/``net`` file is named after the file too
@@ -306,33 +177,32 @@ def default_run_name(config: Any) -> str:
     horizon, a sea-level altitude and a heightmap add ``-receding``, ``-sea-level`` and
     ``-dem<stem>``.
     """
-    route = config.route_label
-    source = config.osm or config.net
+    sim = sim_of(mission)
+    route, source = route_label(sim), sim.osm or sim.net
     if route in ("auto", "custom") and source:
         stem = Path(source).name
         for suffix in (".gz", ".bz2", ".pbf", ".osm", ".xml", ".net"):
             stem = stem.removesuffix(suffix)
         route = f"{stem}-{route}"
-    name = f"{route}-{config.planner}-{config.predictor}-lam{config.lam:g}-seed{config.seed}"
-    if config.replan != "horizon":
-        name += f"-{config.replan}"
-    if config.altitude_mode != "above-target":
-        name += f"-{config.altitude_mode}"
-    if config.heightmap:
-        name += f"-dem{Path(config.heightmap).stem}"
+    name = f"{route}-{mission.planner.name}-{mission.prediction.name}-lam{mission.disguise.lam:g}-seed{mission.seed}"
+    if mission.replanning.mode != "horizon":
+        name += f"-{mission.replanning.mode}"
+    if mission.altitude.mode != "above-target":
+        name += f"-{mission.altitude.mode}"
+    if sim.heightmap:
+        name += f"-dem{Path(sim.heightmap).stem}"
     return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name)
 
 
-def write_run(config: Any, result: MissionResult, columns: dict[str, list[Any]],
+def write_run(mission: Mission, result: MissionResult, columns: SumoColumns,
               out_dir: str | os.PathLike[str] | None = None) -> Path:
-    """Write a :class:`~covert_sumo.sim.cosim.RunConfig` mission's results (default ``results/<auto name>``)."""
-    from covert_sumo.sim.cosim import cached_network
-
-    target = Path(out_dir if out_dir is not None else (config.out or Path("results") / default_run_name(config)))
+    """Write a SUMO mission's results (default ``results/<auto name>``)."""
+    target = Path(out_dir if out_dir is not None else Path("results") / default_run_name(mission))
     network = result.summary.get("network")
     net = cached_network(network) if network else None
     s = result.summary
-    title = (f"{config.route_label} ({len(s.get('route', []))} edges, {s.get('route_length_m', 0.0):.0f} m): "
-             f"planner {config.planner}, predictor {config.predictor}, lambda {config.lam:g}, seed {config.seed}")
-    return write_results(target, result, columns, config.to_dict(), w_max=config.limits.w_max, shape=config.shape,
+    title = (f"{route_label(sim_of(mission))} ({len(s.get('route', []))} edges, {s.get('route_length_m', 0.0):.0f} "
+             f"m): planner {mission.planner.name}, predictor {mission.prediction.name}, lambda "
+             f"{mission.disguise.lam:g}, seed {mission.seed}")
+    return write_results(target, result, columns, mission_dict(mission), w_max=mission.uav.w_max, shape=mission.zone,
                          net=net, title=title)

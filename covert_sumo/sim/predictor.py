@@ -15,7 +15,7 @@ arc length:
   by ``lane.getLength() / shape length`` (netconvert lanes often differ by a few percent);
 - the target's position after k slots comes from the speed model (below);
 - the predicted heading is the direction from the vehicle's back to its front (the chord over
-  the vehicle's length ``extra["vehicle_length"]``, default 5 m), which is how SUMO reports a
+  the vehicle's length ``road.vehicle_length_m``, default 5 m), which is how SUMO reports a
   vehicle's angle: on the six known routes the chord is within 0.002 rad of SUMO's angle, the
   lane tangent at the front (used before) off by up to 1.0 rad in junctions;
 - uncertainty e_k = base_m + growth_m_per_slot * k, k = 1..H (bounded growth per slot), and a
@@ -43,7 +43,7 @@ Speed models (``speed_model``):
   traffic lights' current states are assumed to hold over the horizon (the co-simulation
   replans when one switches). The driver's cruise ratio to the speed limits, or its own top
   speed, and its acceleration come from the measured speed history (:func:`estimate_driver`).
-  With ``signal_timing`` and ``extra["signal_timing"]`` the lights' announced switching times
+  With ``signal_timing`` and the lights' ``switches`` in the observation their announced switching times
   are used instead of holding their states (off by default, see below).
 - ``"signals"``: constant speed, capped at a red or yellow light's stop line minus 1 m when the
   target can still stop before it at ``max_decel``, and while the target accelerates
@@ -51,7 +51,7 @@ Speed models (``speed_model``):
 - ``"constant"``: ``speed * slot_s`` per slot at the measured speed.
 
 What the prediction uses, and why a real tracker could have it (the co-simulation fills
-``extra`` each slot): the target's lane and lane position (map matching of the tracked
+the typed :class:`~covert_sumo.prediction.RoadObservation` each slot): the target's lane and lane position (map matching of the tracked
 position); its route (the premise of the route-aware predictor); the lane speed limits and
 junction geometry (the map: OSM ``maxspeed`` and the road network); the measured speeds and
 lanes of the last 30 slots (the tracker's own track of the target); the vehicle's length and
@@ -69,14 +69,14 @@ Measured on Helsinki route 1 (SUMO run of the target alone, seed 1, a prediction
 10 slots ahead; mean error at k = 5 / k = 10): constant speed 3.8 / 11.7 m, "signals"
 2.2 / 6.3 m, "driver" 1.4 / 4.7 m, "driver" with signal timing 1.0 / 1.9 m.
 
-Observations without ``extra["lane"]``/``extra["lane_pos"]``/``extra["route_index"]``, or on a
-lane unknown to the network, fall back to constant-velocity extrapolation (counted in
+Observations without a road observation (or its route index), or on a lane unknown to the network, fall back to constant-velocity extrapolation (counted in
 ``fallbacks``).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -85,7 +85,19 @@ import sumolib
 
 from covert_sumo.errors import ConfigError, RouteError
 from covert_sumo.geometry import wrap_angle
-from covert_sumo.prediction import ConstantVelocityPredictor, Prediction, TargetObservation, growing_uncertainty
+from covert_sumo.params import Section, param
+from covert_sumo.prediction import (
+    PREDICTORS,
+    ROAD_MAP,
+    ConstantVelocityPredictor,
+    Prediction,
+    PredictionContext,
+    RoadObservation,
+    SignalAhead,
+    TargetObservation,
+    UncertaintyParams,
+    growing_uncertainty,
+)
 from covert_sumo.zones import ZoneShape
 
 FloatArray = npt.NDArray[np.float64]
@@ -251,6 +263,11 @@ def _best_start_lane(net: sumolib.net.Net, route: tuple[str, ...]) -> str:
     return lanes[0].getID()
 
 
+def main_route_path(net: sumolib.net.Net, route: Sequence[str]) -> RoutePath:
+    """The route's lane path from the best lane of its first edge (its length is the route's driving distance)."""
+    return build_route_path(net, tuple(route), _best_start_lane(net, tuple(route)), 0)
+
+
 @dataclass(frozen=True)
 class DriverEstimate:
     """What the "driver" speed model assumes about the target's driver (see :func:`estimate_driver`)."""
@@ -324,26 +341,26 @@ def simulate_driver(path: RoutePath, s0_m: float, v0_mps: float, horizon: int, d
     return out
 
 
-def estimate_driver(net: sumolib.net.Net, extra: dict[str, object]) -> DriverEstimate:
+def estimate_driver(net: sumolib.net.Net, road: RoadObservation, slot_s: float) -> DriverEstimate:
     """The driver's cruise speeds and acceleration from the measured speed history (priors otherwise).
 
-    ``extra["speed_history"]``: the measured speeds [m/s] of the last slots, oldest first, the
-    current one last; ``extra["lane_history"]``: the lanes the target was on then (map matching,
+    ``road.speed_history_mps``: the measured speeds [m/s] of the last slots, oldest first, the
+    current one last; ``road.lane_history``: the lanes the target was on then (map matching,
     for their speed limits). Cruising samples: the last of three slots in a row on lanes with the
     same limit, each at least 2 m/s and changing by at most 1 m/s per second. A driver whose
     median speed / limit ratio over them is at least 0.85 follows the limits at that ratio; one
     well below the limits drives at its own speed (the median cruising speed) and at most at the
     limit. Without samples: at the limit. The acceleration is the mean
     of the speed increments above 0.5 m/s^2 below 90 % of the cruise speed (prior
-    ``extra["max_accel"]``, else 2.6 m/s^2); the deceleration is ``extra["max_decel"]`` (else
+    ``road.max_accel_mps2``, else 2.6 m/s^2); the deceleration is ``road.max_decel_mps2`` (else
     4.5 m/s^2), the vehicle class's comfortable braking.
     """
-    accel_prior = float(extra.get("max_accel") or DEFAULT_ACCEL_MPS2)  # type: ignore[arg-type]
-    decel = float(extra.get("max_decel") or DEFAULT_DECEL_MPS2)  # type: ignore[arg-type]
-    dt = float(extra.get("slot_s") or 1.0)  # type: ignore[arg-type]
-    speeds = np.array([float(v) for v in extra.get("speed_history") or ()])  # type: ignore[union-attr]
+    accel_prior = float(road.max_accel_mps2 or DEFAULT_ACCEL_MPS2)
+    decel = float(road.max_decel_mps2 or DEFAULT_DECEL_MPS2)
+    dt = float(slot_s)
+    speeds = np.array([float(v) for v in road.speed_history_mps])
     limits = []
-    for lane_id in list(extra.get("lane_history") or ())[: len(speeds)]:  # type: ignore[call-overload]
+    for lane_id in road.lane_history[: len(speeds)]:
         try:
             limits.append(net.getLane(str(lane_id)).getSpeed())
         except KeyError:
@@ -368,15 +385,15 @@ def estimate_driver(net: sumolib.net.Net, extra: dict[str, object]) -> DriverEst
     return DriverEstimate(ratio, accel, decel, cap)
 
 
-def red_light_stop_m(extra: dict[str, object], speed_mps: float, decel_mps2: float) -> float | None:
+def red_light_stop_m(signals: Sequence[tuple[float, str]], speed_mps: float, decel_mps2: float) -> float | None:
     """Distance ahead [m] where the driver will stand, from the traffic lights ahead, or None.
 
-    ``extra["next_signals"]``: (distance to the stop line [m], state) of the traffic lights ahead on
+    ``signals``: (distance to the stop line [m], state) of the traffic lights ahead on
     the route, nearest first (SUMO ``vehicle.getNextTLS``). The first red (or red-yellow) light, or
     yellow light the driver can still stop at braking at ``decel``, is a stop 1 m before its line;
     the states are assumed to hold over the horizon (a change triggers a replan, see cosim).
     """
-    for distance, state in extra.get("next_signals") or ():  # type: ignore[union-attr]
+    for distance, state in signals:
         d, c = float(distance), str(state)[:1]
         if c in _RED_STATES or (c in _YELLOW_STATES and d >= speed_mps * speed_mps / (2.0 * decel_mps2)):
             return max(d - STOP_LINE_GAP_M, 0.0)
@@ -443,17 +460,18 @@ class RouteAwarePredictor:
 
     def predict(self, observation: TargetObservation, horizon: int) -> Prediction:
         """Poses for slots k+1..k+H along the route; e_k = base + growth * k."""
-        extra = observation.extra
+        road = observation.road
         try:
-            lane_id, lane_pos, route_index = str(extra["lane"]), float(extra["lane_pos"]), int(extra["route_index"])
-            path, start = self.locate(lane_id, route_index)
-        except (KeyError, TypeError, ValueError, RouteError):
+            if road is None or road.route_index is None:
+                raise RouteError("no road observation with a route index")
+            path, start = self.locate(road.lane_id, road.route_index)
+        except (KeyError, RouteError):
             self.fallbacks += 1
             return self._fallback.predict(observation, horizon)
-        s0 = start + lane_pos
+        s0 = start + road.lane_pos_m
         s = s0 + self.travel_m(observation, horizon, path, s0)
         x, y, _ = path.at(s)
-        length = float(extra.get("vehicle_length") or self.vehicle_length_m)
+        length = float(road.vehicle_length_m or self.vehicle_length_m)
         heading = path.body_heading(s, length)
         e = growing_uncertainty(horizon, self.base_m, self.growth_m_per_slot)
         sigma = np.full(horizon, self.heading_uncertainty_rad)
@@ -477,18 +495,18 @@ class RouteAwarePredictor:
         room = shape.mu_rad / 2.0 - np.arcsin(np.minimum(e / outer, 1.0)) - self.heading_uncertainty_rad
         return np.maximum(room - MIN_HALF_WIDTH_RAD, 0.0)
 
-    def _timed_travel(self, extra: dict[str, object], path: RoutePath, s0_m: float, v: float, horizon: int,
+    def _timed_travel(self, signals: Sequence[SignalAhead], path: RoutePath, s0_m: float, v: float, horizon: int,
                       driver: DriverEstimate) -> FloatArray:
-        """The driver model with the lights' announced switching times (``extra["signal_timing"]``).
+        """The driver model with the lights' announced switching times (``SignalAhead.switches``).
 
-        ``signal_timing``: per light ahead (distance [m], ((t [s], state), ...)) with the state
+        ``signals``: per light ahead its distance [m] and switches ((t [s], state), ...) with the state
         that holds from t seconds after the observation on (t = 0 first; SUMO's
         ``trafficlight.getNextSwitch``: a switch due at t is made at the start of the step that
         begins at t). In step k (from t = k*dt to (k+1)*dt) the driver sees the states at k*dt and
         stops where :func:`red_light_stop_m` says; speeds are refined once with the predicted
         speed at each step's start for the yellow rule.
         """
-        timing = list(extra["signal_timing"])  # type: ignore[call-overload]
+        timing = [(light.distance_m, light.switches or ()) for light in signals]
         speeds = np.full(horizon, v)
         travel = np.zeros(horizon)
         for _ in range(2):
@@ -504,7 +522,7 @@ class RouteAwarePredictor:
                             state = str(st)
                     if float(distance) - done >= -STOP_LINE_GAP_M:
                         ahead.append((float(distance) - done, state))
-                stop = red_light_stop_m({"next_signals": ahead}, float(speeds[k]), driver.decel_mps2)
+                stop = red_light_stop_m(ahead, float(speeds[k]), driver.decel_mps2)
                 if stop is not None:
                     stops[k] = s0_m + done + stop
             travel = simulate_driver(path, s0_m, v, horizon, self.slot_s, driver, stops)
@@ -531,25 +549,61 @@ class RouteAwarePredictor:
         s = v * t
         if self.speed_model == "constant":
             return s
-        extra = observation.extra
+        road = observation.road
+        if road is None:
+            return s
         if self.speed_model == "driver":
             if path is None:
-                path, start = self.locate(str(extra["lane"]), int(extra["route_index"]))
-                s0_m = start + float(extra["lane_pos"])
-            driver = estimate_driver(self.net, {"slot_s": self.slot_s, **extra})
-            if self.signal_timing and extra.get("signal_timing") is not None:
-                return self._timed_travel(extra, path, s0_m, v, horizon, driver)
-            stop = red_light_stop_m(extra, v, driver.decel_mps2)
+                path, start = self.locate(road.lane_id, road.route_index if road.route_index is not None else 0)
+                s0_m = start + road.lane_pos_m
+            driver = estimate_driver(self.net, road, self.slot_s)
+            signals = road.signals_ahead
+            if self.signal_timing and all(light.switches is not None for light in signals):
+                return self._timed_travel(signals, path, s0_m, v, horizon, driver)
+            stop = red_light_stop_m([(light.distance_m, light.state) for light in signals], v, driver.decel_mps2)
             return simulate_driver(path, s0_m, v, horizon, self.slot_s, driver,
                                    None if stop is None else s0_m + stop)
-        accel, vmax, a_max = extra.get("accel"), extra.get("allowed_speed"), extra.get("max_accel")
+        accel, vmax, a_max = road.accel_mps2, road.allowed_speed_mps, road.max_accel_mps2
         if accel is not None and vmax is not None and a_max and accel >= ACCELERATING_MPS2 and vmax > v:
             t_cap = (vmax - v) / a_max
             s = np.where(t < t_cap, v * t + 0.5 * a_max * t * t, v * t_cap + 0.5 * a_max * t_cap ** 2 + vmax * (t - t_cap))
-        signal = extra.get("next_signal")
-        if signal is not None:
-            distance, state = float(signal[0]), str(signal[1])
-            decel = float(extra.get("max_decel") or 4.5)
+        if road.signals_ahead:
+            distance, state = road.signals_ahead[0].distance_m, road.signals_ahead[0].state
+            decel = float(road.max_decel_mps2 or 4.5)
             if state[:1] in _STOP_STATES and distance >= v * v / (2.0 * decel):
                 s = np.minimum(s, max(distance - STOP_LINE_GAP_M, 0.0))
         return s
+
+
+@dataclass(frozen=True)
+class RouteAwareParams(UncertaintyParams):
+    """The route-aware predictor's parameters: the uncertainty growth and the speed model."""
+
+    speed_model: str = param("driver", choices=SPEED_MODELS,
+                             help="driver (lane limits, red lights, speed history), signals (stop at red lights, "
+                                  "keep accelerating) or constant speed")
+    heading_spread: bool = param(True, help="heading uncertainty from the along-road position uncertainty")
+    signal_timing: bool = param(False, help="driver model: also use the lights' announced switching times (SPaT-like)")
+
+
+@dataclass(frozen=True)
+class SumoPredictionContext(PredictionContext):
+    """A prediction context on a SUMO road network: the network and the target's route."""
+
+    net: sumolib.net.Net | None = None
+    route: tuple[str, ...] = ()
+
+
+def make_route_aware(params: Section, context: PredictionContext) -> RouteAwarePredictor:
+    """The route-aware predictor of ``params`` on the context's network and route."""
+    if not (isinstance(context, SumoPredictionContext) and context.net is not None):
+        raise ConfigError("predictor 'route-aware' needs a SUMO road network and the target's route")
+    assert isinstance(params, RouteAwareParams)
+    return RouteAwarePredictor(context.net, context.route, context.limits.slot_s, params.base_m,
+                               params.growth_m_per_slot, params.heading_uncertainty_rad, params.speed_model,
+                               heading_spread=params.heading_spread, signal_timing=params.signal_timing,
+                               zone_shape=context.shape)
+
+
+PREDICTORS.register("route-aware", RouteAwareParams, make_route_aware, needs=frozenset({ROAD_MAP}),
+                    summary="along the target's known route on the lane geometry, with a speed model")

@@ -25,10 +25,10 @@ from dataclasses import dataclass
 
 from covert_sumo.errors import ConfigError
 from covert_sumo.mission import CovertTracker, SlotDecision
+from covert_sumo.model import DEFAULT_DEVIATION_SHARE
 from covert_sumo.prediction import TargetObservation
 
 DEVIATION, SIGNAL_CHANGE = "deviation", "signal-change"
-DEFAULT_DEVIATION_SHARE = 0.25
 
 
 def signal_class(state: str) -> str:
@@ -42,9 +42,9 @@ def signal_class(state: str) -> str:
 
 
 def nearest_signal(observation: TargetObservation) -> str | None:
-    """Class of the nearest traffic light ahead (``extra["next_signals"]``), None without one."""
-    signals = observation.extra.get("next_signals") or ()
-    return signal_class(str(signals[0][1])) if signals else None
+    """Class of the nearest traffic light ahead (``road.signals_ahead``), None without one."""
+    signals = observation.road.signals_ahead if observation.road is not None else ()
+    return signal_class(signals[0].state) if signals else None
 
 
 @dataclass

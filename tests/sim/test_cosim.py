@@ -16,17 +16,20 @@ import sumolib
 from covert_sumo.config import PlannerConfig
 from covert_sumo.errors import ConfigError
 from covert_sumo.geometry import heading_to_sumo_angle
-from covert_sumo.sim.cosim import RunConfig, run_mission, uav_start
+from covert_sumo.model import Mission, sumo
+from covert_sumo.sim.cosim import network_source, route_spec
+from covert_sumo.sim.cosim import run_mission
+from covert_sumo.sim.session import uav_start
 from covert_sumo.sim.output import NONDETERMINISTIC_COLUMNS, STEP_COLUMNS, write_run
-from covert_sumo.sim.run_cli import add_run_arguments, config_from_args, run_command
+from covert_sumo.run_cli import add_run_arguments, config_from_args, run_command
 
 U_TURN_SLOTS = 4  # ceil(pi / (Wmax * delta)) with the paper's Wmax = 1 rad/s, delta = 1 s
 SMALL = PlannerConfig(grid_radial=8, grid_angular=10)
 
 
-def _config(nets, name: str, **kw) -> RunConfig:
+def _config(nets, name: str, **kw) -> Mission:
     path, route = nets[name]
-    return RunConfig(net=str(path), route=tuple(route), **kw)
+    return sumo({"net": str(path), "route": tuple(route), **kw})
 
 
 def _rows(out_dir: Path) -> list[dict[str, str]]:
@@ -56,7 +59,7 @@ def test_straight_in_zone_after_approach(straight_run) -> None:
     assert math.hypot(start.x - q0[0], start.y - q0[1]) == pytest.approx(60.0)
     assert result.uav_pose[0] == pytest.approx([start.x, start.y, start.heading])
     assert math.cos(start.heading - q0[2]) == pytest.approx(-1.0)
-    assert np.allclose(columns["uav_z"], np.array(columns["target_z"]) + config.limits.altitude_m)
+    assert np.allclose(columns["uav_z"], np.array(columns["target_z"]) + config.uav.altitude_m)
 
 
 def _has_pyarrow() -> bool:
@@ -79,7 +82,7 @@ def test_output_files(straight_run) -> None:
     assert {r["phase"] for r in rows[:-1]} <= {"approach", "track", "recovery"}
     summary = json.loads((out / "summary.json").read_text())
     assert summary["versions"]["sumo"].startswith("1.28")
-    assert summary["config"]["slots_to_finish"] == 30 and summary["seed"] == 1
+    assert summary["config"]["sim"]["slots_to_finish"] == 30 and summary["seed"] == 1
     assert summary["metrics"]["in_zone_share"] == pytest.approx(result.summary["in_zone_share"])
     assert (out / "tracks.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not any(p.name.startswith(".") for p in out.parent.iterdir())  # staging folder gone
@@ -241,13 +244,13 @@ def test_max_slots_bound(nets) -> None:
 def test_run_config_validation() -> None:
     for bad in ({"predictor": "psychic"}, {"replan": "sometimes"}, {"planner": "magic"}, {"seed": -1},
                 {"slots_to_finish": 0}, {"background_traffic": -2}, {"osm": "a.osm", "net": "b.net.xml"},
-                {"route": ""}, {"lam": math.nan}, {"prediction_speed_model": "psychic"},
+                {"route": ""}, {"lambda": math.nan}, {"prediction_speed_model": "psychic"},
                 {"prediction_heading_spread": 1}, {"prediction_signal_timing": "yes"},
                 {"replan_on_signal_change": None}, {"replan_deviation_share": 0.0},
                 {"replan_deviation_share": math.inf}):
         with pytest.raises(ConfigError):
-            RunConfig(**bad)
-    assert RunConfig(route=["a", "b"]).route == ("a", "b")
+            sumo({**bad})
+    assert sumo({"route": ["a", "b"]}).sim.route == ("a", "b")
 
 
 def _parse(argv: list[str]) -> argparse.Namespace:
@@ -258,24 +261,27 @@ def _parse(argv: list[str]) -> argparse.Namespace:
 
 def test_cli_defaults_and_toml(tmp_path) -> None:
     default = config_from_args(_parse([]))
-    assert default.route == "helsinki-1" and default.network_source()[0].endswith("Helsinki.osm.gz")
-    assert (default.lam, default.seed, default.predictor, default.planner) == (5.0, 1, "route-aware", "heading")
-    assert (default.prediction_speed_model, default.prediction_heading_spread, default.prediction_signal_timing,
-            default.replan_on_signal_change, default.replan_deviation_share) == ("driver", True, False, True, 0.25)
+    assert route_spec(default.sim) == "helsinki-1" and network_source(default.sim)[0].endswith("Helsinki.osm.gz")
+    assert (default.disguise.lam, default.seed, default.prediction.name, default.planner.name) == \
+        (5.0, 1, "route-aware", "heading")
+    params = default.prediction.params
+    assert (params.speed_model, params.heading_spread, params.signal_timing, default.replanning.on_signal_change,
+            default.replanning.deviation_share) == ("driver", True, False, True, 0.25)
     timed = config_from_args(_parse(["--prediction-signal-timing", "--prediction-speed-model", "driver"]))
-    assert timed.prediction_signal_timing and timed.prediction_speed_model == "driver"
+    assert timed.prediction.params.signal_timing and timed.prediction.params.speed_model == "driver"
     toml = tmp_path / "run.toml"
     toml.write_text('net = "x.net.xml"\nroute = ["A", "B"]\nlambda = 10\nslots_to_finish = 40\n'
                     "[planner_config]\ngrid_radial = 8\n")
     config = config_from_args(_parse(["--config", str(toml), "--seed", "7"]))
-    assert config.net == str(tmp_path / "x.net.xml") and config.route == ("A", "B")
-    assert (config.lam, config.seed, config.slots_to_finish, config.planner_config.grid_radial) == (10.0, 7, 40, 8)
-    assert config_from_args(_parse(["--config", str(toml), "--lambda", "15"])).lam == 15.0
+    assert config.sim.net == str(tmp_path / "x.net.xml") and config.sim.route == ("A", "B")
+    assert (config.disguise.lam, config.seed, config.sim.slots_to_finish, config.planner.params.grid_radial) == \
+        (10.0, 7, 40, 8)
+    assert config_from_args(_parse(["--config", str(toml), "--lambda", "15"])).disguise.lam == 15.0
     toml.write_text("prediction_heading_spread = false\nreplan_deviation_share = 1.0\nreplan_on_signal_change = false\n"
                     "prediction_signal_timing = true\n")
     config = config_from_args(_parse(["--config", str(toml)]))
-    assert (config.prediction_heading_spread, config.replan_deviation_share, config.replan_on_signal_change,
-            config.prediction_signal_timing) == (False, 1.0, False, True)
+    assert (config.prediction.params.heading_spread, config.replanning.deviation_share,
+            config.replanning.on_signal_change, config.prediction.params.signal_timing) == (False, 1.0, False, True)
     toml.write_text('seed = 3\ncolour = "red"\n')
     with pytest.raises(ConfigError, match=r"run\.toml.*'colour'"):
         config_from_args(_parse(["--config", str(toml)]))
@@ -327,13 +333,13 @@ def test_gui_code_path_headless_with_traci(nets, monkeypatch) -> None:
 
     import traci
 
-    from covert_sumo.sim import cosim
+    from covert_sumo.sim import session
 
-    monkeypatch.setattr(cosim, "SUMO_GUI_BINARY", cosim.SUMO_BINARY)  # the GUI path without a display
+    monkeypatch.setattr(session, "SUMO_GUI_BINARY", session.SUMO_BINARY)  # the GUI path without a display
     config = _config(nets, "straight", slots_to_finish=15, planner="follow-me", gui=True)
     spy = _Spy(traci)
     result, _ = run_mission(config, connection=spy)
-    reference, _ = run_mission(dataclasses.replace(config, gui=False))  # libsumo
+    reference, _ = run_mission(dataclasses.replace(config, sim=dataclasses.replace(config.sim, gui=False)))  # libsumo
     assert np.array_equal(result.uav_pose, reference.uav_pose)
     assert np.array_equal(result.target_pose, reference.target_pose)
     assert spy.calls[:2] == ["poi.add", "polygon.add"]

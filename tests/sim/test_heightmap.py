@@ -20,7 +20,7 @@ import pytest
 from covert_sumo.cli import main
 from covert_sumo.export import GPX10_NS, trace_exporter_path
 from covert_sumo.errors import ConfigError, InputFileError
-from covert_sumo.sim.cosim import RunConfig
+from covert_sumo.model import sumo
 from covert_sumo.sim.network import NETWORKS_DIR, build_network, load_network
 
 WEST_OAKLAND = NETWORKS_DIR / "West-Oakland.osm.gz"
@@ -118,7 +118,7 @@ def test_bad_heightmaps_are_refused_in_one_line(dem, tmp_path, capsys) -> None:
         assert code == 2 and err.count("\n") == 1 and message in err, err
         assert not out.exists()
     with pytest.raises(ConfigError, match="a heightmap gives the roads their elevation while the network is built"):
-        RunConfig(net="x.net.xml", heightmap=str(dem))
+        sumo({"net": "x.net.xml", "heightmap": str(dem)})
     with pytest.raises(InputFileError, match="netconvert cannot read it as a GeoTIFF"):
         broken = tmp_path / "broken.tif"
         broken.write_bytes(b"II*\0" + b"\0" * 64)  # TIFF magic, no image

@@ -10,9 +10,10 @@ import pytest
 import sumolib
 
 from covert_sumo.errors import ConfigError, RouteError
-from covert_sumo.prediction import ConstantVelocityPredictor, TargetObservation
+from covert_sumo.prediction import RoadObservation, SignalAhead, ConstantVelocityPredictor, TargetObservation
 from covert_sumo.sim import network
-from covert_sumo.sim.cosim import RunConfig, record_target
+from covert_sumo.model import sumo
+from covert_sumo.sim.cosim import record_target
 from covert_sumo.geometry import wrap_angle
 from covert_sumo.sim.predictor import (
     DriverEstimate,
@@ -34,9 +35,14 @@ def shared_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return tmp_path_factory.getbasetemp() / "network-cache"
 
 
-def _obs(slot: int, lane: str, lane_pos: float, speed: float, net: sumolib.net.Net, **extra: object) -> TargetObservation:
+def _obs(slot: int, lane: str, lane_pos: float, speed: float, net: sumolib.net.Net, **road: object) -> TargetObservation:
     x, y = sumolib.geomhelper.positionAtShapeOffset(net.getLane(lane).getShape(), lane_pos)
-    return TargetObservation(slot, x, y, 0.0, speed, {"lane": lane, "lane_pos": lane_pos, "route_index": 0, **extra})
+    return TargetObservation(slot, x, y, 0.0, speed, RoadObservation(lane.rsplit("_", 1)[0], lane, lane_pos, 0, **road))
+
+
+def _history(speeds: tuple[float, ...], lanes: tuple[str, ...], **road: object) -> RoadObservation:
+    """A road observation with only a speed history (what estimate_driver reads)."""
+    return RoadObservation("", "", 0.0, speed_history_mps=speeds, lane_history=lanes, **road)
 
 
 def _errors(pred: object, track: np.ndarray, observations: list[TargetObservation]) -> np.ndarray:
@@ -97,7 +103,7 @@ def test_path_follows_internal_lanes(nets) -> None:
 def test_turn_error_much_smaller_than_constant_velocity(nets) -> None:
     """At the T junction's left turn, the map-based prediction beats straight-line extrapolation."""
     path, route = nets["t"]
-    track, observations, _ = record_target(RunConfig(net=str(path), route=tuple(route), slots_to_finish=45))
+    track, observations, _ = record_target(sumo({"net": str(path), "route": tuple(route), "slots_to_finish": 45}))
     net = network.load_network(path)
     near = np.array([math.hypot(o.x, o.y) < 40.0 for o in observations[:-1]])  # around the junction at (0, 0)
     assert near.sum() >= 3
@@ -113,14 +119,15 @@ def test_signals_speed_model_stops_at_red_light(nets) -> None:
     net = network.load_network(path)
     lane = f"{route[0]}_0"
     length = net.getLane(lane).getLength()
-    red = {"next_signal": (30.0, "r"), "accel": 0.0, "allowed_speed": 13.89, "max_accel": 2.6, "max_decel": 4.5}
+    red = {"signals_ahead": (SignalAhead(30.0, "r"),), "accel_mps2": 0.0, "allowed_speed_mps": 13.89,
+           "max_accel_mps2": 2.6, "max_decel_mps2": 4.5}
     obs = _obs(0, lane, length - 30.0, 8.0, net, **red)
     stop = RouteAwarePredictor(net, route, 1.0, speed_model="signals").predict(obs, H).poses
-    const = RouteAwarePredictor(net, route, 1.0).predict(obs, H).poses
+    const = RouteAwarePredictor(net, route, 1.0, speed_model="constant").predict(obs, H).poses
     stop_line = np.array(sumolib.geomhelper.positionAtShapeOffset(net.getLane(lane).getShape(), length - 1.0))
     assert np.allclose(stop[4:, :2], stop_line, atol=1e-9)
     assert np.hypot(*(const[-1, :2] - stop_line)) > 40.0
-    green = dict(red, next_signal=(30.0, "G"), accel=2.0, allowed_speed=12.0)
+    green = dict(red, signals_ahead=(SignalAhead(30.0, "G"),), accel_mps2=2.0, allowed_speed_mps=12.0)
     moving = RouteAwarePredictor(net, route, 1.0, speed_model="signals").travel_m(
         _obs(0, lane, 10.0, 2.0, net, **green), 6)
     expected = [2 * t + 1.3 * t * t if t < 10 / 2.6 else 2 * (10 / 2.6) + 1.3 * (10 / 2.6) ** 2 + 12 * (t - 10 / 2.6)
@@ -166,13 +173,14 @@ def test_body_heading_is_sumos_vehicle_angle(nets) -> None:
     """SUMO's vehicle angle is the back-to-front chord, not the lane tangent; the prediction uses the chord."""
     path, route = nets["t"]
     net = network.load_network(path)
-    track, observations, _ = record_target(RunConfig(net=str(path), route=tuple(route), slots_to_finish=45))
+    track, observations, _ = record_target(sumo({"net": str(path), "route": tuple(route), "slots_to_finish": 45}))
     pred = RouteAwarePredictor(net, route, 1.0)
     chord, tangent = [], []
     for o in observations:
-        rp, start = pred.locate(o.extra["lane"], o.extra["route_index"])
-        s = start + o.extra["lane_pos"]
-        chord.append(abs(wrap_angle(rp.body_heading(np.array([s]), o.extra["vehicle_length"])[0] - o.heading)))
+        assert o.road is not None and o.road.route_index is not None and o.road.vehicle_length_m is not None
+        rp, start = pred.locate(o.road.lane_id, o.road.route_index)
+        s = start + o.road.lane_pos_m
+        chord.append(abs(wrap_angle(rp.body_heading(np.array([s]), o.road.vehicle_length_m)[0] - o.heading)))
         tangent.append(abs(wrap_angle(rp.at(np.array([s]))[2][0] - o.heading)))
     assert max(chord) < 0.01
     assert max(tangent) > 0.15  # in the turn the front's lane tangent is far off the body's heading
@@ -213,35 +221,35 @@ def test_driver_model_slows_for_the_turn_and_stops_at_red(nets) -> None:
     on_turn = lane_end - 60.0 + s >= turn_start
     assert on_turn.any() and v[on_turn][0] <= turn_limit + 1e-9  # slowed down by the turn's start
     assert np.all(np.abs(np.diff(v)) <= 4.5 + 1e-9)  # within the deceleration and acceleration limits
-    stop = red_light_stop_m({"next_signals": ((40.0, "r"),)}, 10.0, 4.5)
+    stop = red_light_stop_m(((40.0, "r"),), 10.0, 4.5)
     assert stop == pytest.approx(39.0)
     s = simulate_driver(rp, lane_end - 40.0, 10.0, 10, 1.0, driver, lane_end - 40.0 + stop)
     assert s[-1] == pytest.approx(39.0, abs=1e-6) and np.all(np.diff(s) >= 0.0)
-    assert red_light_stop_m({"next_signals": ((5.0, "y"),)}, 12.0, 4.5) is None  # too close to stop at yellow
-    assert red_light_stop_m({"next_signals": ((40.0, "G"), (90.0, "r"))}, 10.0, 4.5) == pytest.approx(89.0)
+    assert red_light_stop_m(((5.0, "y"),), 12.0, 4.5) is None  # too close to stop at yellow
+    assert red_light_stop_m(((40.0, "G"), (90.0, "r")), 10.0, 4.5) == pytest.approx(89.0)
 
 
 def test_estimate_driver_from_speed_history(nets) -> None:
     path, route = nets["t"]
     net = network.load_network(path)
     lanes = ("W2C_0",) * 12
-    dawdling = {"speed_history": (12.9, 12.6, 13.3, 12.8, 12.5, 13.0, 12.7, 13.1, 12.8, 12.9, 12.6, 12.8),
-                "lane_history": lanes}
-    d = estimate_driver(net, dawdling)
+    dawdling = _history((12.9, 12.6, 13.3, 12.8, 12.5, 13.0, 12.7, 13.1, 12.8, 12.9, 12.6, 12.8), lanes)
+    d = estimate_driver(net, dawdling, 1.0)
     assert d.speed_ratio == pytest.approx(12.8 / 13.89, abs=0.01) and d.speed_cap_mps == math.inf
-    slow = {"speed_history": (8.9,) * 12, "lane_history": lanes}  # well below the limit: its own speed
-    d = estimate_driver(net, slow)
+    slow = _history((8.9,) * 12, lanes)  # well below the limit: its own speed
+    d = estimate_driver(net, slow, 1.0)
     assert d.speed_cap_mps == pytest.approx(8.9) and d.cruise_mps(6.5) == pytest.approx(6.5)
-    starting = {"speed_history": (0.0, 0.0, 1.9, 3.9, 5.9, 7.9), "lane_history": lanes[:6], "max_accel": 2.6}
-    d = estimate_driver(net, starting)
+    starting = _history((0.0, 0.0, 1.9, 3.9, 5.9, 7.9), lanes[:6], max_accel_mps2=2.6)
+    d = estimate_driver(net, starting, 1.0)
     assert d.accel_mps2 == pytest.approx(2.0, abs=0.05) and d.speed_ratio == 1.0  # no cruising sample yet
-    assert estimate_driver(net, {}).accel_mps2 == 2.6 and estimate_driver(net, {}).decel_mps2 == 4.5
+    none = _history((), ())
+    assert estimate_driver(net, none, 1.0).accel_mps2 == 2.6 and estimate_driver(net, none, 1.0).decel_mps2 == 4.5
 
 
 def test_driver_model_beats_constant_speed_at_a_traffic_light(nets) -> None:
     """SUMO's default car on the traffic-light junction: braking, waiting, starting, turning."""
     path, route = nets["tls"]
-    track, observations, _ = record_target(RunConfig(net=str(path), route=tuple(route)))
+    track, observations, _ = record_target(sumo({"net": str(path), "route": tuple(route)}))
     assert sum(o.speed < 0.01 for o in observations) >= 8
     net = network.load_network(path)
     driver = _errors(RouteAwarePredictor(net, route, 1.0), track, observations)
@@ -256,7 +264,7 @@ def test_signal_timing_predicts_the_start(nets) -> None:
     net = network.load_network(path)
     lane = f"{route[0]}_0"
     pos = net.getLane(lane).getLength() - 1.0
-    timing = {"next_signals": ((1.0, "r"),), "signal_timing": ((1.0, ((0.0, "r"), (3.0, "G"))),)}
+    timing = {"signals_ahead": (SignalAhead(1.0, "r", ((0.0, "r"), (3.0, "G"))),)}
     obs = _obs(0, lane, pos, 0.0, net, **timing)
     travel = RouteAwarePredictor(net, route, 1.0, signal_timing=True).travel_m(obs, 6)
     assert np.allclose(travel[:3], 0.0)  # SUMO switches at the start of the step beginning at t = 3 s

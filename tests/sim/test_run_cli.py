@@ -18,7 +18,7 @@ import pytest
 from covert_sumo.cli import main
 from covert_sumo.errors import OutputError
 from covert_sumo.export import trace_exporter_path
-from covert_sumo.sim import run_cli
+from covert_sumo import run_cli
 from covert_sumo.sim.network import default_cache_dir
 
 from .osm_cache import BBOX, PLACE, WEST_OAKLAND_OSM, offline, prime_bbox, prime_place  # noqa: F401 (offline: autouse)
@@ -217,13 +217,13 @@ def test_bad_out_fails_before_the_download(tmp_path, capsys) -> None:
 
 
 def test_default_run_names_tell_the_maps_apart() -> None:
-    from covert_sumo.sim.cosim import RunConfig
+    from covert_sumo.model import sumo
     from covert_sumo.sim.output import default_run_name
 
-    assert default_run_name(RunConfig()) == "helsinki-1-heading-route-aware-lam5-seed1"
-    assert default_run_name(RunConfig(osm="networks/West-Oakland.osm.gz", route="auto")) == \
+    assert default_run_name(sumo()) == "helsinki-1-heading-route-aware-lam5-seed1"
+    assert default_run_name(sumo({"osm": "networks/West-Oakland.osm.gz", "route": "auto"})) == \
         "West-Oakland-auto-heading-route-aware-lam5-seed1"
-    assert default_run_name(RunConfig(net="/x/hill5m.net.xml", route=("W2E",), seed=3)) == \
+    assert default_run_name(sumo({"net": "/x/hill5m.net.xml", "route": ("W2E",), "seed": 3})) == \
         "hill5m-custom-heading-route-aware-lam5-seed3"
 
 
@@ -239,9 +239,9 @@ def test_a_rerun_into_the_same_folder_leaves_no_stale_export(tmp_path, capsys) -
 
 
 def test_run_names_tell_altitude_and_terrain_apart() -> None:
-    from covert_sumo.sim.cosim import RunConfig
+    from covert_sumo.model import sumo
     from covert_sumo.sim.output import default_run_name
 
-    assert default_run_name(RunConfig(altitude_mode="sea-level")).endswith("-seed1-sea-level")
-    assert default_run_name(RunConfig(osm="networks/West-Oakland.osm.gz", route="auto", heightmap="/x/srtm.tif")) == \
+    assert default_run_name(sumo({"altitude_mode": "sea-level"})).endswith("-seed1-sea-level")
+    assert default_run_name(sumo({"osm": "networks/West-Oakland.osm.gz", "route": "auto", "heightmap": "/x/srtm.tif"})) == \
         "West-Oakland-auto-heading-route-aware-lam5-seed1-demsrtm"

@@ -10,16 +10,18 @@ height. ``test_height_keeping_changes_the_view_as_measured`` pins that measureme
 
 import csv
 import math
+import re
 
 import numpy as np
 import pytest
 
 from covert_sumo.errors import ConfigError
-from covert_sumo.report import write_report
+from covert_sumo.studies.report import write_report
 from covert_sumo.sim import synthetic
-from covert_sumo.sim.cosim import RunConfig, run_mission
+from covert_sumo.model import sumo
+from covert_sumo.sim.cosim import run_mission
 from covert_sumo.sim.output import write_run
-from covert_sumo.sim.terrain_study import markdown, run_hill, study_rows, terrain_study
+from covert_sumo.studies.terrain_study import markdown, run_hill, study_rows, terrain_study
 
 
 @pytest.fixture(scope="module")
@@ -30,7 +32,7 @@ def hills(tmp_path_factory):
 
 def test_hill_network_has_the_elevation_sumo_reports(tmp_path) -> None:
     net, route = synthetic.hill_road(tmp_path, 5.0)
-    result, columns = run_mission(RunConfig(net=str(net), route=tuple(route), max_slots=40))
+    result, columns = run_mission(sumo({"net": str(net), "route": tuple(route), "max_slots": 40}))
     z, pitch = np.array(columns["target_z"]), np.array(columns["target_pitch"])
     assert z.max() == pytest.approx(5.0, abs=0.05) and z.min() == pytest.approx(0.0, abs=1e-9)
     assert np.degrees(pitch).max() == pytest.approx(math.degrees(math.atan(math.pi * 5.0 / 200.0)), abs=0.5)
@@ -67,11 +69,10 @@ def test_height_keeping_changes_the_view_as_measured(hills) -> None:
 def test_sea_level_altitude_below_the_road_is_refused_before_sumo(tmp_path) -> None:
     net, route = synthetic.hill_road(tmp_path, 45.0)
     with pytest.raises(ConfigError, match=r"default altitude .* = 40\.0 m: not above the route's highest point, 45\.0 m"):
-        run_mission(RunConfig(net=str(net), route=tuple(route), altitude_mode="sea-level"))
+        run_mission(sumo({"net": str(net), "route": tuple(route), "altitude_mode": "sea-level"}))
     with pytest.raises(ConfigError, match=r"altitude_asl_m = 44\.0 m: not above the route's highest point"):
-        run_mission(RunConfig(net=str(net), route=tuple(route), altitude_mode="sea-level", altitude_asl_m=44.0))
-    result, columns = run_mission(RunConfig(net=str(net), route=tuple(route), altitude_mode="sea-level",
-                                            altitude_asl_m=60.0, max_slots=30))
+        run_mission(sumo({"net": str(net), "route": tuple(route), "altitude_mode": "sea-level", "altitude_asl_m": 44.0}))
+    result, columns = run_mission(sumo({"net": str(net), "route": tuple(route), "altitude_mode": "sea-level", "altitude_asl_m": 60.0, "max_slots": 30}))
     assert set(columns["uav_z"]) == {60.0}
     assert result.summary["altitude_asl_m"] == 60.0 and result.summary["altitude_m"] is None
 
@@ -83,12 +84,12 @@ def test_sea_level_altitude_below_the_road_is_refused_before_sumo(tmp_path) -> N
 ])
 def test_bad_altitude_settings(kwargs, message) -> None:
     with pytest.raises(ConfigError, match=message):
-        RunConfig(**kwargs)
+        sumo({**kwargs})
 
 
 def test_run_folder_has_the_3d_columns(tmp_path) -> None:
     net, route = synthetic.hill_road(tmp_path / "net", 5.0)
-    config = RunConfig(net=str(net), route=tuple(route), altitude_mode="sea-level")
+    config = sumo({"net": str(net), "route": tuple(route), "altitude_mode": "sea-level"})
     result, columns = run_mission(config)
     out = write_run(config, result, columns, tmp_path / "run")
     with (out / "steps.csv").open() as stream:
@@ -149,7 +150,13 @@ def test_terrain_verdicts(tmp_path, rows, verdict) -> None:
     assert "Both changes grow with the hill's height" in report
 
 
-def test_terrain_study_refuses_a_bad_lambda_before_any_run(tmp_path) -> None:
-    with pytest.raises(ConfigError, match=r"--lambda nan: accepted is a finite number >= 0"):
-        terrain_study([5.0], tmp_path / "t", lam=math.nan)
+def test_terrain_study_refuses_a_bad_lambda_before_any_run(tmp_path, capsys) -> None:
+    from covert_sumo.cli import main
+
+    assert main(["terrain", "--heights", "5", "--lambda", "nan", "--out", str(tmp_path / "t")]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and re.search(r"lambda = nan: accepted is a finite number >= 0", err[0]), err
+    assert not (tmp_path / "t").exists()
+    with pytest.raises(ConfigError, match=r"lambda = nan: accepted is a finite number >= 0"):
+        terrain_study([5.0], tmp_path / "t", mission=sumo({"lambda": math.nan}))
     assert not (tmp_path / "t").exists()

@@ -9,7 +9,7 @@ import pytest
 from covert_sumo.config import Disguise, PlannerConfig, UavLimits
 from covert_sumo.errors import ConfigError
 from covert_sumo.planners import UavState, make_planner
-from covert_sumo.prediction import ConstantVelocityPredictor, TargetObservation
+from covert_sumo.prediction import RoadObservation, SignalAhead, ConstantVelocityPredictor, TargetObservation
 from covert_sumo.sim.tracking import DEVIATION, SIGNAL_CHANGE, SumoTracker, nearest_signal, signal_class
 from covert_sumo.zones import ZoneShape
 
@@ -20,11 +20,12 @@ def _tracker(**kw) -> SumoTracker:
     limits = UavLimits()
     planner = make_planner("follow-me", limits, Disguise(), PlannerConfig())
     # behind the target at the origin heading +x, inside its zone
-    return SumoTracker(planner, ConstantVelocityPredictor(1.0), ZoneShape(), UavState(-65.0, 0.0, 0.0), 10, **kw)
+    return SumoTracker(planner, ConstantVelocityPredictor(1.0), ZoneShape(), UavState(-65.0, 0.0, 0.0), **kw)
 
 
 def _obs(k: int, dx: float = 0.0, signals: tuple = ()) -> TargetObservation:
-    return TargetObservation(k, SPEED * k + dx, 0.0, 0.0, SPEED, {"next_signals": signals})
+    road = RoadObservation("E", "E_0", SPEED * k + dx, 0, signals_ahead=tuple(SignalAhead(d, st) for d, st in signals))
+    return TargetObservation(k, SPEED * k + dx, 0.0, 0.0, SPEED, road)
 
 
 def _reasons(tracker: SumoTracker, observations: list[TargetObservation]) -> list[str]:

@@ -20,18 +20,17 @@ on others, e.g. the synthetic ones, they are skipped and the reason printed), an
 ``replay.html``. ``--no-export`` (TOML ``export = false``) leaves them out. A failed export is
 an :class:`~covert_sumo.errors.OutputError` that says the results are on disk and how to retry.
 
-``--config FILE.toml`` (read with tomllib) sets the same options; its keys are the flag
-names with underscores (``osm``, ``net``, ``place``, ``bbox`` (string or list of 4 numbers),
-``route`` (string or list of edge IDs), ``seed``,
-``lambda``, ``planner``, ``predictor``, ``slots_to_finish``, ``replan``,
-``background_traffic``, ``gui``, ``out``, ``max_slots``, ``prediction_speed_model``,
-``prediction_signal_timing``, ``export``), plus ``eta``, ``prediction_base_m``, ``prediction_growth_m_per_slot``,
-``prediction_heading_uncertainty_rad``, ``prediction_heading_spread``, ``replan_on_signal_change``,
-``replan_deviation_share`` and the tables ``[planner_config]`` (:class:`~covert_sumo.config.PlannerConfig`),
-``[limits]`` (:class:`~covert_sumo.config.UavLimits`) and ``[zone]``
-(:class:`~covert_sumo.zones.ZoneShape`). Unknown keys raise :class:`ConfigError` naming the
-file and the key. Flags given on the command line override the file. Relative ``osm``/``net``
-paths in the file are relative to the file's folder; ``out`` is relative to the working folder.
+``--config FILE.toml`` (read with tomllib) holds a :class:`~covert_sumo.model.Mission`: its
+tables are the model's sections (``[uav]``, ``[disguise]``, ``[zone]``, ``[planner]`` with
+``name`` and that planner's keys, ``[prediction]`` likewise, ``[replanning]``, ``[altitude]``,
+``[sim]``), plus the run's own keys ``place``, ``bbox`` (string or list of 4 numbers), ``out``
+and ``export``. The earlier flat keys (``lambda``, ``eta``, ``planner``, ``predictor``,
+``prediction_*``, ``replan*``, ``altitude_*``, ``osm``, ``net``, ``route``, ``seed``, ...,
+``[planner_config]``, ``[limits]``) are accepted as aliases (:data:`covert_sumo.model.ALIASES`).
+Unknown keys raise :class:`ConfigError` naming the file and the key. Every model value also
+has a flag (:mod:`covert_sumo.flags`); flags given on the command line override the file.
+Relative ``osm``/``net``/``heightmap`` paths in the file are relative to the file's folder;
+``out`` is relative to the working folder.
 """
 
 from __future__ import annotations
@@ -40,41 +39,24 @@ import argparse
 import math
 import os
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from covert_sumo.config import PlannerConfig, UavLimits, check_output_dir, from_dict
+from covert_sumo.config import check_output_dir
 from covert_sumo.errors import ConfigError, CovertSumoError, InputFileError, OutputError
 from covert_sumo.export import export_report
-from covert_sumo.planners import PLANNERS
-from covert_sumo.mission import REPLAN_MODES
-from covert_sumo.sim.cosim import PREDICTORS, RunConfig, run_mission
+from covert_sumo.flags import add_model_flags, given
+from covert_sumo.model import Mission, override, path_of
+from covert_sumo.sim.cosim import run_mission
 from covert_sumo.sim.fetch import default_out_path, fetch_and_print, parse_bbox
 from covert_sumo.sim.network import default_cache_dir
 from covert_sumo.sim.output import default_run_name, write_run
-from covert_sumo.sim.predictor import SPEED_MODELS
-from covert_sumo.sim.routes import DEFAULT_ROUTE
-from covert_sumo.terrain import ALTITUDE_MODES
-from covert_sumo.zones import ZoneShape
 
-# flag dest -> (TOML key, RunConfig field)
-_FLAG_KEYS: dict[str, tuple[str, str]] = {
-    "osm": ("osm", "osm"), "net": ("net", "net"), "heightmap": ("heightmap", "heightmap"), "route": ("route", "route"), "seed": ("seed", "seed"),
-    "lam": ("lambda", "lam"), "planner": ("planner", "planner"), "predictor": ("predictor", "predictor"),
-    "slots_to_finish": ("slots_to_finish", "slots_to_finish"), "replan": ("replan", "replan"),
-    "background_traffic": ("background_traffic", "background_traffic"), "gui": ("gui", "gui"),
-    "out": ("out", "out"), "max_slots": ("max_slots", "max_slots"),
-    "prediction_speed_model": ("prediction_speed_model", "prediction_speed_model"),
-    "prediction_signal_timing": ("prediction_signal_timing", "prediction_signal_timing"),
-    "altitude_mode": ("altitude_mode", "altitude_mode"), "altitude_asl_m": ("altitude_asl_m", "altitude_asl_m"),
-}
-_EXTRA_KEYS = ("eta", "prediction_base_m", "prediction_growth_m_per_slot", "prediction_heading_uncertainty_rad",
-               "prediction_heading_spread", "replan_on_signal_change", "replan_deviation_share")
-_TABLES: dict[str, tuple[str, type]] = {"planner_config": ("planner_config", PlannerConfig),
-                                        "limits": ("limits", UavLimits), "zone": ("shape", ZoneShape)}
-# TOML keys handled here, not by RunConfig: the map to fetch first, and whether to export the run folder
-_RUN_CLI_KEYS = ("place", "bbox", "export")
+# TOML keys handled here, not by the mission model: the map to fetch first, the output folder, the export
+_RUN_CLI_KEYS = ("place", "bbox", "out", "export")
+_PATH_KEYS = ("osm", "net", "heightmap")  # relative to the TOML file's folder
 # map sources (key, flag): at most one of them
 _MAP_SOURCES = (("osm", "--osm"), ("net", "--net"), ("place", "--place"), ("bbox", "--bbox"))
 _ACCEPTED_MAP = "accepted is one map source: --osm FILE, --net FILE, --place NAME or --bbox W,S,E,N"
@@ -92,20 +74,16 @@ class OsmQuery:
 
 @dataclass(frozen=True)
 class RunPlan:
-    """What ``covert-sumo run`` does: fetch the map (if ``fetch``), run ``config``, export (if ``export``)."""
+    """What ``covert-sumo run`` does: fetch the map (if ``fetch``), fly ``mission``, write to ``out``, export."""
 
-    config: RunConfig
+    mission: Mission
     fetch: OsmQuery | None
     export: bool
+    out: str | None  # output folder (None: results/<auto name>)
 
 
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add the ``run`` options to ``parser`` (defaults None: unset flags fall back to --config, then defaults)."""
-    parser.add_argument("--osm", metavar="FILE", help="OSM extract (.osm, .osm.gz, .osm.bz2, .osm.pbf)")
-    parser.add_argument("--net", metavar="FILE", help="ready SUMO network (.net.xml) instead of --osm")
-    parser.add_argument("--heightmap", metavar="DEM.tif",
-                        help="GeoTIFF elevation model [m] (WGS 84 lon/lat) that gives the roads of --osm/--place "
-                             "their z, for flying over terrain")
+    """Add the ``run`` options to ``parser``: the run's own, then one per mission-model value."""
     parser.add_argument("--place", metavar="NAME",
                         help='download the drivable streets of a place Nominatim knows (e.g. "Kotka, Finland") '
                              "with osmnx, then run on them (instead of --osm/--net)")
@@ -117,38 +95,12 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
                              "networks/.cache/osm/<place>.osm)")
     parser.add_argument("--osm-cache", metavar="DIR",
                         help="osmnx response cache for --place/--bbox (default networks/.cache/osmnx)")
-    parser.add_argument("--route", metavar="SPEC",
-                        help=f"auto | EDGE,EDGE,... | known route name (default {DEFAULT_ROUTE} on the shipped "
-                             "extract; 'auto' with --osm, --net, --place or --bbox)")
-    parser.add_argument("--seed", type=int, help="SUMO and planner seed (default 1)")
-    parser.add_argument("--lambda", dest="lam", type=float, metavar="LAMBDA",
-                        help="weight of the disguise against trajectory length (default 5)")
-    parser.add_argument("--planner", choices=PLANNERS, help="planner (default heading)")
-    parser.add_argument("--predictor", choices=PREDICTORS, help="target predictor (default route-aware)")
-    parser.add_argument("--slots-to-finish", type=int, metavar="N",
-                        help="drive the route at the constant nominal speed that covers it in N slots")
-    parser.add_argument("--replan", choices=REPLAN_MODES, help="replan every N slots (horizon, default) or every slot")
-    parser.add_argument("--background-traffic", type=int, metavar="N", help="other cars on random routes (default 0)")
-    parser.add_argument("--gui", action="store_const", const=True, default=None,
-                        help="show the mission in sumo-gui (UAV as a POI, its zone as a polygon)")
-    parser.add_argument("--prediction-speed-model", choices=SPEED_MODELS,
-                        help="route-aware predictor: driver (default: lane speed limits, red lights, speed "
-                             "history), signals (stop at red lights, keep accelerating) or constant speed")
-    parser.add_argument("--prediction-signal-timing", action="store_const", const=True, default=None,
-                        help="driver model: also use the traffic lights' announced switching times (SPaT-like; "
-                             "default: only their current state)")
-    parser.add_argument("--altitude-mode", choices=ALTITUDE_MODES,
-                        help="UAV altitude: above-target (default: [limits] altitude_m = 40 m above the target, "
-                             "following the terrain) or sea-level (constant, see --altitude-asl-m)")
-    parser.add_argument("--altitude-asl-m", type=float, metavar="M",
-                        help="sea-level mode: the UAV's altitude [m] (default altitude_m above the route's start); "
-                             "must be above the route's highest point")
-    parser.add_argument("--max-slots", type=int, metavar="N", help="safety bound on the mission length (default 3600)")
     parser.add_argument("--out", metavar="DIR", help="output folder (default results/<auto name>)")
     parser.add_argument("--no-export", dest="export", action="store_const", const=False, default=None,
                         help="do not write tracks.geojson, tracks.kml, tracks.gpx and replay.html (default: write "
                              "them; the geo formats only on geo-referenced networks)")
-    parser.add_argument("--config", metavar="FILE.toml", help="options from a TOML file (flags override it)")
+    parser.add_argument("--config", metavar="FILE.toml", help="a mission from a TOML file (flags override it)")
+    add_model_flags(parser)
 
 
 def _read_toml(path: str) -> dict[str, Any]:
@@ -167,33 +119,19 @@ def _read_toml(path: str) -> dict[str, Any]:
     return data
 
 
-def config_from_toml(path: str) -> dict[str, Any]:
-    """RunConfig keyword arguments from a TOML file, plus its ``place``, ``bbox`` and ``export`` keys.
-
-    Unknown keys raise ConfigError naming file and key.
-    """
+def config_from_toml(path: str) -> tuple[dict[str, Any], dict[str, Any]]:
+    """(mission keys as written, the run's own keys) of a TOML file; map paths made relative to its folder."""
     data = _read_toml(path)
+    run_keys = {key: data.pop(key) for key in _RUN_CLI_KEYS if key in data}
     base = Path(path).resolve().parent
-    by_key = {key: field for key, field in _FLAG_KEYS.values()}
-    accepted = sorted([*by_key, *_EXTRA_KEYS, *_TABLES, *_RUN_CLI_KEYS])
-    kwargs: dict[str, Any] = {}
-    for key, value in data.items():
-        if key in _TABLES:
-            field, cls = _TABLES[key]
-            if not isinstance(value, dict):
-                raise ConfigError(f"{path}: key {key!r} must be a table [{key}]")
-            kwargs[field] = from_dict(cls, value, f"{path} [{key}]")
-        elif key in by_key:
-            if key in ("osm", "net", "heightmap") and isinstance(value, str) and not os.path.isabs(value):
-                value = str(base / value)
-            if key == "route" and isinstance(value, list):
-                value = tuple(value)
-            kwargs[by_key[key]] = value
-        elif key in _EXTRA_KEYS or key in _RUN_CLI_KEYS:
-            kwargs[key] = value
-        else:
-            raise ConfigError(f"{path}: unknown key {key!r}; accepted keys: {', '.join(accepted)}")
-    return kwargs
+
+    def absolute(key: str, value: Any) -> Any:
+        return str(base / value) if key in _PATH_KEYS and isinstance(value, str) and not os.path.isabs(value) else value
+
+    data = {key: absolute(key, value) for key, value in data.items()}
+    if isinstance(data.get("sim"), Mapping):
+        data["sim"] = {key: absolute(key, value) for key, value in data["sim"].items()}
+    return data, run_keys
 
 
 def _flag_or_file(args: argparse.Namespace, key: str, from_file: dict[str, Any]) -> Any:
@@ -202,12 +140,14 @@ def _flag_or_file(args: argparse.Namespace, key: str, from_file: dict[str, Any])
     return value if value is not None else from_file.get(key)
 
 
-def _given_as(args: argparse.Namespace, key: str, flag: str, value: Any) -> str:
+def _given_as(args: argparse.Namespace, key: str, flag: str, value: Any, flags: Mapping[str, Any]) -> str:
     """How ``value`` of ``key`` was given: ``--flag 'value'`` on the command line, else ``FILE.toml: key = 'value'``."""
-    return f"{flag} {value!r}" if getattr(args, key, None) is not None else f"{args.config}: {key} = {value!r}"
+    on_line = getattr(args, key, None) is not None or f"sim.{key}" in flags
+    return f"{flag} {value!r}" if on_line else f"{args.config}: {key} = {value!r}"
 
 
-def _osm_query(args: argparse.Namespace, kwargs: dict[str, Any], from_file: dict[str, Any]) -> OsmQuery | None:
+def _osm_query(args: argparse.Namespace, sim: Mapping[str, Any], from_file: dict[str, Any],
+               flags: Mapping[str, Any]) -> OsmQuery | None:
     """The ``--place``/``--bbox`` download (flag over TOML key), checked against the other map sources."""
     place, bbox = _flag_or_file(args, "place", from_file), _flag_or_file(args, "bbox", from_file)
     osm_out, osm_cache = getattr(args, "osm_out", None), getattr(args, "osm_cache", None)
@@ -217,13 +157,14 @@ def _osm_query(args: argparse.Namespace, kwargs: dict[str, Any], from_file: dict
                 raise ConfigError(f"{flag} {value}: used only with --place NAME or --bbox W,S,E,N; accepted is "
                                   f"one of them alongside {flag}, or no {flag}")
         return None
-    given = {"osm": kwargs.get("osm"), "net": kwargs.get("net"), "place": place, "bbox": bbox}
-    named = [_given_as(args, key, flag, given[key]) for key, flag in _MAP_SOURCES if given[key] is not None]
+    given_sources = {"osm": sim.get("osm"), "net": sim.get("net"), "place": place, "bbox": bbox}
+    named = [_given_as(args, key, flag, given_sources[key], flags) for key, flag in _MAP_SOURCES
+             if given_sources[key] is not None]
     if len(named) > 1:
         raise ConfigError(f"{' and '.join(named)}: {_ACCEPTED_MAP}")
     if place is not None and not (isinstance(place, str) and place.strip()):
-        raise ConfigError(f"{_given_as(args, 'place', '--place', place)}: accepted is a place name Nominatim knows, "
-                          "e.g. 'Kotka, Finland'")
+        raise ConfigError(f"{_given_as(args, 'place', '--place', place, flags)}: accepted is a place name Nominatim "
+                          "knows, e.g. 'Kotka, Finland'")
     box = parse_bbox(bbox) if bbox is not None else None
     out = Path(osm_out) if osm_out is not None else default_cache_dir() / "osm" / default_out_path(place, box).name
     if not out.name.endswith((".osm", ".osm.gz")):
@@ -234,31 +175,32 @@ def _osm_query(args: argparse.Namespace, kwargs: dict[str, Any], from_file: dict
 def plan_from_args(args: argparse.Namespace) -> RunPlan:
     """The RunPlan of parsed ``run`` arguments (flags over --config file over defaults)."""
     config = getattr(args, "config", None)
-    kwargs: dict[str, Any] = config_from_toml(config) if config else {}
-    from_file = {key: kwargs.pop(key) for key in _RUN_CLI_KEYS if key in kwargs}
-    for dest, (_, field) in _FLAG_KEYS.items():
-        value = getattr(args, dest, None)
-        if value is not None:
-            kwargs[field] = value
-    query = _osm_query(args, kwargs, from_file)
+    raw, from_file = config_from_toml(config) if config else ({}, {})
+    flags = given(args)
+    for path, value in flags.items():
+        raw = override(raw, path, value)
+    sim = {**{path_of(k).split(".", 1)[1]: v for k, v in raw.items() if path_of(k).startswith("sim.")},
+           **(raw.get("sim") or {})}
+    query = _osm_query(args, sim, from_file, flags)
     if query is not None:
-        kwargs["osm"] = str(query.out_path)
+        raw = override(raw, "sim.osm", str(query.out_path))
+    raw.setdefault("sim", {})
     export = _flag_or_file(args, "export", from_file)
     if export is not None and not isinstance(export, bool):
         raise ConfigError(f"{config}: export = {export!r}: accepted is true or false")
-    if "route" not in kwargs:
-        kwargs["route"] = "auto" if (kwargs.get("osm") or kwargs.get("net")) else DEFAULT_ROUTE
+    out = _flag_or_file(args, "out", from_file)
+    if out is not None and not (isinstance(out, (str, os.PathLike)) and str(out)):
+        raise ConfigError(f"{config}: out = {out!r}: accepted is a folder path")
     try:
-        return RunPlan(RunConfig(**kwargs), query, True if export is None else export)
+        mission = Mission.from_mapping(raw, config or "command line")
     except ConfigError as exc:
-        if config:
-            raise ConfigError(f"{exc} (from the command line or {config})") from None
-        raise
+        raise ConfigError(f"{exc} (from the command line or {config})" if config else str(exc)) from None
+    return RunPlan(mission, query, True if export is None else export, None if out is None else os.fspath(out))
 
 
-def config_from_args(args: argparse.Namespace) -> RunConfig:
-    """The RunConfig of parsed ``run`` arguments (flags over --config file over defaults)."""
-    return plan_from_args(args).config
+def config_from_args(args: argparse.Namespace) -> Mission:
+    """The Mission of parsed ``run`` arguments (flags over --config file over defaults)."""
+    return plan_from_args(args).mission
 
 
 def _pct(share: float) -> str:
@@ -345,19 +287,20 @@ def export_lines(out_dir: Path) -> list[str]:
 def run_command(args: argparse.Namespace) -> int:
     """Fetch the map (--place/--bbox), run the mission, write and export its results, print the summary; returns 0."""
     plan = plan_from_args(args)  # every value checked before the download and SUMO
-    config = plan.config
+    mission = plan.mission
     if getattr(args, "out", None):  # the output folder too, named as the user gave it
         label = "--out"
-    elif config.out:
+    elif plan.out:
         label = f"{args.config}: out"
     else:
         label = "output folder"
-    check_output_dir(config.out or Path("results") / default_run_name(config), label)
+    out_dir = Path(plan.out) if plan.out else Path("results") / default_run_name(mission)
+    check_output_dir(out_dir, label)
     if plan.fetch is not None:
         fetch_extract(plan.fetch)
-    result, columns = run_mission(config)
-    out_dir = write_run(config, result, columns)
-    for line in summary_lines(result.summary, config.limits.slot_s, out_dir):
+    result, columns = run_mission(mission)
+    out_dir = write_run(mission, result, columns, out_dir=out_dir)
+    for line in summary_lines(result.summary, mission.uav.slot_s, out_dir):
         print(line)
     for line in export_lines(out_dir) if plan.export else ():
         print(line)
@@ -365,7 +308,7 @@ def run_command(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Stand-alone entry point (``python -m covert_sumo.sim.run_cli``)."""
+    """Stand-alone entry point (``python -m covert_sumo.run_cli``)."""
     parser = argparse.ArgumentParser(prog="covert-sumo run", description=__doc__.splitlines()[0])
     add_run_arguments(parser)
     return run_command(parser.parse_args(argv))

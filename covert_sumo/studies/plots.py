@@ -6,7 +6,7 @@
 - :func:`bars_figure`: aggregate means with 95 % CI error bars, grouped like Fig. 8.
 
 :func:`plot_command` (``covert-sumo plot``) takes a batch folder (``results/batch/<name>``) or
-one run folder (``covert-sumo run``'s output or ``runs/<key>``). In a batch, each trajectory panel
+one run folder (``covert-sumo run``'s output or ``runs/<key>``), read through :func:`covert_sumo.results.read_run`. In a batch, each trajectory panel
 is one group without its planner (the planners of that group drawn over each other, as in
 Fig. 7) and shows the group's first finished run (lowest seed); the time series show at most
 eight groups, only the ``heading`` planner's when there are more than four groups and no
@@ -16,7 +16,6 @@ and ``summary.json``; they never rerun anything.
 
 from __future__ import annotations
 
-import csv
 import json
 import math
 import os
@@ -25,92 +24,51 @@ from typing import Any
 
 import numpy as np
 
-from .atomic import write_atomic
-from .errors import ConfigError, InputFileError
+from covert_sumo.atomic import write_atomic
+from covert_sumo.batch.aggregate import group_rows, load_manifest, run_rows
+from covert_sumo.errors import ConfigError, InputFileError
+from covert_sumo.results.figure import draw_network, pyplot
+from covert_sumo.results.reader import RunData, read_run
+from covert_sumo.results.schema import OSM_ATTRIBUTION, STEPS_CSV, SUMMARY_JSON
+
+__all__ = ["BAR_METRICS", "KINDS", "PLANNER_COLOURS", "bars_figure", "batch_figures", "load_run", "plot_command",
+           "pyplot", "representatives", "run_figures", "save_figure", "timeseries_figure", "trajectory_figure"]
 
 PLANNER_COLOURS = {"heading": "tab:red", "paper": "tab:pink", "random": "tab:green", "follow-me": "tab:purple",
                    "orbit": "tab:orange"}
-OSM_ATTRIBUTION = "© OpenStreetMap contributors, ODbL 1.0"
 MAX_PANELS = 12
 MAX_SERIES = 8
 BAR_METRICS = (("mean_disguise", "disguise κ (/slot)"), ("mean_speed", "average speed ν (m/s)"),
                ("mean_objective", "objective (/slot)"), ("in_zone_share", "in-zone share"))
 KINDS = ("trajectories", "timeseries", "bars")
+Labels = dict[str, Any]  # grid values of a batch run, as recorded in its summary.json
 
 
-def pyplot() -> Any:
-    """matplotlib.pyplot on the non-interactive Agg backend (figures are only written to files)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+def load_run(folder: str | os.PathLike[str]) -> RunData:
+    """``summary.json`` and ``steps.csv`` of a run folder (a batch's ``runs/<key>`` or ``covert-sumo run``'s)."""
+    return read_run(folder, files=(SUMMARY_JSON, STEPS_CSV), expected="a run folder")
 
 
-def read_steps(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
-    """Numeric columns of a ``steps.csv`` as float arrays (NaN where empty), text columns as object arrays."""
-    with open(path, encoding="utf-8", newline="") as stream:
-        rows = list(csv.DictReader(stream))
-    out: dict[str, np.ndarray] = {}
-    if not rows:
-        return out
-    for col in rows[0]:
-        values = [r[col] for r in rows]
-        try:
-            out[col] = np.array([float(v) if v != "" else math.nan for v in values])
-        except ValueError:
-            out[col] = np.array(values, dtype=object)
-    return out
+def _network_path(run: RunData) -> str | None:
+    net = run.network
+    return net if net is not None and Path(net).exists() else None
 
 
-def load_run(folder: str | os.PathLike[str]) -> dict[str, Any]:
-    """``summary.json`` and ``steps.csv`` of a run folder."""
-    folder = Path(folder)
-    try:
-        summary = json.loads((folder / "summary.json").read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputFileError(f"{folder}: no summary.json; expected a run folder") from None
-    except (OSError, ValueError) as exc:
-        raise InputFileError(f"{folder / 'summary.json'}: unreadable ({exc})") from None
-    steps_path = folder / "steps.csv"
-    if not steps_path.exists():
-        raise InputFileError(f"{folder}: no steps.csv (a failed run has none)")
-    return {"folder": folder, "summary": summary, "steps": read_steps(steps_path)}
-
-
-def _planner(run: dict[str, Any]) -> str:
-    s = run["summary"]
-    return str((s.get("config") or {}).get("planner") or (s.get("metrics") or {}).get("planner") or "")
-
-
-def _network_path(run: dict[str, Any]) -> str | None:
-    s = run["summary"]
-    metrics = s.get("metrics") or {}
-    net = metrics.get("network") or ((s.get("run") or {}).get("metrics") or {}).get("network")
-    return net if isinstance(net, str) and Path(net).exists() else None
-
-
-_NETS: dict[str, Any] = {}
+_NETS: dict[str, Any] = {}  # sumolib networks drawn so far, by path
 
 
 def _draw_network(ax: Any, net_path: str) -> None:
-    from matplotlib.collections import LineCollection
-
     if net_path not in _NETS:
-        from .sim.network import load_network
+        from covert_sumo.sim.network import load_network  # sumolib's reader: only for runs on a SUMO network
 
         _NETS[net_path] = load_network(net_path)
-    net = _NETS[net_path]
-    segments = [np.asarray(lane.getShape())[:, :2] for edge in net.getEdges(withInternal=False)
-                for lane in edge.getLanes()]
-    ax.add_collection(LineCollection(segments, colors="0.75", linewidths=0.4, zorder=1))
+    draw_network(ax, _NETS[net_path], grey="0.75")
 
 
-def _bounds(runs: list[dict[str, Any]]) -> tuple[float, float, float, float]:
+def _bounds(runs: list[RunData]) -> tuple[float, float, float, float]:
     """x0, x1, y0, y1 [m] around the target and UAV tracks of ``runs``, padded."""
-    xs = [run["steps"][c] for run in runs for c in ("target_x", "uav_x")]
-    ys = [run["steps"][c] for run in runs for c in ("target_y", "uav_y")]
+    xs = [run.steps[c] for run in runs for c in ("target_x", "uav_x")]
+    ys = [run.steps[c] for run in runs for c in ("target_y", "uav_y")]
     if not xs:
         return -100.0, 100.0, -100.0, 100.0
     x, y = np.concatenate(xs), np.concatenate(ys)
@@ -119,7 +77,7 @@ def _bounds(runs: list[dict[str, Any]]) -> tuple[float, float, float, float]:
     return x0 - pad, x1 + pad, y0 - pad, y1 + pad
 
 
-def trajectory_figure(panels: list[tuple[str, list[dict[str, Any]]]], out: str | os.PathLike[str]) -> Path:
+def trajectory_figure(panels: list[tuple[str, list[RunData]]], out: str | os.PathLike[str]) -> Path:
     """One panel per (title, runs): the target's track (blue, dashed) and each run's UAV track."""
     plt = pyplot()
     n = len(panels)
@@ -133,16 +91,16 @@ def trajectory_figure(panels: list[tuple[str, list[dict[str, Any]]]], out: str |
                              squeeze=False, gridspec_kw={"height_ratios": [width * h + 0.9 for h in heights]})
     osm = False
     try:
-        for ax, (title, runs), box in zip(axes.flat, panels, bounds):
+        for ax, (title, runs), box in zip(axes.flat, panels, bounds, strict=False):
             net = _network_path(runs[0]) if runs else None
             if net:
                 _draw_network(ax, net)
-                osm = osm or bool((runs[0]["summary"].get("metrics") or {}).get("from_osm"))
+                osm = osm or runs[0].from_osm
             for i, run in enumerate(runs):
-                st = run["steps"]
+                st = run.steps
                 if i == 0:
                     ax.plot(st["target_x"], st["target_y"], "--", color="tab:blue", lw=1.4, label="target", zorder=3)
-                planner = _planner(run)
+                planner = run.planner
                 ax.plot(st["uav_x"], st["uav_y"], "-", color=PLANNER_COLOURS.get(planner, f"C{i}"), lw=1.0,
                         label=f"UAV ({planner})" if planner else "UAV", zorder=4)
                 ax.plot(st["uav_x"][0], st["uav_y"][0], "o", color=PLANNER_COLOURS.get(planner, f"C{i}"), ms=3)
@@ -163,17 +121,17 @@ def trajectory_figure(panels: list[tuple[str, list[dict[str, Any]]]], out: str |
         plt.close(fig)
 
 
-def timeseries_figure(series: list[tuple[str, dict[str, Any]]], out: str | os.PathLike[str]) -> Path:
+def timeseries_figure(series: list[tuple[str, RunData]], out: str | os.PathLike[str]) -> Path:
     """Per-slot ν [m/s], |Δd| [m/slot], |Δα| [rad/slot] of each (label, run), as in Figs. 9-11(b-d)."""
     plt = pyplot()
     fig, axes = plt.subplots(3, 1, figsize=(8, 7.5), dpi=110, sharex=True)
     try:
         for i, (label, run) in enumerate(series):
-            st = run["steps"]
+            st = run.steps
             slot = st["slot"]
-            for ax, col in zip(axes, ("uav_speed", "abs_dd", "abs_dalpha")):
+            for ax, col in zip(axes, ("uav_speed", "abs_dd", "abs_dalpha"), strict=False):
                 ax.plot(slot, st[col], lw=0.9, color=f"C{i % 10}", label=label)
-        for ax, name in zip(axes, ("linear speed ν (m/s)", "|Δd| (m/slot)", "|Δα| (rad/slot)")):
+        for ax, name in zip(axes, ("linear speed ν (m/s)", "|Δd| (m/slot)", "|Δα| (rad/slot)"), strict=False):
             ax.set_ylabel(name, fontsize=8)
             ax.tick_params(labelsize=7)
             ax.grid(alpha=0.3)
@@ -200,7 +158,7 @@ def _text(value: Any) -> str:
 
 def bars_figure(records: list[dict[str, Any]], group_by: list[str], out: str | os.PathLike[str],
                 metrics: tuple[tuple[str, str], ...] = BAR_METRICS, title: str = "") -> Path:
-    """Grouped bars of aggregate means with 95 % CI error bars (Fig. 8 style).
+    """Draw grouped bars of aggregate means with 95 % CI error bars (Fig. 8 style).
 
     The x axis is the first group key that is not ``planner``; the bars at each x are the
     combinations of the other group keys.
@@ -222,7 +180,7 @@ def bars_figure(records: list[dict[str, Any]], group_by: list[str], out: str | o
     fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 3.8), dpi=110, squeeze=False)
     width = 0.8 / max(1, len(hue_values))
     try:
-        for ax, (metric, name) in zip(axes.flat, metrics):
+        for ax, (metric, name) in zip(axes.flat, metrics, strict=False):
             for j, hv in enumerate(hue_values):
                 means, errs = [], []
                 for xv in x_values:
@@ -231,7 +189,7 @@ def bars_figure(records: list[dict[str, Any]], group_by: list[str], out: str | o
                     e = rec[f"{metric}_ci95"] if rec else math.nan
                     errs.append(e if isinstance(e, float) and math.isfinite(e) else 0.0)
                 pos = np.arange(len(x_values)) - 0.4 + width * (j + 0.5)
-                label = ", ".join(f"{k} {_text(v)}" for k, v in zip(hue_keys, hv)) or name
+                label = ", ".join(f"{k} {_text(v)}" for k, v in zip(hue_keys, hv, strict=False)) or name
                 ax.bar(pos, means, width, yerr=errs, capsize=2, label=label, color=f"C{j % 10}")
             ax.set_xticks(np.arange(len(x_values)))
             ax.set_xticklabels([_text(v) for v in x_values], fontsize=7, rotation=20 if len(x_values) > 4 else 0)
@@ -276,10 +234,8 @@ def _label_line(labels: dict[str, Any], keys: list[str]) -> str:
 
 
 def representatives(batch_dir: str | os.PathLike[str], where: dict[str, str] | None = None
-                    ) -> tuple[list[tuple[dict[str, Any], dict[str, Any]]], dict[str, Any]]:
+                    ) -> tuple[list[tuple[Labels, RunData]], dict[str, Any]]:
     """(labels, run) of the first finished run (lowest seed) of each group, and the manifest."""
-    from .batch.aggregate import load_manifest, run_rows
-
     batch_dir = Path(batch_dir)
     manifest = load_manifest(batch_dir)
     group_by = list(manifest["group_by"])
@@ -300,9 +256,7 @@ def representatives(batch_dir: str | os.PathLike[str], where: dict[str, str] | N
 
 def batch_figures(batch_dir: str | os.PathLike[str], kinds: list[str] | None = None, where: list[str] | None = None,
                   out_dir: str | os.PathLike[str] | None = None) -> list[Path]:
-    """The figures of a batch folder (see the module docstring); returns the files written."""
-    from .batch.aggregate import group_rows, run_rows
-
+    """Return the figures of a batch folder (see the module docstring); returns the files written."""
     batch_dir = Path(batch_dir)
     out = Path(out_dir) if out_dir else batch_dir / "figures"
     kinds = kinds or list(KINDS)
@@ -315,7 +269,7 @@ def batch_figures(batch_dir: str | os.PathLike[str], kinds: list[str] | None = N
     written = []
     if "trajectories" in kinds:
         panel_keys = [g for g in group_by if g != "planner"]
-        panels: dict[str, tuple[str, list[dict[str, Any]]]] = {}
+        panels: dict[str, tuple[str, list[RunData]]] = {}
         for labels, run in reps:
             title = _label_line(labels, panel_keys) or name
             panels.setdefault(title, (title, []))[1].append(run)
@@ -343,7 +297,7 @@ def run_figures(run_dir: str | os.PathLike[str], kinds: list[str] | None = None,
     kinds = kinds or ["trajectories", "timeseries"]
     if "bars" in kinds:
         raise ConfigError(f"--kind bars: {run_dir} is one run; bars need a batch folder (results/batch/<name>)")
-    labels = run["summary"].get("labels") or {}
+    labels = run.labels
     title = _label_line(labels, list(labels)) or Path(run_dir).name
     written = []
     if "trajectories" in kinds:

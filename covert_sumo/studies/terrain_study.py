@@ -1,6 +1,6 @@
 """``covert-sumo terrain``: the paper's CoppeliaSim comparison (Figs. 13-14) in SUMO.
 
-A target drives the synthetic hill road (:func:`covert_sumo.sim.synthetic.hill_road`: 600 m
+An experiment of the studies layer (it runs the co-simulation). A target drives the synthetic hill road (:func:`covert_sumo.sim.synthetic.hill_road`: 600 m
 straight, one hill of height H over x = 100..300 m) and the UAV follows it twice, once per
 altitude mode (:mod:`covert_sumo.terrain`): ``sea-level`` (constant altitude, h = 40 m above
 the road's start) and ``above-target`` (height above the target kept at h). The planner is
@@ -36,9 +36,14 @@ from typing import Any
 import numpy as np
 
 from covert_sumo.atomic import write_text_atomic
-from covert_sumo.config import check_output_dir, is_number
+from covert_sumo.config import check_output_dir
 from covert_sumo.errors import ConfigError
+from covert_sumo.flags import add_model_flags, given
+from covert_sumo.model import Mission, sumo, with_values
+from covert_sumo.results.table import StepTable
+from covert_sumo.results.writer import step_table
 from covert_sumo.serialise import csv_cell, json_safe
+from covert_sumo.studies.plots import pyplot, save_figure
 from covert_sumo.terrain import ALTITUDE_MODES
 
 DEFAULT_HEIGHTS_M = (0.0, 5.0, 20.0)  # 0: the flat control
@@ -68,21 +73,19 @@ class HillResult:
         return mean_kept, float(np.mean(level)) if len(level) else math.nan, rel
 
 
-def _series(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
-    def value(row: dict[str, Any], name: str) -> float:
-        v = row.get(name)
-        return math.nan if v is None else float(v)
-
-    names = {*CSV_COLUMNS[4:], *HORIZONTAL}
-    return {name: np.array([value(r, name) for r in rows]) for name in names}
+def _series(table: StepTable) -> dict[str, np.ndarray]:
+    """Return the float columns the study compares (NaN where empty: the slot columns of the last row)."""
+    return {name: np.asarray(table[name], dtype=float) for name in {*CSV_COLUMNS[4:], *HORIZONTAL}}
 
 
-def run_hill(hill_m: float, *, seed: int = 1, lam: float = 5.0, network_dir: str | os.PathLike[str] | None = None
-             ) -> HillResult:
-    """Fly the hill road of height ``hill_m`` [m] in both altitude modes (see module docstring)."""
-    from covert_sumo.sim.cosim import RunConfig, run_mission
+def run_hill(hill_m: float, mission: Mission | None = None, *, seed: int = 1,
+             network_dir: str | os.PathLike[str] | None = None) -> HillResult:
+    """Fly the hill road of height ``hill_m`` [m] in both altitude modes (see module docstring).
+
+    ``mission``: everything but the map, route, seed and altitude mode (default: the default mission).
+    """
+    from covert_sumo.sim.cosim import run_mission
     from covert_sumo.sim.network import default_cache_dir
-    from covert_sumo.sim.output import step_rows
     from covert_sumo.sim.synthetic import hill_road
 
     folder = Path(network_dir) if network_dir is not None else default_cache_dir() / "hill"
@@ -90,9 +93,10 @@ def run_hill(hill_m: float, *, seed: int = 1, lam: float = 5.0, network_dir: str
     series: dict[str, dict[str, np.ndarray]] = {}
     shares = []
     for mode in ALTITUDE_MODES:
-        config = RunConfig(net=str(net), route=tuple(route), seed=seed, lam=lam, altitude_mode=mode)
+        config = with_values(mission or sumo(), {"sim.net": str(net), "sim.route": tuple(route), "seed": seed,
+                                                 "altitude.mode": mode}, "terrain study")
         result, columns = run_mission(config)
-        series[mode] = _series(step_rows(result, columns, config.limits.w_max, config.shape))
+        series[mode] = _series(step_table(result, columns, w_max=config.uav.w_max, shape=config.zone))
         shares.append(float(result.summary["in_zone_share"]))
     kept, level = series["above-target"], series["sea-level"]
     n = min(len(kept["d"]), len(level["d"]))
@@ -118,7 +122,7 @@ def study_rows(results: Sequence[HillResult]) -> list[dict[str, Any]]:
 
 
 def markdown(rows: Sequence[dict[str, Any]]) -> str:
-    """The study's table in Markdown."""
+    """Return the study's table in Markdown."""
     head = ("| hill | seed | slots on hill | in zone | \\|Δd3\\| kept / sea-level [m/slot] | change | "
             "\\|Δα3\\| kept / sea-level [rad/slot] | change | horizontal track equal |\n"
             "|---|---|---|---|---|---|---|---|---|\n")
@@ -161,12 +165,10 @@ def _csv_text(results: Sequence[HillResult]) -> str:
 
 
 def _figure(results: Sequence[HillResult], path: Path) -> None:
-    from covert_sumo.plots import pyplot, save_figure
-
     plt = pyplot()
     fig, axes = plt.subplots(len(results), 2, figsize=(10, 3.2 * len(results)), squeeze=False, dpi=110)
     try:
-        for row, r in zip(axes, results):
+        for row, r in zip(axes, results, strict=False):
             for ax, column, label in ((row[0], "abs_dd_3d", "|Δd3| [m/slot]"), (row[1], "abs_dalpha_3d", "|Δα3| [rad/slot]")):
                 for mode, style in (("sea-level", "-"), ("above-target", "--")):
                     ax.plot(r.series[mode][column], style, lw=1.2, label=f"{mode} altitude")
@@ -181,23 +183,22 @@ def _figure(results: Sequence[HillResult], path: Path) -> None:
 
 
 def terrain_study(heights_m: Sequence[float] = DEFAULT_HEIGHTS_M, out_dir: str | os.PathLike[str] = "results/terrain",
-                  *, seeds: Sequence[int] = (1,), lam: float = 5.0) -> tuple[list[dict[str, Any]], Path]:
-    """Run :func:`run_hill` for each seed and height, write the outputs; returns (study rows, output folder)."""
+                  *, seeds: Sequence[int] = (1,), mission: Mission | None = None) -> tuple[list[dict[str, Any]], Path]:
+    """Run :func:`run_hill` of ``mission`` for each seed and height, write the outputs; returns (rows, output folder)."""
     bad = [h for h in heights_m if not (isinstance(h, (int, float)) and math.isfinite(h) and 0.0 <= h <= 35.0)]
     if bad or not heights_m:
         raise ConfigError(f"--heights {list(heights_m)!r}: accepted are hill heights in [0, 35] m (the UAV flies "
                           "40 m above the road's start), e.g. 5,20")
     if not seeds or not all(isinstance(v, int) and 0 <= v < 2 ** 31 for v in seeds):
         raise ConfigError(f"--seeds {list(seeds)!r}: accepted are integers in [0, 2^31), e.g. 1,2,3")
-    if not (is_number(lam) and lam >= 0.0):
-        raise ConfigError(f"--lambda {lam!r}: accepted is a finite number >= 0")
+    mission = mission or sumo()
     out = Path(out_dir)
     check_output_dir(out, "--out")
-    results = [run_hill(float(h), seed=seed, lam=lam) for seed in seeds for h in heights_m]
+    results = [run_hill(float(h), mission, seed=seed) for seed in seeds for h in heights_m]
     rows = study_rows(results)
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "terrain.csv", _csv_text(results))
-    write_text_atomic(out / "terrain.json", json.dumps(json_safe({"seeds": list(seeds), "lambda": lam, "rows": rows}),
+    write_text_atomic(out / "terrain.json", json.dumps(json_safe({"seeds": list(seeds), "lambda": mission.disguise.lam, "rows": rows}),
                                                        indent=1, allow_nan=False) + "\n")
     write_text_atomic(out / "terrain.md", markdown(rows))
     _figure([r for r in results if r.seed == seeds[0]], out / "terrain.png")  # the first seed
@@ -205,7 +206,7 @@ def terrain_study(heights_m: Sequence[float] = DEFAULT_HEIGHTS_M, out_dir: str |
 
 
 def _list_of(kind: type, what: str, example: str) -> Any:
-    """argparse type: a comma-separated list of ``kind`` values."""
+    """Argparse type: a comma-separated list of ``kind`` values."""
     def parse(text: str) -> list[Any]:
         try:
             return [kind(v) for v in text.split(",") if v.strip()]
@@ -221,14 +222,15 @@ def add_terrain_arguments(parser: argparse.ArgumentParser) -> None:
                         help="hill heights [m] (default 0,5,20: a flat control, the paper's 5 m hill, a higher one)")
     parser.add_argument("--seeds", type=_list_of(int, "integer seeds", "1,2,3"), default=[1], metavar="S,S",
                         help="SUMO and planner seeds, one study per seed (default 1)")
-    parser.add_argument("--lambda", dest="lam", type=float, default=5.0, metavar="LAMBDA", help="lambda (default 5)")
     parser.add_argument("--out", metavar="DIR", default="results/terrain", help="output folder (default results/terrain)")
+    add_model_flags(parser, skip=("road", "seed", "altitude", "sim"))
 
 
 def terrain_command(args: argparse.Namespace) -> int:
     """Run the study of parsed ``terrain`` arguments and print its tables and wall time; returns 0."""
     t0 = time.perf_counter()
-    rows, out = terrain_study(args.heights, args.out, seeds=args.seeds, lam=args.lam)
+    mission = sumo(given(args))  # every value checked before the first run
+    rows, out = terrain_study(args.heights, args.out, seeds=args.seeds, mission=mission)
     print("hill road (600 m, hill over x = 100..300 m), UAV h = 40 m; both altitude modes fly the same horizontal "
           "track; means over the slots with the target on the hill (every slot on the flat road); "
           "change = mean |sea-level - kept| / mean kept")

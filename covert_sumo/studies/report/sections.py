@@ -1,148 +1,47 @@
-"""``covert-sumo report``: ``results/REPORT.md`` from the batch outputs, next to the paper's numbers (SPEC §7).
+"""The report's sections in Markdown: each paper claim's table, the comparison that decides it and its verdict.
 
-Reads the batch folders ``<results>/batch/{paper-fig6, paper-fig8, turns, real-roads, planners}``
-(whichever exist), recomputes their group tables from the run folders
-(:mod:`covert_sumo.batch.aggregate`), draws their figures (:mod:`covert_sumo.plots`) into each
-batch's ``figures/`` and writes one Markdown file: our Table II and Fig. 8 numbers beside the
-paper's, each of the paper's claims with the comparison that decides it and a verdict computed
-from the numbers (never typed in), the batches' wall times from their session logs, and the
-figures. A claim whose batch is missing or incomplete is reported as not measured. The terrain
-claim (Figs. 13-14) is read from ``<results>/terrain/terrain.json`` (``covert-sumo terrain``).
+Each ``section_*`` function returns (Markdown lines, claims) where a claim is (name, verdict,
+detail); verdicts are computed from the numbers of :mod:`covert_sumo.studies.report.analysis`,
+never typed in.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import os
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .batch.aggregate import group_rows, load_manifest, run_rows
-from .batch.runner import sessions
-from .errors import InputFileError
+from covert_sumo.studies.plots import batch_figures, load_run
+from covert_sumo.studies.report._format import _ci, _f, _text
+from covert_sumo.studies.report.analysis import (
+    COMPARABLE,
+    IN_ZONE_TARGET,
+    PAPER_FIG8,
+    PAPER_TABLE_II,
+    PLANNING_TARGET,
+    PROPOSED,
+    SWING_AHEAD_SLOTS,
+    TURN_RATE,
+    TURN_WINDOW,
+    Batch,
+    meets_targets,
+    monotone,
+    planning_before_swing,
+    record_mean,
+    target_speed,
+    tracked_slots,
+    turn_split,
+)
+from covert_sumo.studies.terrain_study import markdown
 
-PAPER_TABLE_II = {5.0: (5.39, 0.032, 2.72), 10.0: (6.91, 0.034, 4.92), 15.0: (9.18, 0.044, 7.06)}  # ν, |α̇|, |ḋ|
-PAPER_FIG8 = {"mean_disguise": (6.5, 8.5), "mean_speed": (7.0, 11.0), "mean_objective": (-75.0, -55.0)}
-COMPARABLE = 0.2  # disguise within ±20 % of the random benchmark's counts as "comparable"
-TURN_RATE = 0.1  # [rad/slot] target heading change that marks a turn
-TURN_WINDOW = 3  # slots either side of a turn counted as "at the turn"
-PROPOSED = "heading"
-
-
-# -- helpers ---------------------------------------------------------------------------------------------------
-def _f(value: float, decimals: int = 2) -> str:
-    return "n/a" if value is None or not math.isfinite(value) else f"{value:.{decimals}f}"
-
-
-def _ci(rec: dict[str, Any], metric: str, decimals: int = 2, scale: float = 1.0) -> str:
-    mean, half = rec.get(f"{metric}_mean", math.nan), rec.get(f"{metric}_ci95", math.nan)
-    if not math.isfinite(mean):
-        return "n/a"
-    if math.isfinite(half):
-        return f"{mean * scale:.{decimals}f} ± {half * scale:.{decimals}f}"
-    return f"{mean * scale:.{decimals}f}"
-
-
-def _text(value: Any) -> str:
-    if isinstance(value, float) and value.is_integer():
-        return f"{value:g}"
-    return str(value)
-
-
-def _cell(text: str) -> str:
-    """Text for a Markdown table cell (pipes escaped)."""
-    return text.replace("\\|", "|").replace("|", "\\|")
-
-
-def _mean(rec: dict[str, Any] | None, metric: str) -> float:
-    return float(rec[f"{metric}_mean"]) if rec else math.nan
-
-
-class Batch:
-    """A batch folder, its groups and its sessions."""
-
-    def __init__(self, folder: Path) -> None:
-        self.folder = folder
-        self.manifest = load_manifest(folder)
-        self.rows = run_rows(folder, self.manifest)
-        self.group_by = list(self.manifest["group_by"])
-        self.records = group_rows(self.rows, self.group_by)
-        self.sessions = sessions(folder)
-        self.done = sum(r["state"] == "done" for r in self.rows)
-        self.failed = sum(r["state"] == "failed" for r in self.rows)
-        self.total = len(self.rows)
-
-    @property
-    def complete(self) -> bool:
-        return self.done == self.total
-
-    def find(self, **labels: Any) -> dict[str, Any] | None:
-        for rec in self.records:
-            if all(_eq(rec.get(k), v) for k, v in labels.items()):
-                return rec
-        return None
-
-    def values(self, key: str) -> list[Any]:
-        out: list[Any] = []
-        for rec in self.records:
-            if rec.get(key) not in out:
-                out.append(rec.get(key))
-        return out
-
-    def status_line(self) -> str:
-        wall = sum(float(s.get("wall_s", 0.0)) for s in self.sessions)
-        runs = sum(int(s.get("ran", 0)) for s in self.sessions)
-        n_sessions = len(self.sessions)
-        interrupted = sum(bool(s.get("interrupted")) for s in self.sessions)
-        code = next((s.get("code") for s in reversed(self.sessions) if s.get("code")), {}) or {}
-        commit = code.get("git_commit", "")[:7]
-        modified = code.get("git_modified") or []
-        where = f"commit {commit}" + (f" with uncommitted changes in {', '.join(modified)}" if modified else "") \
-            if commit else "code version not recorded"
-        last = self.sessions[-1] if self.sessions else {}
-        sched = last.get("scheduler", "processes")
-        workers = (f"{last.get('jobs', '?')} worker processes" if sched == "processes" else
-                   f"Dask {sched}, {last.get('jobs', '?')} workers")
-        return (f"`{self.manifest['name']}`: {self.done} of {self.total} runs finished, {self.failed} failed; "
-                f"{n_sessions} session(s) ({interrupted} interrupted) ran {runs} runs in {wall:.0f} s wall in total "
-                f"({workers} on {last.get('host', '?')}); {where}")
-
-    def finished_rows(self, **labels: Any) -> list[dict[str, Any]]:
-        return [r for r in self.rows if r["state"] == "done" and all(_eq(r["labels"].get(k), v)
-                                                                      for k, v in labels.items())]
-
-
-def _eq(a: Any, b: Any) -> bool:
-    if isinstance(a, (int, float)) and isinstance(b, (int, float)) and not isinstance(a, bool):
-        return float(a) == float(b)
-    return a == b
-
-
-def _load(results: Path, name: str) -> Batch | None:
-    """The batch, or None when it has not been run or has no finished run yet."""
-    folder = results / "batch" / name
-    if not (folder / "batch.json").exists():
-        return None
-    try:
-        batch = Batch(folder)
-    except InputFileError:
-        return None
-    return batch if batch.done else None
-
-
-def _monotone(values: list[float], increasing: bool = True) -> bool:
-    v = [x for x in values if math.isfinite(x)]
-    if len(v) < 2 or len(v) != len(values):
-        return False
-    return all((b > a) if increasing else (b < a) for a, b in zip(v, v[1:]))
+Claim = tuple[str, str, str]  # (paper's claim, verdict, detail)
 
 
 def _figures(batch: Batch, report_dir: Path) -> list[str]:
-    from .plots import batch_figures
-
     lines = []
     try:
         paths = batch_figures(batch.folder)
@@ -154,44 +53,9 @@ def _figures(batch: Batch, report_dir: Path) -> list[str]:
     return lines
 
 
-def _turn_split(batch: Batch, **labels: Any) -> tuple[float, float, int, int, float, float]:
-    """Mean κ at turns and elsewhere (tracked slots), slot counts, and in-zone shares, over matching runs."""
-    from .geometry import wrap_angle
-    from .plots import read_steps
-
-    k_turn: list[float] = []
-    k_other: list[float] = []
-    z_turn: list[float] = []
-    z_other: list[float] = []
-    for r in batch.finished_rows(**labels):
-        path = batch.folder / "runs" / r["key"] / "steps.csv"
-        if not path.exists():
-            continue
-        st = read_steps(path)
-        heading = st["target_heading"]
-        dphi = np.abs(wrap_angle(np.diff(heading)))
-        turning = dphi > TURN_RATE
-        near = np.zeros(len(dphi), dtype=bool)
-        for k in np.flatnonzero(turning):
-            near[max(0, k - TURN_WINDOW): k + TURN_WINDOW + 1] = True
-        kappa = st["disguise"][:-1]
-        in_zone = np.asarray([str(v) == "True" for v in st["in_zone"][1:]], dtype=float)
-        first = int(np.argmax(in_zone > 0)) if in_zone.any() else len(in_zone)
-        tracked = np.arange(len(kappa)) >= first
-        ok = tracked & np.isfinite(kappa)
-        k_turn += list(kappa[ok & near])
-        k_other += list(kappa[ok & ~near])
-        z_turn += list(in_zone[tracked & near])
-        z_other += list(in_zone[tracked & ~near])
-    def m(v: list[float]) -> float:
-        return float(np.mean(v)) if v else math.nan
-
-    return m(k_turn), m(k_other), len(k_turn), len(k_other), m(z_turn), m(z_other)
-
-
-# -- sections --------------------------------------------------------------------------------------------------
-def _section_fig6(b: Batch | None, report_dir: Path) -> tuple[list[str], list[tuple[str, str, str]]]:
-    claims: list[tuple[str, str, str]] = []
+def section_fig6(b: Batch | None, report_dir: Path) -> tuple[list[str], list[Claim]]:
+    """Table II / Fig. 6: disguise against λ on Road 1, against the paper's table."""
+    claims: list[Claim] = []
     out = ["## Table II / Fig. 6: disguise against λ (Road 1, 90 slots)", ""]
     if b is None:
         out += ["Not measured: run `covert-sumo batch scenarios/paper-fig6.toml`.", ""]
@@ -213,10 +77,10 @@ def _section_fig6(b: Batch | None, report_dir: Path) -> tuple[list[str], list[tu
     out.append("")
     metrics = (("mean_speed", "ν"), ("mean_abs_dalpha", "|Δα|"), ("mean_abs_dd", "|Δd|"))
     paper_lams = [lam for lam in lams if lam in PAPER_TABLE_II]
-    series = {m: [_mean(b.find(**{"lambda": lam}), m) for lam in lams] for m, _ in metrics}
-    on_paper = {m: [_mean(b.find(**{"lambda": lam}), m) for lam in paper_lams] for m, _ in metrics}
-    holds_paper = all(_monotone(v) for v in on_paper.values()) if len(paper_lams) >= 2 else False
-    holds_all = all(_monotone(v) for v in series.values())
+    series = {m: [record_mean(b.find(**{"lambda": lam}), m) for lam in lams] for m, _ in metrics}
+    on_paper = {m: [record_mean(b.find(**{"lambda": lam}), m) for lam in paper_lams] for m, _ in metrics}
+    holds_paper = all(monotone(v) for v in on_paper.values()) if len(paper_lams) >= 2 else False
+    holds_all = all(monotone(v) for v in series.values())
     # where does the curve stop rising? first lambda after which nu changes by < 5 %
     knee = None
     nu = series["mean_speed"]
@@ -240,16 +104,17 @@ def _section_fig6(b: Batch | None, report_dir: Path) -> tuple[list[str], list[tu
                    "paper's coarse position-only DP, so it saturates early.")
     verdict = ("holds" if holds_all else
                "holds on the paper's λ = 5–15" if holds_paper else
-               "holds only at small λ (saturates)" if _monotone(series["mean_speed"][:3]) else "does not hold")
+               "holds only at small λ (saturates)" if monotone(series["mean_speed"][:3]) else "does not hold")
     claims.append(("Larger λ → larger ν, |α̇|, |ḋ| (Table II, Fig. 6)", verdict, detail))
     out += [f"**Claim: larger λ → larger ν, |α̇|, |ḋ|. Verdict: {verdict}.** {detail}", ""]
     out += _figures(b, report_dir) + [""]
     return out, claims
 
 
-def _section_fig8(b: Batch | None, report_dir: Path, planners: Batch | None = None
-                  ) -> tuple[list[str], list[tuple[str, str, str]]]:
-    claims: list[tuple[str, str, str]] = []
+def section_fig8(b: Batch | None, report_dir: Path, planners: Batch | None = None
+                  ) -> tuple[list[str], list[Claim]]:
+    """Fig. 8: the proposed planner against the random benchmark on Roads 1-3."""
+    claims: list[Claim] = []
     out = ["## Fig. 8: proposed vs random benchmark (Roads 1–3, 60/90/120 slots, λ = 10, 100 seeds)", ""]
     names = ("Faster target → larger ν and disguise (Fig. 8)", "Curvier road → larger ν and disguise (Fig. 8)",
              "Proposed vs random: comparable disguise (Fig. 8a)", "Proposed vs random: lower average speed (Fig. 8b)",
@@ -274,7 +139,7 @@ def _section_fig8(b: Batch | None, report_dir: Path, planners: Batch | None = No
     for road in roads:
         for n in slots:
             p, r = b.find(road=road, slots=n, planner=PROPOSED), b.find(road=road, slots=n, planner="random")
-            speed = _target_speed(b, road, n)
+            speed = target_speed(b, road, n)
             out.append(f"| {road} | {n} | {_f(speed)} | {_ci(p, 'mean_disguise')} | {_ci(r, 'mean_disguise')} | "
                        f"{_ci(p, 'mean_speed')} | {_ci(r, 'mean_speed')} | {_ci(p, 'mean_objective', 1)} | "
                        f"{_ci(r, 'mean_objective', 1)} | {_ci(p, 'in_zone_share', 1, 100)} % | "
@@ -286,16 +151,16 @@ def _section_fig8(b: Batch | None, report_dir: Path, planners: Batch | None = No
         hits, total, notes = 0, 0, []
         if over == "speed":  # fewer slots = faster target: values should fall as slots grow
             for road in roads:
-                vals = [_mean(b.find(road=road, slots=n, planner=planner), metric) for n in slots]
+                vals = [record_mean(b.find(road=road, slots=n, planner=planner), metric) for n in slots]
                 total += 1
-                ok = _monotone(vals, increasing=False)
+                ok = monotone(vals, increasing=False)
                 hits += ok
                 notes.append(f"{road}: " + " > ".join(_f(v) for v in vals) + ("" if ok else " ✗"))
         else:
             for n in slots:
-                vals = [_mean(b.find(road=road, slots=n, planner=planner), metric) for road in roads]
+                vals = [record_mean(b.find(road=road, slots=n, planner=planner), metric) for road in roads]
                 total += 1
-                ok = _monotone(vals)
+                ok = monotone(vals)
                 hits += ok
                 notes.append(f"{n} slots: " + " < ".join(_f(v) for v in vals) + ("" if ok else " ✗"))
         return hits, total, notes
@@ -324,15 +189,15 @@ def _section_fig8(b: Batch | None, report_dir: Path, planners: Batch | None = No
                 if not (p and r):
                     continue
                 total += 1
-                ok = test(_mean(p, metric), _mean(r, metric))
+                ok = test(record_mean(p, metric), record_mean(r, metric))
                 hits += ok
-                notes.append(f"{road}/{n}: {_f(_mean(p, metric))} vs {_f(_mean(r, metric))}")
+                notes.append(f"{road}/{n}: {_f(record_mean(p, metric))} vs {_f(record_mean(r, metric))}")
         return hits, total, notes
 
     hits, total, notes = versus("mean_disguise", lambda p, r: abs(p - r) <= COMPARABLE * abs(r))
     higher, _, _ = versus("mean_disguise", lambda p, r: p > r)
-    ratios = [_mean(b.find(road=road, slots=n, planner=PROPOSED), "mean_disguise") /
-              _mean(b.find(road=road, slots=n, planner="random"), "mean_disguise") for road in roads for n in slots
+    ratios = [record_mean(b.find(road=road, slots=n, planner=PROPOSED), "mean_disguise") /
+              record_mean(b.find(road=road, slots=n, planner="random"), "mean_disguise") for road in roads for n in slots
               if b.find(road=road, slots=n, planner=PROPOSED) and b.find(road=road, slots=n, planner="random")]
     verdict = ("holds" if hits == total else "does not hold: ours is higher" if higher == total else
                "partly" if hits else "does not hold")
@@ -352,7 +217,7 @@ def _section_fig8(b: Batch | None, report_dir: Path, planners: Batch | None = No
     for planner in (PROPOSED, "random"):
         bits = []
         for metric, label in (("mean_disguise", "κ"), ("mean_speed", "ν"), ("mean_objective", "objective")):
-            vals = [_mean(b.find(road=road, slots=n, planner=planner), metric) for road in roads for n in slots]
+            vals = [record_mean(b.find(road=road, slots=n, planner=planner), metric) for road in roads for n in slots]
             vals = [v for v in vals if math.isfinite(v)]
             lo, hi = PAPER_FIG8[metric]
             inside = sum(lo <= v <= hi for v in vals)
@@ -360,7 +225,7 @@ def _section_fig8(b: Batch | None, report_dir: Path, planners: Batch | None = No
                         f"{lo:g}…{hi:g})" if vals else f"{label} n/a")
         ranges.append(f"{planner}: " + ", ".join(bits))
     def share_in(planner: str) -> float:
-        hits = [PAPER_FIG8[m][0] <= _mean(b.find(road=road, slots=n, planner=planner), m) <= PAPER_FIG8[m][1]
+        hits = [PAPER_FIG8[m][0] <= record_mean(b.find(road=road, slots=n, planner=planner), m) <= PAPER_FIG8[m][1]
                 for m in PAPER_FIG8 for road in roads for n in slots if b.find(road=road, slots=n, planner=planner)]
         return sum(hits) / len(hits) if hits else math.nan
 
@@ -371,8 +236,8 @@ def _section_fig8(b: Batch | None, report_dir: Path, planners: Batch | None = No
                f"does not hold ({prop_in:.0%} / {rand_in:.0%} of proposed / random values in range)")
     evidence = ""
     if planners is not None:
-        pk = [(road, _mean(planners.find(road=road, planner="paper", **{"lambda": 10}), "mean_disguise"),
-               _mean(planners.find(road=road, planner="paper", **{"lambda": 10}), "mean_speed")) for road in roads]
+        pk = [(road, record_mean(planners.find(road=road, planner="paper", **{"lambda": 10}), "mean_disguise"),
+               record_mean(planners.find(road=road, planner="paper", **{"lambda": 10}), "mean_speed")) for road in roads]
         pk = [x for x in pk if math.isfinite(x[1])]
         if pk:
             evidence = (" The paper-faithful position-only DP (`planner = \"paper\"`, same candidates, batch "
@@ -389,15 +254,9 @@ def _section_fig8(b: Batch | None, report_dir: Path, planners: Batch | None = No
     return out, claims
 
 
-def _target_speed(b: Batch, road: Any, slots: Any) -> float:
-    rows = b.finished_rows(road=road, slots=slots)
-    vals = [r["metrics"].get("target_speed_mps") for r in rows if r["metrics"]]
-    vals = [float(v) for v in vals if isinstance(v, (int, float))]
-    return float(np.mean(vals)) if vals else math.nan
-
-
-def _section_turns(b: Batch | None, report_dir: Path, title: str, claim: str, key: str
-                   ) -> tuple[list[str], list[tuple[str, str, str]]]:
+def section_turns(b: Batch | None, report_dir: Path, title: str, claim: str, key: str
+                   ) -> tuple[list[str], list[Claim]]:
+    """Figs. 9-11: κ at the target's turns and elsewhere, per road or route."""
     out = [title, ""]
     if b is None:
         out += [f"Not measured: run `covert-sumo batch scenarios/{'turns' if key == 'road' else 'real-roads'}.toml`.", ""]
@@ -414,7 +273,7 @@ def _section_turns(b: Batch | None, report_dir: Path, title: str, claim: str, ke
             rec = b.find(**{key: place, "planner": planner})
             if rec is None:
                 continue
-            kt, ko, nt, _no, zt, _zo = _turn_split(b, **{key: place, "planner": planner})
+            kt, ko, nt, _no, zt, _zo = turn_split(b, **{key: place, "planner": planner})
             rows = b.finished_rows(**{key: place, "planner": planner})
             phys = np.mean([r["metrics"].get("out_of_zone_physics", 0) for r in rows]) if rows else math.nan
             plan = np.mean([r["metrics"].get("out_of_zone_planning", 0) for r in rows]) if rows else math.nan
@@ -447,7 +306,8 @@ def _section_turns(b: Batch | None, report_dir: Path, title: str, claim: str, ke
     return out, [(claim, verdict, detail)]
 
 
-def _section_planners(b: Batch | None, report_dir: Path) -> tuple[list[str], list[tuple[str, str, str]]]:
+def section_planners(b: Batch | None, report_dir: Path) -> tuple[list[str], list[Claim]]:
+    """Compare the paper's position-only DP with the exact-heading DP on the same instances."""
     out = ["## `paper` (position-only) vs `heading` DP on the same instances", ""]
     claim = "Exact-heading DP never worse than the paper's position-only DP (this project, SPEC §5)"
     if b is None:
@@ -467,13 +327,13 @@ def _section_planners(b: Batch | None, report_dir: Path) -> tuple[list[str], lis
                                                                                    **{"lambda": lam})
             if not (p and h):
                 continue
-            gap = _mean(h, "mean_objective") - _mean(p, "mean_objective")
+            gap = record_mean(h, "mean_objective") - record_mean(p, "mean_objective")
             gaps.append(gap)
-            out.append(f"| {road} | {_text(lam)} | {_f(_mean(p, 'mean_objective'), 1)} | {_f(_mean(h, 'mean_objective'), 1)} "
-                       f"| {_f(gap, 1)} | {_f(_mean(p, 'mean_disguise'))} | {_f(_mean(h, 'mean_disguise'))} | "
-                       f"{_f(100 * _mean(p, 'in_zone_share'), 1)} % | {_f(100 * _mean(h, 'in_zone_share'), 1)} % | "
-                       f"{_f(_mean(p, 'recovery_replans'), 0)} / {_f(_mean(h, 'recovery_replans'), 0)} | "
-                       f"{_f(_mean(p, 'planner_ms_median'), 0)} / {_f(_mean(h, 'planner_ms_median'), 0)} |")
+            out.append(f"| {road} | {_text(lam)} | {_f(record_mean(p, 'mean_objective'), 1)} | {_f(record_mean(h, 'mean_objective'), 1)} "
+                       f"| {_f(gap, 1)} | {_f(record_mean(p, 'mean_disguise'))} | {_f(record_mean(h, 'mean_disguise'))} | "
+                       f"{_f(100 * record_mean(p, 'in_zone_share'), 1)} % | {_f(100 * record_mean(h, 'in_zone_share'), 1)} % | "
+                       f"{_f(record_mean(p, 'recovery_replans'), 0)} / {_f(record_mean(h, 'recovery_replans'), 0)} | "
+                       f"{_f(record_mean(p, 'planner_ms_median'), 0)} / {_f(record_mean(h, 'planner_ms_median'), 0)} |")
     out.append("")
     if gaps:
         better = sum(g <= 1e-9 for g in gaps)
@@ -488,46 +348,8 @@ def _section_planners(b: Batch | None, report_dir: Path) -> tuple[list[str], lis
     return out, [(claim, verdict, detail)]
 
 
-IN_ZONE_TARGET = 0.95  # co-simulation targets per run: in zone after the approach ...
-PLANNING_TARGET = 0.01  # ... and planning/prediction out-of-zone slots, as shares of the tracked slots
-SWING_AHEAD_SLOTS = 2  # how far ahead of an out-of-zone stretch a zone faster than Vmax is looked for
-
-
-def _tracked(m: dict[str, Any]) -> int:
-    return int(m["slots"]) - int(m["approach_slots"])
-
-
-def _meets(m: dict[str, Any], planning: int | None = None) -> bool:
-    """The run meets both co-simulation targets (with ``planning`` slots instead of its own count, if given)."""
-    plan = int(m["out_of_zone_planning"]) if planning is None else planning
-    return float(m["in_zone_share"]) >= IN_ZONE_TARGET and plan <= PLANNING_TARGET * _tracked(m)
-
-
-def planning_before_swing(steps: dict[str, np.ndarray], v_max: float, ahead: int = SWING_AHEAD_SLOTS) -> int:
-    """Planning slots in out-of-zone stretches whose first slot comes at most ``ahead`` slots before a zone
-    faster than Vmax (covert_sumo.metrics looks back only, so these count as planning there).
-
-    Row k of ``steps.csv`` holds the UAV at t_k (``out_cause``) and the zone speed over [t_k, t_k+1].
-    """
-    cause, speed = steps["out_cause"], steps["zone_speed"]
-    count, k = 0, 1
-    while k < len(cause):
-        if cause[k] == "planning" and cause[k - 1] != "planning":
-            end = k
-            while end < len(cause) and cause[end] == "planning":
-                end += 1
-            if np.any(speed[k:k + ahead] > v_max):
-                count += end - k
-            k = end
-        else:
-            k += 1
-    return count
-
-
-def _section_seeds(b: Batch | None) -> tuple[list[str], list[tuple[str, str, str]]]:
-    """The six known routes x seeds: pooled in-zone share, physics/planning shares, runs meeting both targets."""
-    from .plots import load_run
-
+def section_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return the six known routes x seeds: pooled in-zone share, physics/planning shares, runs meeting both targets."""
     out = ["## Co-simulation over seeds: the six known routes, SUMO seeds 1–10", ""]
     if b is None:
         return out + ["Not measured: run `covert-sumo batch scenarios/co-sim-seeds.toml`.", ""], []
@@ -556,12 +378,12 @@ def _section_seeds(b: Batch | None) -> tuple[list[str], list[tuple[str, str, str
                 for r in runs:
                     m = r["metrics"]
                     run = load_run(b.folder / "runs" / r["key"])
-                    before = planning_before_swing(run["steps"], float(run["summary"]["config"]["limits"]["v_max"]))
-                    values = (1, _tracked(m), round(float(m["in_zone_share"]) * _tracked(m)),
-                              int(m["out_of_zone_physics"]), int(m["out_of_zone_planning"]), int(_meets(m)), before,
-                              int(_meets(m, int(m["out_of_zone_planning"]) - before)))
-                    rows_t = [a + v for a, v in zip(rows_t, values)]
-                totals = [a + v for a, v in zip(totals, rows_t)]
+                    before = planning_before_swing(run.steps, run.v_max)
+                    values = (1, tracked_slots(m), round(float(m["in_zone_share"]) * tracked_slots(m)),
+                              int(m["out_of_zone_physics"]), int(m["out_of_zone_planning"]), int(meets_targets(m)), before,
+                              int(meets_targets(m, int(m["out_of_zone_planning"]) - before)))
+                    rows_t = [a + v for a, v in zip(rows_t, values, strict=False)]
+                totals = [a + v for a, v in zip(totals, rows_t, strict=False)]
                 name = str(route)
             n, tracked, inside, phys, plan, meeting, before, if_phys = rows_t
             if n == 0:
@@ -571,10 +393,8 @@ def _section_seeds(b: Batch | None) -> tuple[list[str], list[tuple[str, str, str
     return out + [""], []
 
 
-def _section_terrain(results: Path, report_dir: Path) -> tuple[list[str], list[tuple[str, str, str]]]:
-    """The terrain claim from ``<results>/terrain/terrain.json`` (``covert-sumo terrain``)."""
-    import json
-
+def section_terrain(results: Path, report_dir: Path) -> tuple[list[str], list[Claim]]:
+    """Return the terrain claim from ``<results>/terrain/terrain.json`` (``covert-sumo terrain``)."""
     claim = "Terrain (Figs. 13–14): keeping the height above the target barely changes |ḋ|, matters for |α̇|"
     path = results / "terrain" / "terrain.json"
     try:
@@ -586,14 +406,12 @@ def _section_terrain(results: Path, report_dir: Path) -> tuple[list[str], list[t
         return [], [(claim, "not measured (run `covert-sumo terrain`)", "")]
     if not rows:
         return [], [(claim, "not measured (no hill in the terrain study)", "")]
-    from .sim.terrain_study import markdown
-
     dd_more = [r for r in rows if r["dd3_change"] > r["dalpha3_change"]]
     by_seed: dict[Any, list[dict[str, Any]]] = {}
     for r in rows:
         by_seed.setdefault(r.get("seed"), []).append(r)
     growing = all(b["dd3_change"] > a["dd3_change"] and b["dalpha3_change"] > a["dalpha3_change"]
-                  for group in by_seed.values() for a, b in zip(group, group[1:]))
+                  for group in by_seed.values() for a, b in zip(group, group[1:], strict=False))
     hills = ", ".join(f"{h:g} m" for h in sorted({r["hill_m"] for r in dd_more}))
     where = f"in {len(dd_more)} of {len(rows)} (hill, seed) studies ({hills} hills)"
     verdict = ("holds" if not dd_more else "partly: height-keeping changes |Δd3| more than |Δα3| " + where
@@ -608,47 +426,3 @@ def _section_terrain(results: Path, report_dir: Path) -> tuple[list[str], list[t
            "target on the hill of |sea-level − kept| / mean kept.", "", markdown(rows),
            f"**{claim}. Verdict: {verdict}.** {detail}", "", f"![terrain]({figure})", ""]
     return out, [(claim, verdict, detail)]
-
-
-def write_report(results: str | os.PathLike[str] = "results", out: str | os.PathLike[str] | None = None) -> Path:
-    """Write the report (see the module docstring); returns its path."""
-    from .atomic import write_text_atomic
-
-    results = Path(results)
-    path = Path(out) if out else results / "REPORT.md"
-    report_dir = path.resolve().parent
-    batches = {name: _load(results, name) for name in ("paper-fig6", "paper-fig8", "turns", "real-roads", "planners",
-                                                         "co-sim-seeds")}
-    if not any(batches.values()) and not (results / "terrain" / "terrain.json").is_file():
-        raise InputFileError(f"{results / 'batch'}: no batch folders (nor {results / 'terrain' / 'terrain.json'}); run "
-                             "e.g. `covert-sumo batch scenarios/paper-fig8.toml` or `covert-sumo terrain` first")
-    sections: list[list[str]] = []
-    claims: list[tuple[str, str, str]] = []
-    for part in (_section_fig6(batches["paper-fig6"], report_dir), _section_fig8(batches["paper-fig8"], report_dir, batches["planners"]),
-                 _section_turns(batches["turns"], report_dir, "## Figs. 9–10: hand-made roads with large turns "
-                                "(120 slots, λ = 10)", "The UAV keeps consistent disguise through large turns (Figs. 9–10)",
-                                "road"),
-                 _section_turns(batches["real-roads"], report_dir, "## Fig. 11: real roads in SUMO (Helsinki, "
-                                "West-Oakland; route-aware predictor)", "Real roads: consistent disguise through the turn "
-                                "at an intersection (Fig. 11)", "route"),
-                 _section_planners(batches["planners"], report_dir),
-                 _section_seeds(batches["co-sim-seeds"])):
-        sections.append(part[0])
-        claims += part[1]
-    terrain_lines, terrain_claims = _section_terrain(results, report_dir)
-    sections.append(terrain_lines)
-    claims += terrain_claims
-    now = datetime.now(timezone.utc).isoformat(timespec="seconds")
-    head = ["# covert_sumo: our measurements against the paper", "",
-            f"Generated by `covert-sumo report` at {now} from the run folders under `{results / 'batch'}` "
-            "(every number below is recomputed from the runs' `summary.json`; none is typed in) and the terrain "
-            f"study `{results / 'terrain' / 'terrain.json'}`. Paper: Huang, Savkin "
-            "& Ni, Section IV (SPEC §7). Missions on synthetic roads fly with perfect prediction from the paper's "
-            "start p[0] = (60, 0), θ[0] = π; means are over the slots after the approach phase.", "",
-            "## Claims at a glance", "", "| paper's claim | verdict |", "|---|---|"]
-    head += [f"| {_cell(name)} | {_cell(verdict)} |" for name, verdict, _ in claims]
-    head += [""]
-    body = [line for section in sections for line in section]
-    write_text_atomic(path, "\n".join(head + body).rstrip() + "\n")
-    return path
-

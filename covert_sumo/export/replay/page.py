@@ -1,0 +1,100 @@
+"""The replay page of a run: the data it embeds (lanes, tracks, zone shape, curves) and the page around it.
+
+The page is the package data ``replay.html`` with ``replay.css``, ``error_hook.js`` and
+``replay.js`` put inline (read with :mod:`importlib.resources`), the colours and the title filled
+in and the data embedded as JSON: one self-contained file, no network access.
+"""
+
+from __future__ import annotations
+
+import json
+from functools import cache
+from importlib.resources import files
+from pathlib import Path
+from typing import Any
+
+import sumolib
+
+from covert_sumo.export.style import TARGET_COLOUR, UAV_COLOUR, ZONE_COLOUR, is_finite
+from covert_sumo.results.reader import RunData
+from covert_sumo.results.schema import OSM_ATTRIBUTION
+
+VIEW_MARGIN_M = 250.0  # network drawn this far around the tracks in the replay [m]
+ZONE_PAD_M = 20.0  # view padding beyond R2 around the tracks [m]
+SYNTHETIC_ATTRIBUTION = "synthetic road network (no map data)"
+SUMMARY_KEYS = ("slots", "approach_slots", "in_zone_share", "mean_speed", "mean_disguise", "mean_abs_dd",
+                "mean_abs_dalpha", "end_reason")
+
+
+@cache
+def _asset(name: str) -> str:
+    """Return a file of this package's data (``replay.html``, ``replay.css``, ``error_hook.js``, ``replay.js``)."""
+    return files(__package__).joinpath(name).read_text(encoding="utf-8")
+
+
+def page_template() -> str:
+    """``replay.html`` with its style and scripts inline; placeholders ``@@TITLE@@``, colours and ``@@DATA@@``."""
+    return (_asset("replay.html").replace("@@ERROR_HOOK@@", _asset("error_hook.js"))
+            .replace("@@STYLE@@", _asset("replay.css")).replace("@@SCRIPT@@", _asset("replay.js")))
+
+
+def _lane_shapes(net_path: Path, bounds: tuple[float, float, float, float]) -> list[list[float]]:
+    """Non-internal lane polylines [m] (flattened x0,y0,x1,y1,..., 0.1 m) that touch ``bounds``."""
+    xmin, ymin, xmax, ymax = bounds
+    net = sumolib.net.readNet(str(net_path))
+    lanes = []
+    for edge in net.getEdges(withInternal=False):
+        for lane in edge.getLanes():
+            shape = lane.getShape()
+            xs, ys = [p[0] for p in shape], [p[1] for p in shape]
+            if max(xs) < xmin or min(xs) > xmax or max(ys) < ymin or min(ys) > ymax:
+                continue
+            lanes.append([round(v, 1) for p in shape for v in (p[0], p[1])])
+    return lanes
+
+
+def _num(v: Any, digits: int = 3) -> float | None:
+    return round(float(v), digits) if is_finite(v) else None
+
+
+def replay_data(run: RunData, net_path: Path | None) -> dict[str, Any]:
+    """Return the JSON embedded in ``replay.html``."""
+    rows = run.rows
+    pts = [(r["target_x"], r["target_y"]) for r in rows] + [(r["uav_x"], r["uav_y"]) for r in rows]
+    r1, r2, mu = run.shape
+    pad = r2 + ZONE_PAD_M
+    xmin, xmax = min(p[0] for p in pts) - pad, max(p[0] for p in pts) + pad  # type: ignore[operator]
+    ymin, ymax = min(p[1] for p in pts) - pad, max(p[1] for p in pts) + pad  # type: ignore[operator]
+    lanes = _lane_shapes(net_path, (xmin - VIEW_MARGIN_M, ymin - VIEW_MARGIN_M, xmax + VIEW_MARGIN_M,
+                                    ymax + VIEW_MARGIN_M)) if net_path is not None else []
+    m = run.metrics
+    attribution = OSM_ATTRIBUTION if run.from_osm else SYNTHETIC_ATTRIBUTION
+    return {
+        "title": run.title, "run": run.folder.name, "attribution": attribution, "from_osm": run.from_osm,
+        "slot_s": run.slot_s, "shape": {"r1": r1, "r2": r2, "mu": mu},
+        "view": [round(xmin, 1), round(ymin, 1), round(xmax, 1), round(ymax, 1)],
+        "lanes": lanes,
+        "time": [r["time_s"] for r in rows],
+        "target": [[_num(r["target_x"], 2), _num(r["target_y"], 2), _num(r["target_heading"], 4)] for r in rows],
+        "uav": [[_num(r["uav_x"], 2), _num(r["uav_y"], 2), _num(r["uav_heading"], 4)] for r in rows],
+        "in_zone": [bool(r.get("in_zone")) for r in rows],
+        "out_cause": [r.get("out_cause") or "" for r in rows],
+        "phase": [r.get("phase") or "" for r in rows],
+        "replan": [r.get("replan_reason") or "" for r in rows],
+        "metrics": {"kappa": [_num(r.get("disguise")) for r in rows],
+                    "d": [_num(r.get("d")) for r in rows],
+                    "nu": [_num(r.get("uav_speed")) for r in rows],
+                    "h": [_num(r["uav_z"] - r["target_z"])  # type: ignore[operator]
+                          if is_finite(r.get("uav_z"), r.get("target_z")) else None for r in rows]},
+        "summary": {k: m.get(k) for k in SUMMARY_KEYS},
+    }
+
+
+def replay_html(run: RunData, net_path: Path | None) -> str:
+    """Return the self-contained HTML replay page of a run."""
+    data = json.dumps(replay_data(run, net_path), ensure_ascii=False, allow_nan=False, separators=(",", ":"))
+    data = data.replace("</", "<\\/").replace("<!--", "<\\!--")
+    title = run.title.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    page = (page_template().replace("@@TARGET@@", TARGET_COLOUR).replace("@@UAV@@", UAV_COLOUR)
+            .replace("@@ZONE@@", ZONE_COLOUR).replace("@@TITLE@@", title))
+    return page.replace("@@DATA@@", data)

@@ -1,0 +1,132 @@
+"use strict";
+(function () {
+  var D = JSON.parse(document.getElementById("replay-data").textContent);
+  var SVGNS = "http://www.w3.org/2000/svg";
+  var K = D.time.length - 1;
+  var $ = function (id) { return document.getElementById(id); };
+  var view = D.view, w = view[2] - view[0], h = view[3] - view[1];
+  // world y points up; SVG y points down: flip inside the world group
+  $("map").setAttribute("viewBox", [view[0], -view[3], w, h].join(" "));
+  var rect = $("map").getBoundingClientRect();  // metres per screen pixel, for stroke widths and markers
+  var scale = rect.width > 0 && rect.height > 0 ? Math.max(w / rect.width, h / rect.height) : Math.max(w, h) / 900;
+  $("world").setAttribute("transform", "scale(1,-1)");
+  $("attribution").textContent = D.attribution;
+  var lanes = $("lanes");
+  D.lanes.forEach(function (flat) {
+    var pts = [];
+    for (var i = 0; i + 1 < flat.length; i += 2) pts.push(flat[i] + "," + flat[i + 1]);
+    var pl = document.createElementNS(SVGNS, "polyline");
+    pl.setAttribute("points", pts.join(" "));
+    pl.setAttribute("class", "lane");
+    pl.setAttribute("stroke-width", (2.2 * scale).toFixed(2));
+    lanes.appendChild(pl);
+  });
+  function ptsOf(track, upto) {
+    var out = [];
+    for (var i = 0; i <= upto && i < track.length; i++) if (track[i][0] !== null) out.push(track[i][0] + "," + track[i][1]);
+    return out.join(" ");
+  }
+  $("target-track").setAttribute("points", ptsOf(D.target, K));
+  $("uav-track").setAttribute("points", ptsOf(D.uav, K));
+  ["target-track", "uav-track"].forEach(function (id) { $(id).setAttribute("stroke-width", (2 * scale).toFixed(2)); });
+  ["target-trail", "uav-trail"].forEach(function (id) { $(id).setAttribute("stroke-width", (3.5 * scale).toFixed(2)); });
+  $("zone").setAttribute("stroke-width", (1 * scale).toFixed(2));
+  $("sight").setAttribute("stroke-width", (1 * scale).toFixed(2));
+  ["target-dot", "uav-dot"].forEach(function (id) {
+    $(id).setAttribute("r", (7 * scale).toFixed(2)); $(id).setAttribute("stroke-width", (1.5 * scale).toFixed(2)); });
+  ["target-head", "uav-head"].forEach(function (id) { $(id).setAttribute("stroke-width", (2.5 * scale).toFixed(2)); });
+
+  function zonePath(q) {
+    var r1 = D.shape.r1, r2 = D.shape.r2, mu = D.shape.mu, axis = q[2] + Math.PI, n = 24, d = [];
+    for (var i = 0; i < n; i++) { var a = axis - mu / 2 + mu * i / (n - 1);
+      d.push((i ? "L" : "M") + (q[0] + r2 * Math.cos(a)).toFixed(2) + "," + (q[1] + r2 * Math.sin(a)).toFixed(2)); }
+    for (var j = n - 1; j >= 0; j--) { var b = axis - mu / 2 + mu * j / (n - 1);
+      d.push("L" + (q[0] + r1 * Math.cos(b)).toFixed(2) + "," + (q[1] + r1 * Math.sin(b)).toFixed(2)); }
+    return d.join(" ") + " Z";
+  }
+  function place(prefix, p) {
+    var dot = $(prefix + "-dot"), head = $(prefix + "-head"), len = 16 * scale;
+    dot.setAttribute("cx", p[0]); dot.setAttribute("cy", p[1]);
+    head.setAttribute("x1", p[0]); head.setAttribute("y1", p[1]);
+    head.setAttribute("x2", (p[0] + len * Math.cos(p[2])).toFixed(2));
+    head.setAttribute("y2", (p[1] + len * Math.sin(p[2])).toFixed(2));
+  }
+
+  var charts = [["kappa", "\u03ba disguise", ""], ["d", "d distance", " m"], ["nu", "\u03bd UAV speed", " m/s"],
+                ["h", "UAV height above the target", " m"]];
+  var CW = 400, CH = 130, PAD = 30;
+  function chart(key) {
+    var svg = $("chart-" + key), vals = D.metrics[key];
+    svg.setAttribute("viewBox", "0 0 " + CW + " " + CH);
+    svg.setAttribute("preserveAspectRatio", "none");
+    var finite = vals.filter(function (v) { return v !== null; });
+    var lo = Math.min.apply(null, finite.concat([0])), hi = Math.max.apply(null, finite.concat([1e-9]));
+    var x = function (k) { return PAD + (CW - PAD - 6) * (K ? k / K : 0); };
+    var y = function (v) { return CH - 16 - (CH - 26) * (v - lo) / (hi - lo || 1); };
+    var pts = [];
+    vals.forEach(function (v, k) { if (v !== null) pts.push(x(k).toFixed(1) + "," + y(v).toFixed(1)); });
+    svg.innerHTML = "";
+    var add = function (tag, attrs, text) { var e = document.createElementNS(SVGNS, tag);
+      for (var a in attrs) e.setAttribute(a, attrs[a]); if (text !== undefined) e.textContent = text; svg.appendChild(e); return e; };
+    add("line", {x1: PAD, y1: CH - 16, x2: CW - 6, y2: CH - 16, stroke: "#999"});
+    add("line", {x1: PAD, y1: 10, x2: PAD, y2: CH - 16, stroke: "#999"});
+    add("text", {x: 2, y: 14, "font-size": 10, fill: "#555"}, hi.toFixed(1));
+    add("text", {x: 2, y: CH - 16, "font-size": 10, fill: "#555"}, lo.toFixed(1));
+    add("text", {x: CW - 6, y: CH - 3, "font-size": 10, fill: "#555", "text-anchor": "end"}, "slot " + K);
+    add("polyline", {points: pts.join(" "), fill: "none", stroke: key === "nu" ? "@@UAV@@" : "#444", "stroke-width": 1.4});
+    return {cursor: add("line", {x1: PAD, y1: 8, x2: PAD, y2: CH - 16, stroke: "@@TARGET@@", "stroke-width": 1.2}), x: x};
+  }
+  var cursors = {};
+  charts.forEach(function (c) { cursors[c[0]] = chart(c[0]); });
+
+  var slider = $("slider"), status = $("status");
+  slider.max = String(K);
+  function fmt(v, unit) { return v === null || v === undefined ? "\u2013" : v.toFixed(2) + unit; }
+  function show(k) {
+    k = Math.max(0, Math.min(K, Math.round(k)));
+    slider.value = String(k);
+    var q = D.target[k], u = D.uav[k];
+    place("target", q); place("uav", u);
+    $("target-trail").setAttribute("points", ptsOf(D.target, k));
+    $("uav-trail").setAttribute("points", ptsOf(D.uav, k));
+    var zone = $("zone");
+    zone.setAttribute("d", zonePath(q));
+    zone.setAttribute("fill", D.in_zone[k] ? "@@ZONE@@" : "#ff7f0e");
+    var s = $("sight"); s.setAttribute("x1", q[0]); s.setAttribute("y1", q[1]); s.setAttribute("x2", u[0]); s.setAttribute("y2", u[1]);
+    charts.forEach(function (c) { var xx = cursors[c[0]].x(k).toFixed(1);
+      cursors[c[0]].cursor.setAttribute("x1", xx); cursors[c[0]].cursor.setAttribute("x2", xx);
+      $("label-" + c[0]).textContent = c[1] + ": " + fmt(D.metrics[c[0]][k], c[2]); });
+    $("info").textContent = "t = " + D.time[k].toFixed(1) + " s, slot " + k + "/" + K + ", " +
+      (D.phase[k] || "end") + ", " + (D.in_zone[k] ? "in zone" : "out of zone" + (D.out_cause[k] ? " (" + D.out_cause[k] + ")" : "")) +
+      (D.replan[k] ? ", replan: " + D.replan[k] : "");
+    status.dataset.slot = String(k);
+    status.dataset.target = q[0] + "," + q[1];
+    status.dataset.uav = u[0] + "," + u[1];
+  }
+  var timer = null;
+  function stop() { if (timer !== null) { clearInterval(timer); timer = null; } $("play").textContent = "Play"; }
+  function play() {
+    if (Number(slider.value) >= K) show(0);
+    stop();
+    $("play").textContent = "Pause";
+    timer = setInterval(function () {
+      var k = Number(slider.value) + 1;
+      show(k);
+      if (k >= K) stop();
+    }, 1000 * D.slot_s / Number($("speed").value));
+  }
+  $("play").addEventListener("click", function () { if (timer === null) play(); else stop(); });
+  $("speed").addEventListener("change", function () { if (timer !== null) play(); });
+  slider.addEventListener("input", function () { stop(); show(Number(slider.value)); });
+  function fromHash() {
+    var h = location.hash.replace(/^#/, ""), params = {};
+    h.split("&").forEach(function (kv) { var p = kv.split("="); if (p[0]) params[p[0]] = p.length > 1 ? p[1] : ""; });
+    if (params.t !== undefined && !isNaN(Number(params.t))) { stop(); show(Number(params.t)); }
+    if (params.play !== undefined) play();
+  }
+  window.addEventListener("hashchange", fromHash);
+  show(0);
+  fromHash();
+  status.dataset.ready = "1";
+  window.__replayReport();
+})();

@@ -1,0 +1,347 @@
+"""The mission model: one tree of frozen, declared sections that every entry point takes.
+
+::
+
+    Mission
+      seed                      SUMO --seed, background traffic, randomised planners
+      uav        UavLimits      slot length, Vmax, Wmax, flight height          [uav]       (alias [limits])
+      disguise   Disguise       eta, lambda                                     [disguise]
+      zone       ZoneShape      R1, R2, mu                                      [zone]
+      planner    PlannerChoice  name + that planner's own parameters            [planner]   (alias [planner_config])
+      prediction PredictionChoice name + that predictor's own parameters        [prediction]
+      replanning Replanning     mode, deviation share, signal-change trigger    [replanning]
+      altitude   Altitude       above-target | sea-level, sea-level altitude    [altitude]
+      sim        Simulation     map, route, traffic, GUI (SUMO missions only)   [sim]
+      road       SyntheticRoad  a synthetic road and its duration (no SUMO)     [road]
+
+The field names are the TOML keys (``lambda`` is the one exception, the key of
+``Disguise.lam``); the dotted path of a value (``disguise.lambda``, ``planner.grid_radial``,
+``prediction.speed_model``, ``sim.route``) is its name in a scenario's ``[run]``/``[grid]`` and,
+with dashes, its command-line flag (:mod:`covert_sumo.flags`). The keys of earlier versions
+(``lambda``, ``eta``, ``planner``, ``predictor``, ``prediction_*``, ``replan*``, ``altitude_*``,
+the map keys at top level, ``road``/``slots``, ``[planner_config]``, ``[limits]``) are accepted as
+documented aliases, all in :data:`ALIASES`. Where an alias names a parameter that the chosen
+predictor does not have (``prediction_signal_timing`` with the oracle), it is ignored, as before;
+the new-style keys are strict.
+
+Defaults live in the declarations, once. The predictor's default depends on the world: where
+SUMO drives the target the ``route-aware`` predictor, on a synthetic road the true track
+(``oracle``, the paper's perfect prediction): :func:`default_predictor`.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass, replace
+from typing import Any, ClassVar
+
+from .config import Disguise, PlannerConfig, UavLimits
+from .errors import ConfigError
+from .params import Section, build, fields_of, merge, nest, param, section, to_dict
+from .planners import PLANNERS
+from .prediction import PREDICTORS, UncertaintyParams
+from .registry import Registry
+from .terrain import ALTITUDE_MODES, DEFAULT_ALTITUDE_MODE
+from .zones import ZoneShape
+
+REPLAN_MODES = ("horizon", "receding")
+DEFAULT_DEVIATION_SHARE = 0.25  # see covert_sumo.sim.tracking
+SEED_LIMIT = 2 ** 31
+
+
+def default_predictor(has_sim: bool) -> str:
+    """The predictor of a mission that names none: route-aware where SUMO drives, the true track elsewhere."""
+    return "route-aware" if has_sim else "oracle"
+
+
+@dataclass(frozen=True)
+class Choice(Section):
+    """A plug-in chosen by name, with the parameters of that plug-in (``params``, its own dataclass).
+
+    In TOML the name and the parameters share one table: ``[planner] name = "heading"`` and
+    ``grid_radial = 16``; in paths ``planner.name`` and ``planner.grid_radial``.
+    """
+
+    registry: ClassVar[Registry[Any]]
+    name: str = ""
+    params: Section | None = None  # None: the plug-in's defaults
+
+    def check(self) -> None:
+        """The name is registered and ``params`` are that plug-in's parameters (defaults filled in)."""
+        if not self.name:
+            return  # resolved by the Mission (default_predictor)
+        entry = self.registry.get(self.name)
+        if self.params is None:
+            object.__setattr__(self, "params", entry.params())
+        elif not isinstance(self.params, entry.params):
+            raise ConfigError(f"{self.registry.what} {self.name!r}: its parameters are a {entry.params.__name__}, "
+                              f"got a {type(self.params).__name__}")
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any], where: str) -> Choice:
+        """``{"name": ..., <parameter keys>}``; errors name ``where`` and the key."""
+        if not isinstance(data, Mapping):
+            raise ConfigError(f"{where}: {data!r} must be a table with a name and that {cls.registry.what}'s keys")
+        name = data.get("name", cls.name)
+        if not isinstance(name, str):
+            raise ConfigError(f"{where}: name = {name!r}: accepted are {', '.join(cls.registry.names())}")
+        if not name:
+            return cls()
+        try:
+            entry = cls.registry.get(name)
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: name = {name!r}: {str(exc).split(': ', 1)[1]}") from None
+        params = build(entry.params, {k: v for k, v in data.items() if k != "name"}, f"{where} ({cls.registry.what} "
+                       f"{name})")
+        return cls(name, params)
+
+    @property
+    def options(self) -> Section:
+        """The plug-in's parameters (filled in when the choice is built)."""
+        if self.params is None:
+            raise ConfigError(f"{self.registry.what}: no name given; accepted are {', '.join(self.registry.names())}")
+        return self.params
+
+    def to_mapping(self) -> dict[str, Any]:
+        """``{"name": ..., **params}``."""
+        return {"name": self.name, **(self.params.to_mapping() if self.params is not None else {})}
+
+
+@dataclass(frozen=True)
+class PlannerChoice(Choice):
+    """The planner (a :data:`~covert_sumo.planners.PLANNERS` entry) and its parameters."""
+
+    registry: ClassVar[Registry[Any]] = PLANNERS
+    name: str = param("heading", flag="--planner", help="planner", choices=PLANNERS.names)
+
+
+@dataclass(frozen=True)
+class PredictionChoice(Choice):
+    """The target predictor (a :data:`~covert_sumo.prediction.PREDICTORS` entry) and its parameters."""
+
+    registry: ClassVar[Registry[Any]] = PREDICTORS
+    name: str = param("", flag="--predictor", help="target predictor (default: route-aware with SUMO, oracle on "
+                      "synthetic roads)")
+
+
+@dataclass(frozen=True)
+class Replanning(Section):
+    """When the online loop replans besides the core rules (:mod:`covert_sumo.mission`, :mod:`covert_sumo.sim.tracking`)."""
+
+    mode: str = param("horizon", flag="--replan", choices=REPLAN_MODES,
+                      help="replan when the plan runs out (horizon) or every slot (receding)")
+    deviation_share: float = param(DEFAULT_DEVIATION_SHARE, gt=0.0,
+                                   help="replan when the target is off its predicted pose by this share of e_k "
+                                        "(1 or more: only the left-prediction rule)")
+    on_signal_change: bool = param(True, help="replan when the nearest traffic light ahead changes between stop and go")
+
+
+@dataclass(frozen=True)
+class Altitude(Section):
+    """The UAV's altitude policy (:mod:`covert_sumo.terrain`); the planner itself is horizontal."""
+
+    mode: str = param(DEFAULT_ALTITUDE_MODE, flag="--altitude-mode", choices=ALTITUDE_MODES,
+                      help="above-target (uav.altitude_m above the target, following the terrain) or sea-level")
+    asl_m: float | None = param(None, unit="m", flag="--altitude-asl-m",
+                                help="sea-level mode: the UAV's altitude (default altitude_m above the route's start)")
+
+    def check(self) -> None:
+        """A sea-level altitude only in sea-level mode."""
+        if self.asl_m is not None and self.mode != "sea-level":
+            raise ConfigError(f"asl_m = {self.asl_m!r} with mode = {self.mode!r}: accepted only with "
+                              "mode = 'sea-level'")
+
+
+@dataclass(frozen=True)
+class Simulation(Section):
+    """The SUMO part of a mission: the map, the target's route and traffic, the GUI."""
+
+    osm: str | None = param(None, flag="--osm", help="OSM extract (.osm, .osm.gz, .osm.bz2, .osm.pbf)")
+    net: str | None = param(None, flag="--net", help="ready SUMO network (.net.xml) instead of osm")
+    heightmap: str | None = param(None, flag="--heightmap",
+                                  help="GeoTIFF elevation model [m] (WGS 84 lon/lat) giving the roads of osm their z")
+    route: str | tuple[str, ...] | None = param(None, flag="--route",
+                                                help="auto | EDGE,EDGE,... | known route name (default helsinki-1 "
+                                                     "on the shipped extract; auto with osm or net)")
+    slots_to_finish: int | None = param(None, ge=1, unit="slots", flag="--slots-to-finish",
+                                        help="drive the route at the constant nominal speed that covers it in N slots")
+    background_traffic: int = param(0, ge=0, flag="--background-traffic", help="other cars on random routes")
+    gui: bool = param(False, flag="--gui", help="show the mission in sumo-gui (UAV as a POI, its zone as a polygon)")
+    max_slots: int = param(3600, ge=1, unit="slots", flag="--max-slots", help="safety bound on the mission length")
+    cache_dir: str | None = param(None, flag="--cache-dir", help="network cache folder (default networks/.cache)")
+
+    def check(self) -> None:
+        """At most one map source; a heightmap only with an OSM extract."""
+        if self.osm is not None and self.net is not None:
+            raise ConfigError(f"osm = {self.osm!r}, net = {self.net!r}: give at most one of them")
+        if self.heightmap is not None and self.net is not None:
+            raise ConfigError(f"heightmap = {self.heightmap!r} with net = {self.net!r}: a heightmap gives the roads "
+                              "their elevation while the network is built; accepted with osm (an OSM extract)")
+
+
+@dataclass(frozen=True)
+class SyntheticRoad(Section):
+    """A synthetic road (no SUMO) driven at constant speed (:mod:`covert_sumo.roads`)."""
+
+    name: str = param("road1", flag="--road", help="straight, road1..road3, turn90, or a [roads.NAME] of a scenario")
+    slots: int = param(90, ge=1, unit="slots", flag="--slots",
+                       help="slots the target takes to cover the road (its speed)")
+
+
+@dataclass(frozen=True)
+class Mission(Section):
+    """One mission: what the UAV is, how it plans and predicts, and the world it flies in (module docstring)."""
+
+    seed: int = param(1, ge=0, lt=SEED_LIMIT, flag="--seed", help="SUMO and planner seed")
+    uav: UavLimits = section(UavLimits, help="the UAV's limits and flight height")
+    disguise: Disguise = section(Disguise)
+    zone: ZoneShape = section(ZoneShape)
+    planner: PlannerChoice = section(PlannerChoice)
+    prediction: PredictionChoice = section(PredictionChoice)
+    replanning: Replanning = section(Replanning)
+    altitude: Altitude = section(Altitude)
+    sim: Simulation | None = param(None)
+    road: SyntheticRoad | None = param(None)
+
+    def check(self) -> None:
+        """One world at most; the predictor resolved; its first slot's uncertainty leaves a zone."""
+        if self.sim is not None and self.road is not None:
+            raise ConfigError("sim and road: a mission runs in SUMO ([sim]) or on a synthetic road ([road]), "
+                              "not both")
+        if not self.prediction.name:
+            object.__setattr__(self, "prediction", PredictionChoice(default_predictor(self.sim is not None)))
+        params = self.prediction.params
+        if isinstance(params, UncertaintyParams):
+            params.check_zone(self.zone)
+
+    @classmethod
+    def from_mapping(cls, data: Mapping[str, Any], where: str) -> Mission:
+        """A mission from TOML-style ``data`` (aliases resolved first, see :func:`normalise`)."""
+        nested, legacy = normalise(data, where)
+        try:
+            return cls._build(nested, legacy, where)
+        except ConfigError as exc:
+            raise ConfigError(_as_given(str(exc), [key for key in data if key in ALIASES])) from None
+
+    @classmethod
+    def _build(cls, nested: dict[str, Any], legacy: set[str], where: str) -> Mission:
+        has_sim = nested.get("sim") is not None
+        prediction = nested.get("prediction")
+        if isinstance(prediction, Mapping):
+            name = prediction.get("name") or default_predictor(has_sim)
+            entry = PREDICTORS.get(name) if name in PREDICTORS else None
+            if entry is not None:  # aliases of parameters this predictor does not have are ignored, as before
+                keys = {info.key for info in fields_of(entry.params)}
+                prediction = {k: v for k, v in prediction.items() if k == "name" or k in keys or k not in legacy}
+            nested["prediction"] = {**prediction, "name": name}
+        return build(cls, nested, where)
+
+
+# Old key (top level of a run TOML or scenario) -> dotted path in the mission model.
+ALIASES: dict[str, str] = {
+    "lambda": "disguise.lambda", "eta": "disguise.eta", "planner_config": "planner", "limits": "uav",
+    "planner": "planner.name", "predictor": "prediction.name",
+    "prediction_base_m": "prediction.base_m", "prediction_growth_m_per_slot": "prediction.growth_m_per_slot",
+    "prediction_heading_uncertainty_rad": "prediction.heading_uncertainty_rad",
+    "prediction_speed_model": "prediction.speed_model", "prediction_heading_spread": "prediction.heading_spread",
+    "prediction_signal_timing": "prediction.signal_timing",
+    "replan": "replanning.mode", "replan_deviation_share": "replanning.deviation_share",
+    "replan_on_signal_change": "replanning.on_signal_change",
+    "altitude_mode": "altitude.mode", "altitude_asl_m": "altitude.asl_m",
+    **{key: f"sim.{key}" for key in ("osm", "net", "heightmap", "route", "slots_to_finish", "background_traffic",
+                                     "gui", "max_slots", "cache_dir")},
+    "road": "road.name", "slots": "road.slots",
+}
+
+
+def _as_given(text: str, aliases: list[str]) -> str:
+    """An error message with the keys named as the file gave them (``[limits]``, ``prediction_base_m = ...``)."""
+    for key in aliases:
+        section, _, field = path_of(key).partition(".")
+        choice = r"(?: \((?:planner|predictor) [^)]*\))?"
+        if field:
+            text = re.sub(rf"\[{section}\]{choice}: {field} = ", f"{key} = ", text)
+        else:
+            text = re.sub(rf"\[{section}\]{choice}", f"[{key}]", text)
+    return text
+
+
+def path_of(key: str) -> str:
+    """The dotted path of a key: itself, or what its alias stands for."""
+    return ALIASES.get(key, key)
+
+
+def normalise(data: Mapping[str, Any], where: str) -> tuple[dict[str, Any], set[str]]:
+    """``data`` with every alias moved to its path, and the parameter keys that came from aliases.
+
+    A value given both under its alias and under its path is refused (one line naming both).
+    """
+    out: dict[str, Any] = {}
+    legacy: set[str] = set()
+    seen: dict[str, str] = {}
+    sections = {info.key for info in fields_of(Mission) if info.section_type is not None}
+    for key, value in data.items():
+        path = key if key in sections and (value is None or isinstance(value, Mapping)) else path_of(key)  # [planner] vs planner = "x"
+        if isinstance(value, Mapping) and path in ("planner", "uav") and key in ALIASES:  # [planner_config], [limits]
+            pieces = {f"{path}.{k}": v for k, v in value.items()}
+        else:
+            pieces = {path: value}
+        for p, v in pieces.items():
+            earlier = seen.get(p)
+            if earlier is not None and earlier != key:
+                raise ConfigError(f"{where}: {earlier} and {key} both set {p}; give it once")
+            seen[p] = key
+            if key in ALIASES and p.startswith("prediction."):
+                legacy.add(p.split(".", 1)[1])
+            out = merge(out, nest(p, v)) if "." in p else merge(out, {p: v})
+    return out, legacy
+
+
+def override(data: Mapping[str, Any], path: str, value: Any) -> dict[str, Any]:
+    """``data`` (keys as a file writes them, aliases too) with ``path`` set to ``value``, over any alias of it."""
+    out = {key: v for key, v in data.items() if path_of(key) != path}
+    return merge(out, nest(path, value))
+
+
+def mission_dict(mission: Mission) -> dict[str, Any]:
+    """The JSON-ready form of a mission (TOML keys, nested; loading it gives the same mission)."""
+    return to_dict(mission)
+
+
+def with_values(mission: Mission, values: Mapping[str, Any], where: str) -> Mission:
+    """``mission`` with the dotted paths (or aliases) in ``values`` set (e.g. ``{"disguise.lambda": 10}``)."""
+    over: dict[str, Any] = {}
+    for key, value in values.items():
+        value = to_dict(value) if isinstance(value, Section) else value
+        if isinstance(value, Mapping) and key in ALIASES and path_of(key) in ("planner", "uav"):  # [planner_config]
+            value = {**({"name": mission.planner.name} if key == "planner_config" else {}), **value}
+        over = merge(over, nest(path_of(key), value))
+    base = mission_dict(mission)
+    for key in ("planner", "prediction"):  # another plug-in: its own parameters, not the previous one's
+        name = over.get(key, {}).get("name") if isinstance(over.get(key), Mapping) else None
+        if name is not None and name != base[key]["name"]:
+            base[key] = {}
+    return Mission.from_mapping(merge(base, over), where)
+
+
+def synthetic(road: str = "road1", slots: int = 90, values: Mapping[str, Any] | None = None) -> Mission:
+    """A synthetic-road mission with the dotted paths (or aliases) in ``values`` set."""
+    return with_values(Mission(road=SyntheticRoad(road, slots)), values or {}, "synthetic mission")
+
+
+def sumo(values: Mapping[str, Any] | None = None) -> Mission:
+    """A SUMO mission (the default mission without ``values``) with the dotted paths (or aliases) in ``values`` set."""
+    return with_values(Mission(sim=Simulation()), values or {}, "mission")
+
+
+def replace_sim(mission: Mission, **changes: Any) -> Mission:
+    """``mission`` with fields of its ``sim`` section changed (the section must be there)."""
+    if mission.sim is None:
+        raise ConfigError("this mission has no [sim] section (a synthetic road); accepted is a SUMO mission")
+    return replace(mission, sim=replace(mission.sim, **changes))
+
+
+__all__ = ["ALIASES", "Altitude", "Choice", "Disguise", "Mission", "PlannerChoice", "PlannerConfig",
+           "PredictionChoice", "Replanning", "Simulation", "SyntheticRoad", "UavLimits", "ZoneShape",
+           "default_predictor", "mission_dict", "normalise", "path_of", "sumo", "synthetic", "with_values"]

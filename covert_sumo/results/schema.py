@@ -1,0 +1,123 @@
+"""The run-folder schema: the ``steps.csv`` columns, the file names of a run folder, the map attribution.
+
+One :class:`Column` per ``steps.csv`` column (name, dtype, unit, description, and whether it
+describes the slot [t_k, t_k+1] flown from observation k, so that it is empty in the last row).
+:data:`STEP_COLUMNS` is the header of a co-simulated (SUMO) run, in file order;
+:data:`SYNTHETIC_STEP_COLUMNS` the header of a synthetic batch run, a subsequence of it (the
+synthetic roads have no SUMO time, no z, no lon/lat, no lanes and no prediction error).
+
+Serialisation (:mod:`covert_sumo.serialise`): an empty cell is a missing value (``None`` or
+NaN), floats keep 10 significant digits, booleans are ``True``/``False``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+DType = Literal["int", "float", "bool", "str"]
+
+# -- file names of a run folder -----------------------------------------------------------------------------------
+STEPS_CSV = "steps.csv"
+SUMMARY_JSON = "summary.json"
+FCD_XML = "uav_fcd.xml"
+TRACKS_PNG = "tracks.png"
+STEPS_PARQUET = "steps.parquet"  # written too where pyarrow is importable
+RUN_FILES = (STEPS_CSV, SUMMARY_JSON, FCD_XML, TRACKS_PNG)  # every co-simulated run folder, in this order
+GEOJSON_FILE = "tracks.geojson"
+KML_FILE = "tracks.kml"
+GPX_FILE = "tracks.gpx"
+REPLAY_FILE = "replay.html"
+EXPORT_FILES = {"geojson": GEOJSON_FILE, "kml": KML_FILE, "gpx": GPX_FILE, "html": REPLAY_FILE}  # by format
+
+OSM_ATTRIBUTION = "© OpenStreetMap contributors, ODbL 1.0"  # required wherever OSM-derived data is shown
+
+
+@dataclass(frozen=True)
+class Column:
+    """One ``steps.csv`` column.
+
+    Attributes
+    ----------
+    name : str
+        Header name.
+    dtype : {"int", "float", "bool", "str"}
+        Type of the values (missing values are empty cells).
+    unit : str
+        Unit of the values ("" when dimensionless or text).
+    description : str
+        What the value is.
+    per_slot : bool
+        The value describes the slot [t_k, t_k+1] flown from observation k: empty in the last row.
+    """
+
+    name: str
+    dtype: DType
+    unit: str
+    description: str
+    per_slot: bool = False
+
+
+def _c(name: str, dtype: DType, unit: str, description: str, per_slot: bool = False) -> Column:
+    return Column(name, dtype, unit, description, per_slot)
+
+
+COLUMNS: tuple[Column, ...] = (
+    _c("time_s", "float", "s", "SUMO time t_k of observation k"),
+    _c("slot", "int", "", "observation index k = 0..K"),
+    _c("target_x", "float", "m", "target x (network coordinates)"),
+    _c("target_y", "float", "m", "target y (network coordinates)"),
+    _c("target_z", "float", "m", "target z (above sea level on networks with elevation, else 0)"),
+    _c("target_pitch", "float", "rad", "the road's slope under the target, up positive"),
+    _c("target_lon", "float", "deg", "target longitude (SUMO's conversion; empty without a geo projection)"),
+    _c("target_lat", "float", "deg", "target latitude (SUMO's conversion; empty without a geo projection)"),
+    _c("target_heading", "float", "rad", "target heading, counter-clockwise from +x"),
+    _c("target_speed", "float", "m/s", "measured target speed"),
+    _c("target_edge", "str", "", "SUMO edge of the target"),
+    _c("target_lane", "str", "", "SUMO lane of the target"),
+    _c("target_faster_than_vmax", "bool", "", "measured target speed > Vmax: the UAV cannot keep up"),
+    _c("uav_x", "float", "m", "UAV x"),
+    _c("uav_y", "float", "m", "UAV y"),
+    _c("uav_z", "float", "m", "UAV z (same reference as target_z)"),
+    _c("uav_lon", "float", "deg", "UAV longitude"),
+    _c("uav_lat", "float", "deg", "UAV latitude"),
+    _c("uav_heading", "float", "rad", "UAV heading, counter-clockwise from +x"),
+    _c("uav_speed", "float", "m/s", "UAV linear speed nu over the slot", True),
+    _c("uav_climb_rate", "float", "m/s", "UAV climb rate over the slot", True),
+    _c("turn_rate", "float", "rad/s", "turn rate omega during the arc (+-Wmax or 0)", True),
+    _c("arc_angle", "float", "rad", "arc angle tau of the slot's manoeuvre", True),
+    _c("d", "float", "m", "horizontal UAV-target distance, eq. (4)"),
+    _c("alpha", "float", "rad", "angle of the UAV in the target's frame, eq. (5)"),
+    _c("d_3d", "float", "m", "slant UAV-target distance"),
+    _c("elevation", "float", "rad", "elevation of the UAV seen from the target"),
+    _c("abs_dalpha", "float", "rad/slot", "|delta alpha| over the slot", True),
+    _c("abs_dd", "float", "m/slot", "|delta d| over the slot", True),
+    _c("disguise", "float", "1/slot", "disguise kappa = eta |delta alpha| + |delta d|", True),
+    _c("abs_dalpha_3d", "float", "rad/slot", "3-D |delta alpha3| over the slot", True),
+    _c("abs_dd_3d", "float", "m/slot", "3-D |delta d3| over the slot", True),
+    _c("disguise_3d", "float", "1/slot", "3-D disguise kappa3", True),
+    _c("objective_term", "float", "m", "objective term nu delta - lambda kappa of the slot", True),
+    _c("energy_j", "float", "J", "propulsion energy of the slot", True),
+    _c("in_zone", "bool", "", "UAV in the nominal zone Phi(q[k]) at t_k"),
+    _c("out_cause", "str", "", "empty when in zone; approach, zone-faster-than-vmax (physics) or planning"),
+    _c("phase", "str", "", "approach, track or recovery", True),
+    _c("replanned", "bool", "", "a replan was decided at t_k", True),
+    _c("replan_reason", "str", "", "why the replan at t_k was made (empty: no replan)", True),
+    _c("prediction_error_m", "float", "m", "measured target at t_k vs the pose predicted for t_k", True),
+    _c("planner_ms", "float", "ms", "planner wall time (the only non-deterministic column)", True),
+    _c("zone_speed", "float", "m/s", "speed of the zone centre over the slot", True),
+)
+COLUMN = {c.name: c for c in COLUMNS}
+STEP_COLUMNS: tuple[str, ...] = tuple(c.name for c in COLUMNS)  # header of a co-simulated run
+_NOT_SYNTHETIC = frozenset({
+    "time_s", "target_z", "target_pitch", "target_lon", "target_lat", "target_speed", "target_edge", "target_lane",
+    "target_faster_than_vmax", "uav_z", "uav_lon", "uav_lat", "uav_climb_rate", "d_3d", "elevation",
+    "abs_dalpha_3d", "abs_dd_3d", "disguise_3d", "prediction_error_m"})
+SYNTHETIC_STEP_COLUMNS: tuple[str, ...] = tuple(n for n in STEP_COLUMNS if n not in _NOT_SYNTHETIC)
+NONDETERMINISTIC_COLUMNS = ("planner_ms",)
+POSE_COLUMNS = ("slot", "target_x", "target_y", "target_heading", "uav_x", "uav_y", "uav_heading")  # every run has
+
+
+def columns_of(dtype: DType) -> frozenset[str]:
+    """Names of the schema's columns of type ``dtype``."""
+    return frozenset(c.name for c in COLUMNS if c.dtype == dtype)

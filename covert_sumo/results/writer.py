@@ -1,0 +1,142 @@
+"""The one writer of ``steps.csv`` (and ``steps.parquet``), for co-simulated and synthetic missions.
+
+A row per observation k = 0..K of a :class:`~covert_sumo.mission.MissionResult`: the state at t_k,
+and the slot [t_k, t_k+1] flown from it (the schema's per-slot columns, empty in the last row).
+A co-simulated run passes the per-observation SUMO columns its co-simulation recorded
+(``columns``: ``time_s``, ``target_z``, lon/lat, lanes, the 3-D metrics, ...) and the zone shape
+(so row 0 has the in-zone flag of the start); its header is
+:data:`~covert_sumo.results.schema.STEP_COLUMNS`. A synthetic mission passes neither; its header is
+:data:`~covert_sumo.results.schema.SYNTHETIC_STEP_COLUMNS` and row 0 has no in-zone flag. Values
+are written by :func:`covert_sumo.serialise.csv_cell`.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from covert_sumo.geometry import relative_angle, relative_distance
+from covert_sumo.metrics import CAUSE_APPROACH
+from covert_sumo.mission import MissionResult
+from covert_sumo.results.schema import COLUMN, STEP_COLUMNS, SYNTHETIC_STEP_COLUMNS
+from covert_sumo.results.table import StepTable
+from covert_sumo.serialise import csv_cell
+from covert_sumo.zones import ZoneShape, feasible_zone
+
+SumoColumns = Mapping[str, Sequence[Any]]  # per-observation values recorded by the co-simulation, by name
+Row = dict[str, Any]  # one row being built: column name -> Python or numpy value (None: empty)
+
+
+def header_of(columns: SumoColumns | None) -> tuple[str, ...]:
+    """Return the ``steps.csv`` header: the co-simulated one with SUMO columns, else the synthetic one."""
+    return STEP_COLUMNS if columns is not None else SYNTHETIC_STEP_COLUMNS
+
+
+def step_rows(result: MissionResult, columns: SumoColumns | None = None, *, w_max: float,
+              shape: ZoneShape | None = None) -> list[Row]:
+    """Return the rows of ``steps.csv`` (see the module docstring).
+
+    Parameters
+    ----------
+    result : MissionResult
+        The flown mission (K+1 poses, K decisions and slot metrics).
+    columns : mapping of str to sequence, optional
+        The co-simulation's per-observation columns (K+1 values each); None for a synthetic mission.
+    w_max : float
+        The UAV's Wmax [rad/s] (the turn rate of an arc).
+    shape : ZoneShape, optional
+        The zone, for the in-zone flag of row 0 (left empty without it).
+
+    Returns
+    -------
+    list of dict
+        One dict per observation, column name to value (absent: empty).
+    """
+    m, dec = result.metrics, result.decisions
+    target, uav = result.target_pose, result.uav_pose
+    d = relative_distance(uav[:, :2], target[:, :2])
+    alpha = relative_angle(uav[:, :2], target[:, :2], target[:, 2])
+    inside0 = (bool(feasible_zone(target[0, :2], float(target[0, 2]), shape).contains(uav[0, 0], uav[0, 1]))
+               if shape is not None else None)
+    rows = []
+    for k in range(len(target)):
+        row: Row = {"slot": k, "target_x": target[k, 0], "target_y": target[k, 1], "target_heading": target[k, 2],
+                    "uav_x": uav[k, 0], "uav_y": uav[k, 1], "uav_heading": uav[k, 2], "d": d[k], "alpha": alpha[k]}
+        if k >= 1:
+            row.update({"in_zone": bool(m.in_zone[k - 1]), "out_cause": m.out_cause[k - 1]})
+        elif inside0 is not None:
+            row.update({"in_zone": inside0, "out_cause": "" if inside0 else CAUSE_APPROACH})
+        if k < len(dec):
+            dk = dec[k]
+            row.update({"uav_speed": dk.speed, "turn_rate": dk.turn_sign * w_max if dk.arc_angle > 0 else 0.0,
+                        "arc_angle": dk.arc_angle, "phase": dk.phase, "replanned": bool(dk.replan_reason),
+                        "replan_reason": dk.replan_reason, "prediction_error_m": dk.prediction_error_m,
+                        "planner_ms": dk.planner_ms, "abs_dalpha": m.abs_dalpha[k], "abs_dd": m.abs_dd[k],
+                        "disguise": m.disguise[k], "objective_term": m.objective[k], "energy_j": m.energy_j[k],
+                        "zone_speed": m.zone_speed[k]})
+        if columns is not None:
+            row.update(_sumo_cells(columns, k, slot=k < len(dec)))
+        rows.append(row)
+    return rows
+
+
+def _sumo_cells(columns: SumoColumns, k: int, *, slot: bool) -> Row:
+    """Return the co-simulation's cells of row k (its per-slot ones only when a slot is flown from k)."""
+    cells: Row = {name: columns[name][k] for name in (
+        "time_s", "target_z", "target_pitch", "target_lon", "target_lat", "target_speed", "target_edge",
+        "target_lane", "uav_z", "uav_lon", "uav_lat", "d_3d", "elevation")}
+    faster = columns.get("target_faster_than_vmax")
+    cells["target_faster_than_vmax"] = faster[k] if faster is not None else None
+    if slot:
+        cells.update({"abs_dalpha_3d": columns["abs_dalpha_3d"][k], "abs_dd_3d": columns["abs_dd_3d"][k],
+                      "disguise_3d": columns["disguise_3d"][k], "uav_climb_rate": columns["climb_rate_mps"][k]})
+    return cells
+
+
+def rows_csv_text(rows: Sequence[Mapping[str, Any]], header: Sequence[str]) -> str:
+    """``steps.csv`` text of built rows under ``header``."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
+    for row in rows:
+        writer.writerow([csv_cell(row.get(c)) for c in header])
+    return buf.getvalue()
+
+
+def steps_csv_text(result: MissionResult, columns: SumoColumns | None = None, *, w_max: float,
+                   shape: ZoneShape | None = None) -> str:
+    """``steps.csv`` as text (arguments as :func:`step_rows`)."""
+    return rows_csv_text(step_rows(result, columns, w_max=w_max, shape=shape), header_of(columns))
+
+
+def steps_csv_bytes(result: MissionResult, columns: SumoColumns | None = None, *, w_max: float,
+                    shape: ZoneShape | None = None) -> bytes:
+    """``steps.csv`` as UTF-8 bytes, as a batch run folder stores it (arguments as :func:`step_rows`)."""
+    return steps_csv_text(result, columns, w_max=w_max, shape=shape).encode("utf-8")
+
+
+def step_table(result: MissionResult, columns: SumoColumns | None = None, *, w_max: float,
+               shape: ZoneShape | None = None) -> StepTable:
+    """Return the typed table of the rows ``steps.csv`` would hold, at full precision (no 10-digit rounding)."""
+    return StepTable.from_values(header_of(columns), step_rows(result, columns, w_max=w_max, shape=shape))
+
+
+def write_steps_parquet(path: str | os.PathLike[str], table: StepTable) -> bool:
+    """Write ``table`` as Parquet typed by the schema (null where empty); False if pyarrow is missing.
+
+    Types: ``int`` int64, ``bool`` bool, ``str`` string, ``float`` float64 (NaN as null).
+    """
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        return False
+    kinds = {"int": pa.int64(), "bool": pa.bool_(), "str": pa.string(), "float": pa.float64()}
+    schema = pa.schema([(name, kinds[COLUMN[name].dtype if name in COLUMN else "float"]) for name in table.names])
+    rows = table.rows()
+    data = {name: [row[name] for row in rows] for name in table.names}
+    pq.write_table(pa.table(data, schema=schema), path)
+    return True
