@@ -48,6 +48,7 @@ from .zones import ZoneShape
 REPLAN_MODES = ("horizon", "receding")
 DEFAULT_DEVIATION_SHARE = 0.25  # see covert_sumo.sim.tracking
 SEED_LIMIT = 2 ** 31
+DEFAULT_ROUTE = "helsinki-1"  # the default mission's route (covert_sumo.sim.routes.KNOWN_ROUTES)
 
 
 def default_predictor(has_sim: bool) -> str:
@@ -162,7 +163,7 @@ class Simulation(Section):
     heightmap: str | None = param(None, flag="--heightmap",
                                   help="GeoTIFF elevation model [m] (WGS 84 lon/lat) giving the roads of osm their z")
     route: str | tuple[str, ...] | None = param(None, flag="--route",
-                                                help="auto | EDGE,EDGE,... | known route name (default helsinki-1 "
+                                                help=f"auto | EDGE,EDGE,... | known route name (default {DEFAULT_ROUTE} "
                                                      "on the shipped extract; auto with osm or net)")
     slots_to_finish: int | None = param(None, ge=1, unit="slots", flag="--slots-to-finish",
                                         help="drive the route at the constant nominal speed that covers it in N slots")
@@ -172,12 +173,14 @@ class Simulation(Section):
     cache_dir: str | None = param(None, flag="--cache-dir", help="network cache folder (default networks/.cache)")
 
     def check(self) -> None:
-        """At most one map source; a heightmap only with an OSM extract."""
+        """At most one map source; a heightmap only with an OSM extract; the route's default filled in."""
         if self.osm is not None and self.net is not None:
             raise ConfigError(f"osm = {self.osm!r}, net = {self.net!r}: give at most one of them")
         if self.heightmap is not None and self.net is not None:
             raise ConfigError(f"heightmap = {self.heightmap!r} with net = {self.net!r}: a heightmap gives the roads "
                               "their elevation while the network is built; accepted with osm (an OSM extract)")
+        if self.route is None:  # auto on a given map, the default route on the shipped one
+            object.__setattr__(self, "route", "auto" if (self.osm or self.net) else DEFAULT_ROUTE)
 
 
 @dataclass(frozen=True)
@@ -257,13 +260,25 @@ ALIASES: dict[str, str] = {
 
 def _as_given(text: str, aliases: list[str]) -> str:
     """An error message with the keys named as the file gave them (``[limits]``, ``prediction_base_m = ...``)."""
+    choice = r"(?: \((?:planner|predictor) [^)]*\))?"
+    fields: dict[str, dict[str, str]] = {}  # section -> field -> alias
     for key in aliases:
         section, _, field = path_of(key).partition(".")
-        choice = r"(?: \((?:planner|predictor) [^)]*\))?"
         if field:
-            text = re.sub(rf"\[{section}\]{choice}: {field} = ", f"{key} = ", text)
-        else:
+            fields.setdefault(section, {})[field] = key
+        else:  # a table alias: [limits] for [uav]
             text = re.sub(rf"\[{section}\]{choice}", f"[{key}]", text)
+    for section in fields:  # a file in the old keys: every old key of that section named the old way
+        names = {path.split(".", 1)[1]: key for key, path in ALIASES.items() if path.startswith(section + ".")}
+        marker = re.search(rf" ?\[{section}\]{choice}: ", text)
+        if marker is None:
+            continue
+        rest = text[marker.end():]
+        renamed = rest
+        for field, key in names.items():
+            renamed = re.sub(rf"(?<![\w.]){field} = ", f"{key} = ", renamed)
+        if renamed != rest:
+            text = f"{text[:marker.start()]}: {renamed}"
     return text
 
 
@@ -280,9 +295,8 @@ def normalise(data: Mapping[str, Any], where: str) -> tuple[dict[str, Any], set[
     out: dict[str, Any] = {}
     legacy: set[str] = set()
     seen: dict[str, str] = {}
-    sections = {info.key for info in fields_of(Mission) if info.section_type is not None}
     for key, value in data.items():
-        path = key if key in sections and (value is None or isinstance(value, Mapping)) else path_of(key)  # [planner] vs planner = "x"
+        path = _key_path(key, value)  # [planner] is the table, planner = "x" the alias of planner.name
         if isinstance(value, Mapping) and path in ("planner", "uav") and key in ALIASES:  # [planner_config], [limits]
             pieces = {f"{path}.{k}": v for k, v in value.items()}
         else:
@@ -298,9 +312,34 @@ def normalise(data: Mapping[str, Any], where: str) -> tuple[dict[str, Any], set[
     return out, legacy
 
 
-def override(data: Mapping[str, Any], path: str, value: Any) -> dict[str, Any]:
-    """``data`` (keys as a file writes them, aliases too) with ``path`` set to ``value``, over any alias of it."""
-    out = {key: v for key, v in data.items() if path_of(key) != path}
+def _key_path(key: str, value: Any) -> str:
+    """The path a key of a file stands for: a section table itself, else its alias's path or itself."""
+    sections = {info.key for info in fields_of(Mission) if info.section_type is not None}
+    return key if key in sections and (value is None or isinstance(value, Mapping)) else path_of(key)
+
+
+def _drop(data: Mapping[str, Any], path: str) -> dict[str, Any]:
+    """``data`` without the value at dotted ``path`` (tables copied, not changed)."""
+    head, _, rest = path.partition(".")
+    out = dict(data)
+    if not rest:
+        out.pop(head, None)
+    elif isinstance(out.get(head), Mapping):
+        out[head] = _drop(out[head], rest)
+    return out
+
+
+def override(data: Mapping[str, Any], key: str, value: Any) -> dict[str, Any]:
+    """``data`` (keys as a file writes them, aliases too) with ``key`` (a path or an alias) set over what it had.
+
+    An alias stays an alias (so messages name it as given, and it is ignored where the chosen
+    predictor lacks it, see :func:`normalise`); a dotted path is set in its table.
+    """
+    path = path_of(key)
+    out = _drop({k: v for k, v in data.items() if _key_path(k, v) != path}, path)
+    if key in ALIASES and "." in path and _key_path(key, {}) != key:  # not planner = "x", which names a table too
+        out[key] = value
+        return out
     return merge(out, nest(path, value))
 
 
@@ -311,18 +350,21 @@ def mission_dict(mission: Mission) -> dict[str, Any]:
 
 def with_values(mission: Mission, values: Mapping[str, Any], where: str) -> Mission:
     """``mission`` with the dotted paths (or aliases) in ``values`` set (e.g. ``{"disguise.lambda": 10}``)."""
-    over: dict[str, Any] = {}
+    data = mission_dict(mission)
     for key, value in values.items():
         value = to_dict(value) if isinstance(value, Section) else value
-        if isinstance(value, Mapping) and key in ALIASES and path_of(key) in ("planner", "uav"):  # [planner_config]
-            value = {**({"name": mission.planner.name} if key == "planner_config" else {}), **value}
-        over = merge(over, nest(path_of(key), value))
-    base = mission_dict(mission)
-    for key in ("planner", "prediction"):  # another plug-in: its own parameters, not the previous one's
-        name = over.get(key, {}).get("name") if isinstance(over.get(key), Mapping) else None
-        if name is not None and name != base[key]["name"]:
-            base[key] = {}
-    return Mission.from_mapping(merge(base, over), where)
+        path = path_of(key)
+        if path in ("planner", "prediction") or path.endswith(".name") and path.split(".")[0] in ("planner", "prediction"):
+            section = path.split(".")[0]
+            name = value.get("name", data[section]["name"]) if isinstance(value, Mapping) else value
+            if name != data[section]["name"]:  # another plug-in: its own parameters, not the previous one's
+                data[section] = {"name": name}
+        if isinstance(value, Mapping) and key in ("planner_config", "limits"):  # a table alias: key by key
+            for sub, v in value.items():
+                data = override(data, f"{path}.{sub}", v)
+        else:
+            data = override(data, key, value)
+    return Mission.from_mapping(data, where)
 
 
 def synthetic(road: str = "road1", slots: int = 90, values: Mapping[str, Any] | None = None) -> Mission:

@@ -72,7 +72,7 @@ def test_fig8_grid_is_the_papers_protocol():
     sc = load_scenario(ROOT / "scenarios" / "paper-fig8.toml")
     combos = {(r.labels["road"], r.labels["slots"], r.labels["planner"]) for r in sc.runs}
     assert len(combos) == 18 and {r.labels["seed"] for r in sc.runs} == set(range(1, 101))
-    assert all(r.config["lambda"] == 10.0 for r in sc.runs)
+    assert all(r.config["disguise"]["lambda"] == 10.0 for r in sc.runs)
 
 
 @pytest.mark.parametrize("text, words", [

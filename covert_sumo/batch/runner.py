@@ -63,7 +63,8 @@ def _fmt_duration(seconds: float) -> str:
 
 def _cost_class(spec: RunSpec) -> tuple[Any, ...]:
     c = spec.config
-    return (spec.kind, c.get("planner"), c.get("slots", c.get("slots_to_finish")))
+    world = c.get("road") or c.get("sim") or {}
+    return (spec.kind, c["planner"]["name"], world.get("slots", world.get("slots_to_finish")))
 
 
 class Progress:

@@ -62,7 +62,7 @@ from typing import Any
 
 from ..errors import ConfigError, CovertSumoError, InputFileError
 from ..flags import model_flags
-from ..model import ALIASES, Mission, merge, mission_dict, nest, path_of
+from ..model import ALIASES, Mission, merge, mission_dict, override, path_of
 from ..params import flatten, is_int
 from ._roads import validate_road
 
@@ -198,6 +198,8 @@ class _Resolver:
     def __init__(self, path: Path, kind: str, tables: dict[str, Any], roads: dict[str, dict[str, Any]]) -> None:
         self.path, self.kind, self.roads = path, kind, roads
         self.where = str(path)
+        if kind == "sumo":
+            from .. import sim  # noqa: F401  (registers the predictors that need a road network)
         self.keys = run_keys(kind)
         self._digests: dict[str, str] = {}
         if kind == "synthetic" and "sim" in tables:
@@ -232,10 +234,9 @@ class _Resolver:
         """The mission of one run's key values (aliases or dotted paths) over the scenario's tables."""
         raw = merge(self.base, self.tables)
         for key, value in values.items():
-            path = path_of(key)
-            if path in ("sim.osm", "sim.net", "sim.heightmap") and value is not None:
+            if path_of(key) in ("sim.osm", "sim.net", "sim.heightmap") and value is not None:
                 value = self._file_path(key, value)
-            raw = merge(raw, nest(path, value))
+            raw = override(raw, key, value)
         return Mission.from_mapping(raw, "run")
 
     def resolve(self, values: dict[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:

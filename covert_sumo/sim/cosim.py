@@ -84,12 +84,12 @@ import sumolib
 from covert_sumo.energy import RotorcraftModel
 from covert_sumo.errors import ConfigError, RouteError, SimulationError
 from covert_sumo.mission import CovertTracker, MissionResult, finish_mission
-from covert_sumo.model import Mission, Simulation
+from covert_sumo.model import DEFAULT_ROUTE, Mission, Simulation
 from covert_sumo.planners import UavState, make_planner
 from covert_sumo.prediction import PREDICTORS, TRUE_TRACK, Predictor, TargetObservation
 from covert_sumo.sim.network import NETWORKS_DIR, load_network, resolve_network
 from covert_sumo.sim.predictor import RouteAwarePredictor, RoutePath, SumoPredictionContext, main_route_path
-from covert_sumo.sim.routes import DEFAULT_ROUTE, KNOWN_ROUTE_OSM, KNOWN_ROUTES, auto_route, parse_route
+from covert_sumo.sim.routes import KNOWN_ROUTE_OSM, KNOWN_ROUTES, auto_route, parse_route
 from covert_sumo.sim.session import END_DETAILS, SumoSession, default_connection
 from covert_sumo.sim.tracking import SumoTracker
 from covert_sumo.terrain import uav_altitudes, view_metrics, view_summary
@@ -98,16 +98,9 @@ STOPPED_SPEED_MPS = 0.1
 DEFAULT_OSM = NETWORKS_DIR / KNOWN_ROUTE_OSM[DEFAULT_ROUTE]
 
 
-def route_spec(sim: Simulation) -> str | tuple[str, ...]:
-    """The route of ``sim``: as given, else ``auto`` on a given map and the default route on the shipped one."""
-    if sim.route is not None:
-        return sim.route
-    return "auto" if (sim.osm or sim.net) else DEFAULT_ROUTE
-
-
 def route_label(sim: Simulation) -> str:
     """Short name of the route for file names: the known name, 'auto', or 'custom'."""
-    spec = route_spec(sim)
+    spec = sim.route
     if isinstance(spec, str) and (spec == "auto" or spec in KNOWN_ROUTES):
         return spec
     return "custom"
@@ -116,7 +109,7 @@ def route_label(sim: Simulation) -> str:
 def network_source(sim: Simulation) -> tuple[str | None, str | None]:
     """(osm, net) with the default filled in: a known route's shipped extract, else Helsinki."""
     if sim.osm is None and sim.net is None:
-        spec = route_spec(sim)
+        spec = sim.route
         name = KNOWN_ROUTE_OSM.get(spec, KNOWN_ROUTE_OSM[DEFAULT_ROUTE]) if isinstance(spec, str) \
             else KNOWN_ROUTE_OSM[DEFAULT_ROUTE]
         return str(NETWORKS_DIR / name), None
@@ -214,7 +207,7 @@ def prepare(mission: Mission) -> Prepared:
     osm, net_file = network_source(sim)
     net_path = os.fspath(resolve_network(osm, net_file, cache_dir=sim.cache_dir, heightmap=sim.heightmap))
     net = cached_network(net_path)
-    route = resolve_route(net, route_spec(sim), mission.seed)
+    route = resolve_route(net, sim.route or "auto", mission.seed)
     sea_level = sea_level_altitude_m(mission, net, route)
     return Prepared(osm, net_path, net, route, main_route_path(net, route), sea_level)
 

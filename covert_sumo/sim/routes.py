@@ -53,7 +53,6 @@ KNOWN_ROUTES: dict[str, tuple[str, ...]] = {
 KNOWN_ROUTE_OSM: dict[str, str] = {
     name: "Helsinki.osm.gz" if name.startswith("helsinki") else "West-Oakland.osm.gz" for name in KNOWN_ROUTES
 }
-DEFAULT_ROUTE = "helsinki-1"
 
 _SPEC_FORMS = ('a list of edge IDs, "E1,E2,...", {"from": edge, "to": edge} '
                'or {"from_lonlat": (lon, lat), "to_lonlat": (lon, lat)}')

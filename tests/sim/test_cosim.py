@@ -17,7 +17,7 @@ from covert_sumo.config import PlannerConfig
 from covert_sumo.errors import ConfigError
 from covert_sumo.geometry import heading_to_sumo_angle
 from covert_sumo.model import Mission, sumo
-from covert_sumo.sim.cosim import network_source, route_spec
+from covert_sumo.sim.cosim import network_source
 from covert_sumo.sim.cosim import run_mission
 from covert_sumo.sim.session import uav_start
 from covert_sumo.sim.output import NONDETERMINISTIC_COLUMNS, STEP_COLUMNS, write_run
@@ -261,7 +261,7 @@ def _parse(argv: list[str]) -> argparse.Namespace:
 
 def test_cli_defaults_and_toml(tmp_path) -> None:
     default = config_from_args(_parse([]))
-    assert route_spec(default.sim) == "helsinki-1" and network_source(default.sim)[0].endswith("Helsinki.osm.gz")
+    assert default.sim.route == "helsinki-1" and network_source(default.sim)[0].endswith("Helsinki.osm.gz")
     assert (default.disguise.lam, default.seed, default.prediction.name, default.planner.name) == \
         (5.0, 1, "route-aware", "heading")
     params = default.prediction.params

@@ -55,7 +55,9 @@ def test_known_routes_parse_unchanged(shipped_nets: dict[str, sumolib.net.Net], 
 
 
 def test_default_route_is_known() -> None:
-    assert routes.DEFAULT_ROUTE in routes.KNOWN_ROUTES
+    from covert_sumo.model import DEFAULT_ROUTE
+
+    assert DEFAULT_ROUTE in routes.KNOWN_ROUTES
 
 
 def test_helsinki_1_has_the_three_readme_turns(helsinki: sumolib.net.Net) -> None:

@@ -144,7 +144,7 @@ def test_run_place_fetches_builds_routes_and_runs(tmp_path, capsys, net_cache) -
     assert lines[0].startswith(f"extract: {extract} (") and "from the osmnx cache" in lines[0]
     assert lines[1] == "map data © OpenStreetMap contributors, ODbL 1.0"
     summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
-    assert summary["config"]["osm"] == str(extract) and summary["config"]["route"] == "auto"
+    assert summary["config"]["sim"]["osm"] == str(extract) and summary["config"]["sim"]["route"] == "auto"
     assert summary["metrics"]["from_osm"] and summary["metrics"]["slots"] == 20
     assert Path(summary["metrics"]["network"]).parent == net_cache
     source = json.loads(extract.with_name(extract.name + ".source.json").read_text(encoding="utf-8"))
@@ -165,7 +165,7 @@ def test_run_bbox_from_the_config_file(tmp_path, capsys, net_cache) -> None:
                          "--out", tmp_path / "box-run")
     assert code == 0 and lines[0].startswith(f"extract: {extract} (")
     summary = json.loads((tmp_path / "box-run" / "summary.json").read_text(encoding="utf-8"))
-    assert summary["config"]["osm"] == str(extract) and summary["metrics"]["slots"] == 10
+    assert summary["config"]["sim"]["osm"] == str(extract) and summary["metrics"]["slots"] == 10
 
 
 def test_place_default_extract_path_is_in_the_network_cache() -> None:
@@ -174,7 +174,7 @@ def test_place_default_extract_path_is_in_the_network_cache() -> None:
     plan = run_cli.plan_from_args(parser.parse_args(["--place", PLACE, "--route", "west-oakland-1"]))
     assert plan.fetch is not None and plan.fetch.place == PLACE and plan.export
     assert plan.fetch.out_path == default_cache_dir() / "osm" / "West-Oakland-Oakland-California.osm"
-    assert plan.config.osm == str(plan.fetch.out_path) and plan.config.route == "west-oakland-1"
+    assert plan.mission.sim.osm == str(plan.fetch.out_path) and plan.mission.sim.route == "west-oakland-1"
 
 
 @pytest.mark.parametrize("argv, needles", [

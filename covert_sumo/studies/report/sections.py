@@ -363,7 +363,7 @@ def section_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
             "| route | predictor | runs | in zone | physics / planning | runs meeting both | planning slots | "
             "before a swing | runs meeting, if physics |", "|---|---|---|---|---|---|---|---|---|"]
     settings = [("route-aware", False, "route-aware (driver)"), ("route-aware", True, "route-aware + signal timing"),
-                ("oracle", False, "oracle")]
+                ("oracle", None, "oracle")]  # None: the oracle has no signal timing to tell apart
     for predictor, timing, label in settings:
         totals = [0, 0, 0, 0, 0, 0, 0, 0]  # runs, tracked, inside, physics, planning, meeting, before, if-physics
         for route in [*b.values("route"), None]:
@@ -371,7 +371,8 @@ def section_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
                 rows_t = totals
                 name = "**all**"
             else:
-                runs = b.finished_rows(route=route, predictor=predictor, prediction_signal_timing=timing)
+                timing_label = {} if timing is None else {"prediction_signal_timing": timing}
+                runs = b.finished_rows(route=route, predictor=predictor, **timing_label)
                 if not runs:
                     continue
                 rows_t = [0] * 8
