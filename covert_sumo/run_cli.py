@@ -298,9 +298,9 @@ def run_command(args: argparse.Namespace) -> int:
     check_output_dir(out_dir, label)
     if plan.fetch is not None:
         fetch_extract(plan.fetch)
-    result, columns = run_mission(mission)
-    out_dir = write_run(mission, result, columns, out_dir=out_dir)
-    for line in summary_lines(result.summary, mission.uav.slot_s, out_dir):
+    record = run_mission(mission)
+    out_dir = write_run(record, out_dir)
+    for line in summary_lines(record.to_summary(), mission.uav.slot_s, out_dir):
         print(line)
     for line in export_lines(out_dir) if plan.export else ():
         print(line)

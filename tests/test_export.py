@@ -51,8 +51,9 @@ def oakland(tmp_path_factory) -> tuple[Path, list]:
     base = tmp_path_factory.mktemp("export-oakland")
     config = sumo({"osm": str(NETWORKS_DIR / "West-Oakland.osm.gz"), "route": "west-oakland-1", "max_slots": SLOTS,
                    "planner_config": SMALL, "cache_dir": str(base / "net-cache")})
-    result, columns = run_mission(config)
-    run_dir = write_run(config, result, columns, base / "run")
+    record = run_mission(config)
+    result, columns = record.result, record.columns
+    run_dir = write_run(record, base / "run")
     return run_dir, export.export_run(run_dir)
 
 
@@ -62,8 +63,9 @@ def straight(tmp_path_factory) -> Path:
     base = tmp_path_factory.mktemp("export-straight")
     net, route = synthetic.straight_road(base / "net", 300.0)
     config = sumo({"net": str(net), "route": tuple(route), "slots_to_finish": SLOTS, "planner_config": SMALL})
-    result, columns = run_mission(config)
-    return write_run(config, result, columns, base / "run")
+    record = run_mission(config)
+    result, columns = record.result, record.columns
+    return write_run(record, base / "run")
 
 
 def _in_range(lon: float, lat: float) -> bool:

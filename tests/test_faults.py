@@ -104,8 +104,9 @@ def _no_staging_left(folder: Path) -> None:
 # -- the target leaves the simulation early -----------------------------------------------------------------------
 @pytest.mark.parametrize("fault, reason", [("teleport", "teleported"), ("remove", "removed")])
 def test_target_leaving_early_ends_the_run_cleanly_with_its_metrics(road, fault, reason) -> None:
-    result, columns = run_mission(_config(road), connection=FaultyConnection(fault))
-    s = result.summary
+    record = run_mission(_config(road), connection=FaultyConnection(fault))
+    result, columns = record.result, record.columns
+    s = record.to_summary()
     assert s["end_reason"] == reason
     assert 5 <= s["slots"] <= FAULT_STEP  # the slots before the fault, and no more
     assert len(columns["time_s"]) == s["slots"] + 1 == len(result.target_pose)
@@ -178,8 +179,9 @@ grid_angular = 8
 
 # -- SUMO / TraCI dies --------------------------------------------------------------------------------------------
 def test_sumo_dying_mid_run_keeps_the_metrics_so_far(road) -> None:
-    result, columns = run_mission(_config(road), connection=FaultyConnection("die"))
-    s = result.summary
+    record = run_mission(_config(road), connection=FaultyConnection("die"))
+    result, columns = record.result, record.columns
+    s = record.to_summary()
     assert s["end_reason"] == "sumo-died" and s["interrupted"] is True
     assert "connection closed by SUMO (injected)" in s["end_detail"]
     assert 5 <= s["slots"] < FAULT_STEP and len(columns["time_s"]) == s["slots"] + 1
@@ -217,11 +219,12 @@ def test_target_faster_than_vmax_is_flagged_per_slot(road, tmp_path) -> None:
 
     net, route = road  # SUMO's default car at the 13.89 m/s lane limit against a 9 m/s UAV
     config = sumo({"net": str(net), "route": tuple(route), "planner": "follow-me", "predictor": "constant-velocity", "planner_config": SMALL, "limits": UavLimits(v_max=9.0)})
-    result, columns = run_mission(config)
-    s = result.summary
+    record = run_mission(config)
+    result, columns = record.result, record.columns
+    s = record.to_summary()
     fast = [v > 9.0 for v in columns["target_speed"]]
     assert s["target_faster_than_vmax_slots"] == sum(fast[:-1]) > 0
-    folder = output.write_run(config, result, columns, tmp_path / "run")
+    folder = output.write_run(record, tmp_path / "run")
     rows = list(csv.DictReader((folder / "steps.csv").open()))
     assert [r["target_faster_than_vmax"] == "True" for r in rows] == fast
 
@@ -230,19 +233,18 @@ def test_target_faster_than_vmax_is_flagged_per_slot(road, tmp_path) -> None:
 @pytest.fixture(scope="module")
 def finished_run(road):
     config = _config(road)
-    result, columns = run_mission(config)
-    return config, result, columns
+    return run_mission(config)
 
 
 def test_interrupted_run_output_leaves_no_folder(finished_run, tmp_path, monkeypatch) -> None:
-    config, result, columns = finished_run
+    record = finished_run
 
     def interrupted(*args: Any, **kwargs: Any) -> None:
         raise KeyboardInterrupt  # Ctrl-C while the figure is drawn: steps.csv is already written
 
     monkeypatch.setattr(output, "tracks_png", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        output.write_run(config, result, columns, tmp_path / "run")
+        output.write_run(record, tmp_path / "run")
     assert not (tmp_path / "run").exists()
     _no_staging_left(tmp_path)
 
@@ -250,10 +252,10 @@ def test_interrupted_run_output_leaves_no_folder(finished_run, tmp_path, monkeyp
 def test_run_output_under_a_regular_file_is_an_output_error(finished_run, tmp_path) -> None:
     from covert_sumo.errors import OutputError
 
-    config, result, columns = finished_run
+    record = finished_run
     (tmp_path / "a-file").write_text("x")
     with pytest.raises(OutputError, match="a-file"):
-        output.write_run(config, result, columns, tmp_path / "a-file" / "run")
+        output.write_run(record, tmp_path / "a-file" / "run")
 
 
 def _interrupt_fsync(monkeypatch: pytest.MonkeyPatch, after: int = 0) -> None:

@@ -76,12 +76,12 @@ def run_sumo(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, bytes], 
     from ..sim.output import write_run
 
     mission = _mission(config)
-    result, columns = run_mission(mission)
+    record = run_mission(mission)
     with tempfile.TemporaryDirectory(prefix="covert-sumo-run-") as tmp:
-        folder = write_run(mission, result, columns, out_dir=Path(tmp) / "run")
+        folder = write_run(record, Path(tmp) / "run")
         files = {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.is_file()}
     sumo_summary = json.loads(files.pop("summary.json"))
-    metrics = dict(sumo_summary.get("metrics", result.summary))
+    metrics = dict(sumo_summary.get("metrics", record.to_summary()))
     return metrics, files, {"run": sumo_summary}
 
 

@@ -68,7 +68,6 @@ mission a few slots longer than N. Without it the target is SUMO's default passe
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 import os
@@ -83,13 +82,14 @@ import sumolib
 
 from covert_sumo.energy import RotorcraftModel
 from covert_sumo.errors import ConfigError, RouteError, SimulationError
-from covert_sumo.mission import CovertTracker, MissionResult, finish_mission
+from covert_sumo.mission import CovertTracker, finish_mission
 from covert_sumo.model import DEFAULT_ROUTE, Mission, Simulation
 from covert_sumo.planners import UavState, make_planner
 from covert_sumo.prediction import PREDICTORS, TRUE_TRACK, Predictor, TargetObservation
 from covert_sumo.sim.network import NETWORKS_DIR, load_network, resolve_network
 from covert_sumo.sim.predictor import RouteAwarePredictor, RoutePath, SumoPredictionContext, main_route_path
 from covert_sumo.sim.routes import KNOWN_ROUTE_OSM, KNOWN_ROUTES, auto_route, parse_route
+from covert_sumo.sim.record import MissionRecord, RunFacts
 from covert_sumo.sim.session import END_DETAILS, SumoSession, default_connection
 from covert_sumo.sim.tracking import SumoTracker
 from covert_sumo.terrain import uav_altitudes, view_metrics, view_summary
@@ -226,16 +226,15 @@ def record_target(mission: Mission, connection: ModuleType | None = None
     return np.array(drive.poses), drive.observations, drive.columns
 
 
-def run_mission(mission: Mission, connection: ModuleType | None = None) -> tuple[MissionResult, dict[str, list[Any]]]:
-    """Co-simulate one mission; returns the result and per-step columns (K+1 rows, poses' times).
+def run_mission(mission: Mission, connection: ModuleType | None = None) -> MissionRecord:
+    """Co-simulate one mission; returns its record (the core result, per-step SUMO columns, the run's facts).
 
     Columns: time_s, target_z, target_pitch, target_lon, target_lat, target_speed, target_edge,
     target_lane, target_lane_pos, target_route_index, target_faster_than_vmax, uav_z, uav_lon, uav_lat
     (NaN lon/lat on networks without geo projection), d_3d, elevation and, per slot (None in the
     last row), abs_dalpha_3d, abs_dd_3d, disguise_3d, climb_rate_mps (:mod:`covert_sumo.terrain`).
-    ``result.summary`` gains the run's facts: end_reason, sim_seconds, wall_s, real_time_factor
-    (simulated seconds / wall seconds of the whole call, network loading and the oracle's
-    recording run included), network, from_osm, route, route_length_m, ...
+    ``record.facts`` (:class:`~covert_sumo.sim.record.RunFacts`): end_reason, sim_seconds, wall_s,
+    real_time_factor, network, from_osm, route, route_length_m, ...
     """
     wall0 = time.perf_counter()
     sim = sim_of(mission)
@@ -288,39 +287,41 @@ def run_mission(mission: Mission, connection: ModuleType | None = None) -> tuple
         if len(recorded.poses) != len(drive.poses):
             deviation = math.inf
     speeds = np.array(columns["target_speed"])
+    approach = result.summary["approach_slots"]
+    assert isinstance(approach, int)
     params = mission.prediction.params
     speed_model = getattr(params, "speed_model", None)
     columns["target_faster_than_vmax"] = [bool(v > uav.v_max) for v in speeds]
-    run_info: dict[str, Any] = {
-        "end_reason": drive.end_reason,
-        "end_detail": drive.end_detail or END_DETAILS.get(drive.end_reason, ""),
-        "interrupted": drive.end_reason in ("teleported", "removed", "sumo-died"),
-        "target_faster_than_vmax_slots": int(np.sum(speeds[:-1] > uav.v_max)),
-        "sim_seconds": k_slots * slot_s,
-        "wall_s": wall_s,
-        "real_time_factor": (k_slots * slot_s) / wall_s if wall_s > 0 else math.inf,
-        "network": world.net_path,
-        "from_osm": world.osm is not None or network_is_from_osm(world.net_path),
-        "route_label": route_label(sim),
-        "route": list(route),
-        "route_length_m": world.route_path.length_m,
-        "planner": mission.planner.name,
-        "predictor": mission.prediction.name,
-        "prediction_speed_model": speed_model,
-        "prediction_signal_timing": speed_model == "driver" and bool(getattr(params, "signal_timing", False)),
-        "replan_mode": replanning.mode,
-        "seed": mission.seed,
-        "lambda": mission.disguise.lam,
-        "target_nominal_speed_mps": drive.nominal_speed_mps,
-        "target_stopped_slots": int(np.sum(speeds[:-1] < STOPPED_SPEED_MPS)),
-        "background_vehicles": drive.background,
-        "predictor_fallbacks": predictor.fallbacks if isinstance(predictor, RouteAwarePredictor) else 0,
-        "oracle_max_track_deviation_m": deviation,
-        "first_time_s": columns["time_s"][0],
-        "altitude_mode": mission.altitude.mode,
-        "altitude_m": uav.altitude_m if mission.altitude.mode == "above-target" else None,
-        "altitude_asl_m": sea_level,
-        **view_summary(view, int(result.summary["approach_slots"]), slot_s, RotorcraftModel().weight_n),
-    }
-    result = dataclasses.replace(result, summary={**result.summary, **run_info})
-    return result, columns
+    facts = RunFacts(
+        end_reason=drive.end_reason,
+        end_detail=drive.end_detail or END_DETAILS.get(drive.end_reason, ""),
+        interrupted=drive.end_reason in ("teleported", "removed", "sumo-died"),
+        target_faster_than_vmax_slots=int(np.sum(speeds[:-1] > uav.v_max)),
+        sim_seconds=k_slots * slot_s,
+        wall_s=wall_s,
+        real_time_factor=(k_slots * slot_s) / wall_s if wall_s > 0 else math.inf,
+        network=world.net_path,
+        from_osm=world.osm is not None or network_is_from_osm(world.net_path),
+        route_label=route_label(sim),
+        route=tuple(route),
+        route_length_m=world.route_path.length_m,
+        planner=mission.planner.name,
+        predictor=mission.prediction.name,
+        prediction_speed_model=speed_model,
+        prediction_signal_timing=speed_model == "driver" and bool(getattr(params, "signal_timing", False)),
+        replan_mode=replanning.mode,
+        seed=mission.seed,
+        lam=mission.disguise.lam,
+        target_nominal_speed_mps=drive.nominal_speed_mps,
+        target_stopped_slots=int(np.sum(speeds[:-1] < STOPPED_SPEED_MPS)),
+        background_vehicles=drive.background,
+        predictor_fallbacks=predictor.fallbacks if isinstance(predictor, RouteAwarePredictor) else 0,
+        oracle_max_track_deviation_m=deviation,
+        first_time_s=float(columns["time_s"][0]),
+        altitude_mode=mission.altitude.mode,
+        altitude_m=uav.altitude_m if mission.altitude.mode == "above-target" else None,
+        altitude_asl_m=sea_level,
+        view=view_summary(view, approach, slot_s, RotorcraftModel().weight_n),
+    )
+    return MissionRecord(mission, result, columns, facts)
+

@@ -70,10 +70,10 @@ from covert_sumo.results.schema import (
     SUMMARY_JSON,
     TRACKS_PNG,
 )
-from covert_sumo.results.writer import SumoColumns, step_table, steps_csv_text, write_steps_parquet
+from covert_sumo.results.writer import SumoColumns, steps_csv_text, write_steps_parquet
 from covert_sumo.serialise import json_safe
 from covert_sumo.sim.cosim import cached_network, route_label, sim_of
-from covert_sumo.zones import ZoneShape
+from covert_sumo.sim.record import MissionRecord
 
 __all__ = ["FILES", "NONDETERMINISTIC_COLUMNS", "PARQUET_FILE", "STEP_COLUMNS", "default_run_name", "fcd_xml_text",
            "summary_dict", "write_results", "write_run"]
@@ -113,9 +113,10 @@ def fcd_xml_text(result: MissionResult, columns: SumoColumns, target_type: str =
     return "\n".join(out) + "\n"
 
 
-def summary_dict(result: MissionResult, config_dict: dict[str, Any], files: list[str] | None = None) -> dict[str, Any]:
+def summary_dict(record: MissionRecord, files: list[str] | None = None) -> dict[str, Any]:
     """Content of ``summary.json``: config, versions, seed, metrics, timing."""
-    s = dict(result.summary)
+    s = record.to_summary()
+    config_dict = mission_dict(record.mission)
     return json_safe({
         "config": config_dict,
         "versions": {"sumo": version("eclipse-sumo"), "covert_sumo": covert_sumo.__version__,
@@ -132,10 +133,11 @@ def summary_dict(result: MissionResult, config_dict: dict[str, Any], files: list
     })
 
 
-def write_results(out_dir: str | os.PathLike[str], result: MissionResult, columns: SumoColumns,
-                  config_dict: dict[str, Any], *, w_max: float, shape: ZoneShape, net: sumolib.net.Net | None = None,
+def write_results(out_dir: str | os.PathLike[str], record: MissionRecord, *, net: sumolib.net.Net | None = None,
                   title: str = "") -> Path:
-    """Write the result files into ``out_dir`` (atomically, see module docstring); returns ``out_dir``."""
+    """Write the result files of ``record`` into ``out_dir`` (atomically, see module docstring); returns ``out_dir``."""
+    result, columns = record.result, record.columns
+    w_max, shape = record.mission.uav.w_max, record.mission.zone
     final = Path(out_dir)
     check_output_dir(final, "output folder")
     try:
@@ -148,12 +150,11 @@ def write_results(out_dir: str | os.PathLike[str], result: MissionResult, column
     try:
         (stage / STEPS_CSV).write_text(steps_csv_text(result, columns, w_max=w_max, shape=shape), encoding="utf-8")
         (stage / FCD_XML).write_text(fcd_xml_text(result, columns), encoding="utf-8")
-        from_osm = bool(result.summary.get("from_osm", False))
-        tracks_png(stage / TRACKS_PNG, result, net, from_osm, title)
+        tracks_png(stage / TRACKS_PNG, result, net, record.facts.from_osm, title)
         files = list(FILES)
-        if write_steps_parquet(stage / PARQUET_FILE, step_table(result, columns, w_max=w_max, shape=shape)):
+        if write_steps_parquet(stage / PARQUET_FILE, record.steps()):
             files.append(PARQUET_FILE)
-        summary = summary_dict(result, config_dict, files)
+        summary = summary_dict(record, files)
         (stage / SUMMARY_JSON).write_text(json.dumps(summary, indent=2, sort_keys=False) + "\n", encoding="utf-8")
         if not final.exists():
             os.replace(stage, final)
@@ -194,15 +195,11 @@ def default_run_name(mission: Mission) -> str:
     return "".join(ch if ch.isalnum() or ch in "-_." else "_" for ch in name)
 
 
-def write_run(mission: Mission, result: MissionResult, columns: SumoColumns,
-              out_dir: str | os.PathLike[str] | None = None) -> Path:
+def write_run(record: MissionRecord, out_dir: str | os.PathLike[str] | None = None) -> Path:
     """Write a SUMO mission's results (default ``results/<auto name>``)."""
+    mission, facts = record.mission, record.facts
     target = Path(out_dir if out_dir is not None else Path("results") / default_run_name(mission))
-    network = result.summary.get("network")
-    net = cached_network(network) if network else None
-    s = result.summary
-    title = (f"{route_label(sim_of(mission))} ({len(s.get('route', []))} edges, {s.get('route_length_m', 0.0):.0f} "
-             f"m): planner {mission.planner.name}, predictor {mission.prediction.name}, lambda "
-             f"{mission.disguise.lam:g}, seed {mission.seed}")
-    return write_results(target, result, columns, mission_dict(mission), w_max=mission.uav.w_max, shape=mission.zone,
-                         net=net, title=title)
+    net = cached_network(facts.network)
+    title = (f"{facts.route_label} ({len(facts.route)} edges, {facts.route_length_m:.0f} m): planner "
+             f"{facts.planner}, predictor {facts.predictor}, lambda {facts.lam:g}, seed {facts.seed}")
+    return write_results(target, record, net=net, title=title)

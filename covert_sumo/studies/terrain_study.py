@@ -41,7 +41,6 @@ from covert_sumo.errors import ConfigError
 from covert_sumo.flags import add_model_flags, given
 from covert_sumo.model import Mission, sumo, with_values
 from covert_sumo.results.table import StepTable
-from covert_sumo.results.writer import step_table
 from covert_sumo.serialise import csv_cell, json_safe
 from covert_sumo.studies.plots import pyplot, save_figure
 from covert_sumo.terrain import ALTITUDE_MODES
@@ -95,9 +94,9 @@ def run_hill(hill_m: float, mission: Mission | None = None, *, seed: int = 1,
     for mode in ALTITUDE_MODES:
         config = with_values(mission or sumo(), {"sim.net": str(net), "sim.route": tuple(route), "seed": seed,
                                                  "altitude.mode": mode}, "terrain study")
-        result, columns = run_mission(config)
-        series[mode] = _series(step_table(result, columns, w_max=config.uav.w_max, shape=config.zone))
-        shares.append(float(result.summary["in_zone_share"]))
+        record = run_mission(config)
+        series[mode] = _series(record.steps())
+        shares.append(float(record.result.summary["in_zone_share"]))  # type: ignore[arg-type]
     kept, level = series["above-target"], series["sea-level"]
     n = min(len(kept["d"]), len(level["d"]))
     equal = len(kept["d"]) == len(level["d"]) and all(

@@ -39,14 +39,15 @@ def _rows(out_dir: Path) -> list[dict[str, str]]:
 @pytest.fixture(scope="module")
 def straight_run(nets, tmp_path_factory):
     config = _config(nets, "straight", slots_to_finish=30)
-    result, columns = run_mission(config)
-    out = write_run(config, result, columns, tmp_path_factory.mktemp("straight") / "run")
-    return config, result, columns, out
+    record = run_mission(config)
+    out = write_run(record, tmp_path_factory.mktemp("straight") / "run")
+    return config, record, out
 
 
 def test_straight_in_zone_after_approach(straight_run) -> None:
-    config, result, columns, out = straight_run
-    s = result.summary
+    config, record, out = straight_run
+    result, columns = record.result, record.columns
+    s = record.to_summary()
     assert s["end_reason"] == "arrived"
     assert s["in_zone_share"] >= 0.95
     assert s["approach_slots"] <= 8
@@ -71,7 +72,8 @@ def _has_pyarrow() -> bool:
 
 
 def test_output_files(straight_run) -> None:
-    config, result, columns, out = straight_run
+    config, record, out = straight_run
+    result, columns = record.result, record.columns
     expected = sorted(["steps.csv", "summary.json", "tracks.png", "uav_fcd.xml"] + (["steps.parquet"] if _has_pyarrow() else []))
     assert sorted(p.name for p in out.iterdir()) == expected
     rows = _rows(out)
@@ -91,7 +93,8 @@ def test_output_files(straight_run) -> None:
 def test_steps_parquet_matches_csv(straight_run) -> None:
     """With pyarrow, steps.parquet holds the steps.csv table with types (null where the CSV is empty)."""
     pq = pytest.importorskip("pyarrow.parquet")
-    config, result, columns, out = straight_run
+    config, record, out = straight_run
+    result, columns = record.result, record.columns
     table = pq.read_table(out / "steps.parquet")
     assert table.column_names == list(STEP_COLUMNS)
     assert str(table.schema.field("slot").type) == "int64"
@@ -116,7 +119,8 @@ def test_steps_parquet_matches_csv(straight_run) -> None:
 
 
 def test_fcd_parses_with_sumolib(straight_run) -> None:
-    config, result, columns, out = straight_run
+    config, record, out = straight_run
+    result, columns = record.result, record.columns
     fcd = str(out / "uav_fcd.xml")
     vehicles = list(sumolib.xml.parse_fast(fcd, "vehicle", ["id", "x", "y", "angle", "speed"]))
     assert len(vehicles) == 2 * len(result.uav_pose)
@@ -130,9 +134,10 @@ def test_fcd_parses_with_sumolib(straight_run) -> None:
 
 def test_deterministic_steps(nets, straight_run, tmp_path) -> None:
     """Same seed, same inputs: identical steps.csv apart from the wall-clock column planner_ms."""
-    config, _, _, out_a = straight_run
-    result, columns = run_mission(config)
-    out_b = write_run(config, result, columns, tmp_path / "again")
+    config, _, out_a = straight_run
+    record = run_mission(config)
+    result, columns = record.result, record.columns
+    out_b = write_run(record, tmp_path / "again")
 
     def strip(path: Path) -> list[list[str]]:
         rows = list(csv.reader(io.StringIO((path / "steps.csv").read_text())))
@@ -161,28 +166,30 @@ def test_turn_replans_at_junction(nets) -> None:
     replan while the target is in the turn, and no slot is flown on a plan whose prediction the
     target has left by more than a quarter of e_k.
     """
-    cv, cv_cols = run_mission(_config(nets, "t", slots_to_finish=45, predictor="constant-velocity"))
-    ra, ra_cols = run_mission(_config(nets, "t", slots_to_finish=45))
+    cv_record = run_mission(_config(nets, "t", slots_to_finish=45, predictor="constant-velocity"))
+    cv, cv_cols = cv_record.result, cv_record.columns
+    ra_record = run_mission(_config(nets, "t", slots_to_finish=45))
+    ra, ra_cols = ra_record.result, ra_record.columns
 
     def in_turn(result) -> np.ndarray:  # the target is on the junction's internal lanes
         columns = cv_cols if result is cv else ra_cols
         return np.array([edge.startswith(":") for edge in columns["target_edge"][:-1]])
 
-    for result in (cv, ra):
+    for result, record in ((cv, cv_record), (ra, ra_record)):
         turn = in_turn(result)
         assert turn.sum() >= 2
         assert any(d.replan_reason for d, t in zip(result.decisions, turn) if t)
         error = np.array([d.prediction_error_m for d in result.decisions])
         flown_on = ~np.isnan(_uncertainty_in_force(result))
         assert np.all(error[flown_on] <= 0.25 * _uncertainty_in_force(result)[flown_on] + 1e-9)
-        assert result.summary["end_reason"] == "arrived"
+        assert record.to_summary()["end_reason"] == "arrived"
     cv_turn = [d.replan_reason for d, t in zip(cv.decisions, in_turn(cv)) if t]
     assert cv_turn[0] in ("deviation", "left-prediction")  # the first slot in the turn
     assert "left-prediction" in cv_turn
     ra_turn_error = [d.prediction_error_m for d, t in zip(ra.decisions, in_turn(ra)) if t]
     cv_turn_error = [d.prediction_error_m for d, t in zip(cv.decisions, in_turn(cv)) if t]
     assert np.nanmax(ra_turn_error) < np.nanmax(cv_turn_error)
-    assert ra.summary["in_zone_share"] >= cv.summary["in_zone_share"]
+    assert ra_record.to_summary()["in_zone_share"] >= cv_record.to_summary()["in_zone_share"]
     assert any(edge == "C2N" for edge in ra_cols["target_edge"]) and any(edge == "C2N" for edge in cv_cols["target_edge"])
 
 
@@ -197,9 +204,10 @@ def test_traffic_light_target_waits_uav_loiters(nets) -> None:
     """
     path, _ = nets["tls"]
     lane_end = sumolib.net.readNet(str(path)).getLane("W2C_0").getLength()
-    result, columns = run_mission(_config(nets, "tls", slots_to_finish=50))
+    record = run_mission(_config(nets, "tls", slots_to_finish=50))
+    result, columns = record.result, record.columns
     speed = np.array(columns["target_speed"])
-    assert result.summary["target_stopped_slots"] == np.sum(speed[:-1] < 0.01)  # the start and the wait
+    assert record.to_summary()["target_stopped_slots"] == np.sum(speed[:-1] < 0.01)  # the start and the wait
     stopped = np.flatnonzero(speed[1:-1] < 0.01) + 1  # the wait (the start from rest excluded)
     assert len(stopped) >= 8
     assert np.all(np.diff(stopped) == 1)  # one wait
@@ -216,29 +224,32 @@ def test_traffic_light_target_waits_uav_loiters(nets) -> None:
     assert np.ptp(result.uav_pose[stopped, 0]) + np.ptp(result.uav_pose[stopped, 1]) > 5.0
     start = stopped[-1] + 1  # first observation with the target moving again
     assert speed[start] > 0.5 and result.decisions[start].replan_reason
-    assert result.summary["end_reason"] == "arrived"
-    assert result.summary["in_zone_share"] >= 0.9
+    assert record.to_summary()["end_reason"] == "arrived"
+    assert record.to_summary()["in_zone_share"] >= 0.9
 
 
 def test_oracle_predictor_replays_the_recorded_track(nets) -> None:
-    result, _ = run_mission(_config(nets, "straight", slots_to_finish=25, predictor="oracle", planner_config=SMALL))
-    s = result.summary
+    record = run_mission(_config(nets, "straight", slots_to_finish=25, predictor="oracle", planner_config=SMALL))
+    result = record.result
+    s = record.to_summary()
     assert s["oracle_max_track_deviation_m"] == 0.0
     assert "left-prediction" not in s["replans_by_reason"]
     assert np.nanmax([d.prediction_error_m for d in result.decisions]) == 0.0
 
 
 def test_receding_replans_every_slot(nets) -> None:
-    result, _ = run_mission(_config(nets, "straight", slots_to_finish=20, replan="receding", planner_config=SMALL,
+    record = run_mission(_config(nets, "straight", slots_to_finish=20, replan="receding", planner_config=SMALL,
                                     planner="follow-me"))
+    result = record.result
     assert all(d.replan_reason for d in result.decisions)
-    assert result.summary["replans_by_reason"].get("receding", 0) >= 5
+    assert record.to_summary()["replans_by_reason"].get("receding", 0) >= 5
 
 
 def test_max_slots_bound(nets) -> None:
-    result, columns = run_mission(_config(nets, "straight", slots_to_finish=40, max_slots=6, planner="follow-me"))
-    assert result.summary["end_reason"] == "max-slots"
-    assert result.summary["slots"] == 6 and len(columns["time_s"]) == 7
+    record = run_mission(_config(nets, "straight", slots_to_finish=40, max_slots=6, planner="follow-me"))
+    result, columns = record.result, record.columns
+    assert record.to_summary()["end_reason"] == "max-slots"
+    assert record.to_summary()["slots"] == 6 and len(columns["time_s"]) == 7
 
 
 def test_run_config_validation() -> None:
@@ -338,17 +349,21 @@ def test_gui_code_path_headless_with_traci(nets, monkeypatch) -> None:
     monkeypatch.setattr(session, "SUMO_GUI_BINARY", session.SUMO_BINARY)  # the GUI path without a display
     config = _config(nets, "straight", slots_to_finish=15, planner="follow-me", gui=True)
     spy = _Spy(traci)
-    result, _ = run_mission(config, connection=spy)
-    reference, _ = run_mission(dataclasses.replace(config, sim=dataclasses.replace(config.sim, gui=False)))  # libsumo
+    record = run_mission(config, connection=spy)
+    result = record.result
+    reference_record = run_mission(dataclasses.replace(config, sim=dataclasses.replace(config.sim, gui=False)))  # libsumo
+    reference = reference_record.result
     assert np.array_equal(result.uav_pose, reference.uav_pose)
     assert np.array_equal(result.target_pose, reference.target_pose)
     assert spy.calls[:2] == ["poi.add", "polygon.add"]
-    assert spy.calls.count("poi.setPosition") == spy.calls.count("polygon.setShape") >= result.summary["slots"]
+    assert spy.calls.count("poi.setPosition") == spy.calls.count("polygon.setShape") >= record.to_summary()["slots"]
 
 
 def test_background_traffic_is_seeded(nets) -> None:
     config = _config(nets, "tls", slots_to_finish=40, planner="follow-me", background_traffic=6)
-    a, _ = run_mission(config)
-    b, _ = run_mission(config)
-    assert a.summary["background_vehicles"] == 6
+    a_record = run_mission(config)
+    a = a_record.result
+    b_record = run_mission(config)
+    b = b_record.result
+    assert a_record.to_summary()["background_vehicles"] == 6
     assert np.array_equal(a.target_pose, b.target_pose)

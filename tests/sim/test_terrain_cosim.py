@@ -32,7 +32,8 @@ def hills(tmp_path_factory):
 
 def test_hill_network_has_the_elevation_sumo_reports(tmp_path) -> None:
     net, route = synthetic.hill_road(tmp_path, 5.0)
-    result, columns = run_mission(sumo({"net": str(net), "route": tuple(route), "max_slots": 40}))
+    record = run_mission(sumo({"net": str(net), "route": tuple(route), "max_slots": 40}))
+    result, columns = record.result, record.columns
     z, pitch = np.array(columns["target_z"]), np.array(columns["target_pitch"])
     assert z.max() == pytest.approx(5.0, abs=0.05) and z.min() == pytest.approx(0.0, abs=1e-9)
     assert np.degrees(pitch).max() == pytest.approx(math.degrees(math.atan(math.pi * 5.0 / 200.0)), abs=0.5)
@@ -72,9 +73,10 @@ def test_sea_level_altitude_below_the_road_is_refused_before_sumo(tmp_path) -> N
         run_mission(sumo({"net": str(net), "route": tuple(route), "altitude_mode": "sea-level"}))
     with pytest.raises(ConfigError, match=r"altitude_asl_m = 44\.0 m: not above the route's highest point"):
         run_mission(sumo({"net": str(net), "route": tuple(route), "altitude_mode": "sea-level", "altitude_asl_m": 44.0}))
-    result, columns = run_mission(sumo({"net": str(net), "route": tuple(route), "altitude_mode": "sea-level", "altitude_asl_m": 60.0, "max_slots": 30}))
+    record = run_mission(sumo({"net": str(net), "route": tuple(route), "altitude_mode": "sea-level", "altitude_asl_m": 60.0, "max_slots": 30}))
+    result, columns = record.result, record.columns
     assert set(columns["uav_z"]) == {60.0}
-    assert result.summary["altitude_asl_m"] == 60.0 and result.summary["altitude_m"] is None
+    assert record.to_summary()["altitude_asl_m"] == 60.0 and record.to_summary()["altitude_m"] is None
 
 
 @pytest.mark.parametrize("kwargs, message", [
@@ -90,8 +92,9 @@ def test_bad_altitude_settings(kwargs, message) -> None:
 def test_run_folder_has_the_3d_columns(tmp_path) -> None:
     net, route = synthetic.hill_road(tmp_path / "net", 5.0)
     config = sumo({"net": str(net), "route": tuple(route), "altitude_mode": "sea-level"})
-    result, columns = run_mission(config)
-    out = write_run(config, result, columns, tmp_path / "run")
+    record = run_mission(config)
+    result, columns = record.result, record.columns
+    out = write_run(record, tmp_path / "run")
     with (out / "steps.csv").open() as stream:
         rows = list(csv.DictReader(stream))
     for name in ("target_pitch", "d_3d", "elevation", "abs_dalpha_3d", "abs_dd_3d", "disguise_3d", "uav_climb_rate"):
@@ -100,7 +103,7 @@ def test_run_folder_has_the_3d_columns(tmp_path) -> None:
     d, d3 = float(rows[20]["d"]), float(rows[20]["d_3d"])
     dz = float(rows[20]["uav_z"]) - float(rows[20]["target_z"])
     assert d3 == pytest.approx(math.hypot(d, dz), rel=1e-8)
-    s = result.summary
+    s = record.to_summary()
     assert s["altitude_mode"] == "sea-level" and s["climb_m"] == 0.0
     assert s["min_height_above_target_m"] == pytest.approx(35.0, abs=0.05)
 
