@@ -18,8 +18,8 @@ import numpy as np
 from . import __version__
 from .config import FINE_PLANNER, Disguise, PlannerConfig, UavLimits
 from .experiments import synthetic_mission
-from .model import Mission, PlannerChoice, SyntheticRoad
 from .kinematics import solve_slot_reference, solve_slots
+from .model import Mission, PlannerChoice, SyntheticRoad
 
 
 def _random_transitions(n: int, seed: int) -> tuple[np.ndarray, ...]:
@@ -57,7 +57,8 @@ def replan_latency(config: PlannerConfig, lam: float = 5.0) -> dict[str, float]:
     transitions = [d.plan.diagnostics.transitions for d in res.decisions if d.replan_reason]
     candidates = [max(d.plan.diagnostics.candidates[: config.horizon_slots]) for d in res.decisions if d.replan_reason]
     return {"replans": int(len(ms)), "median_ms": float(np.median(ms)), "p95_ms": float(np.percentile(ms, 95)),
-            "transitions_per_replan": float(np.mean(transitions)), "max_candidates_per_stage": float(np.mean(candidates)),
+            "transitions_per_replan": float(np.mean(transitions)),
+            "max_candidates_per_stage": float(np.mean(candidates)),
             "in_zone_share": float(res.summary["in_zone_share"])}  # type: ignore[arg-type]
 
 

@@ -9,6 +9,7 @@ before any work starts, so a run never computes results it cannot write.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import traceback
 from typing import NoReturn
@@ -109,6 +110,8 @@ def _report(args: argparse.Namespace) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="covert-sumo", description=__doc__.splitlines()[0])
+    parser.add_argument("--plugin", action="append", metavar="MODULE", default=[],
+                        help="import MODULE first: it registers planners or predictors (covert_sumo.plugins)")
     sub = parser.add_subparsers(dest="command", required=True)
     from .run_cli import add_run_arguments
 
@@ -147,7 +150,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_terrain_arguments(sub.add_parser("terrain", help="Figs. 13-14: a hill road flown at sea-level altitude and "
                                                          "at a kept height above the target"))
-    report = sub.add_parser("report", help="write results/REPORT.md from the batch outputs, next to the paper's numbers")
+    report = sub.add_parser("report",
+                            help="write results/REPORT.md from the batch outputs, next to the paper's numbers")
     report.add_argument("--results", metavar="DIR", default="results", help="results folder (default results)")
     report.add_argument("--out", metavar="FILE", help="report file (default <results>/REPORT.md)")
     return parser
@@ -155,6 +159,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the command line ``argv`` (default ``sys.argv[1:]``); returns the exit code (see module docstring)."""
+    try:
+        from .plugins import load_plugins
+
+        load_plugins(_plugin_args(sys.argv[1:] if argv is None else argv))  # before the flags are generated
+    except CovertSumoError as exc:
+        print(f"covert-sumo: error: {_one_line(str(exc))}", file=sys.stderr)
+        return 2
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:  # --help (0) or a usage error (2, already printed as one line)
@@ -193,11 +204,25 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("covert-sumo: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the output was piped into e.g. head, which has stopped reading
+        sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - so the interpreter's final flush does not fail
+        return 0
     except Exception:  # a bug: keep the traceback
         traceback.print_exc()
         print("covert-sumo: internal error (a bug, not a problem with the input); please report it with the "
               "traceback above", file=sys.stderr)
         return 1
+
+
+def _plugin_args(argv: list[str]) -> list[str]:
+    """The MODULE of every ``--plugin MODULE`` / ``--plugin=MODULE`` before the command."""
+    out = []
+    for i, arg in enumerate(argv):
+        if arg == "--plugin" and i + 1 < len(argv):
+            out.append(argv[i + 1])
+        elif arg.startswith("--plugin="):
+            out.append(arg.split("=", 1)[1])
+    return out
 
 
 def _one_line(text: str) -> str:

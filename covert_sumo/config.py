@@ -28,7 +28,8 @@ class UavLimits(Section):
         """One slot turns less than a half turn."""
         if self.w_max * self.slot_s >= math.pi:
             raise ConfigError(
-                f"w_max * slot_s = {self.w_max * self.slot_s!r} rad: accepted is < pi (one slot turns less than a half turn)"
+                f"w_max * slot_s = {self.w_max * self.slot_s!r} rad: accepted is < pi "
+                "(one slot turns less than a half turn)"
             )
 
 
@@ -43,7 +44,10 @@ class Disguise(Section):
 
 @dataclass(frozen=True)
 class PlannerConfig(Section):
-    """Candidate set, state and look-ahead of the forward DP (see ``planners.dp``); the built-in planners' parameters."""
+    """Candidate set, state and look-ahead of the forward DP (see ``planners.dp``).
+
+    These are the built-in planners' parameters.
+    """
 
     horizon_slots: int = param(5, ge=1, unit="slots", help="N: slots with the disguise objective")
     lookahead_slots: int = param(5, ge=0, unit="slots",

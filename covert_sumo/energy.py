@@ -56,7 +56,8 @@ class RotorcraftModel:
         v0 = self.hover_induced_velocity
         blade = self.blade_profile_power_w * (1.0 + 3.0 * v * v / self.tip_speed ** 2)
         induced = self.induced_power_w * np.sqrt(np.sqrt(1.0 + v ** 4 / (4.0 * v0 ** 4)) - v * v / (2.0 * v0 * v0))
-        parasite = 0.5 * self.fuselage_drag_ratio * self.air_density * self.rotor_solidity * self.rotor_disc_area_m2 * v ** 3
+        parasite = (0.5 * self.fuselage_drag_ratio * self.air_density * self.rotor_solidity
+                    * self.rotor_disc_area_m2 * v ** 3)
         return blade + induced + parasite
 
     def energy_j(self, speed: npt.ArrayLike, duration_s: float) -> FloatArray:

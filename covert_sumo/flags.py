@@ -16,8 +16,8 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from .params import FieldInfo, Section, fields_of
 from .model import Choice, Mission
+from .params import FieldInfo, Section, fields_of
 
 _PREFIX = "path:"  # argparse dest of a generated flag: _PREFIX + dotted path
 
@@ -40,7 +40,7 @@ def _walk(cls: type[Section], prefix: str, skip: tuple[str, ...]) -> Iterator[Fl
             continue
         section_type = info.section_type
         if section_type is not None and issubclass(section_type, Choice):
-            yield _flag(path + ".name", fields_of(section_type)[0], getattr(section_type, "name"))
+            yield _flag(path + ".name", fields_of(section_type)[0], section_type.name)
             seen: set[str] = set()
             for name in section_type.registry.names():
                 entry_params = section_type.registry.get(name).params

@@ -64,7 +64,7 @@ def slot_metrics(
     kappa = disguise.eta * abs_dalpha + abs_dd
     length = speed * limits.slot_s
     zones = [feasible_zone(pose[:2], pose[2], shape) for pose in target_pose]
-    in_zone = np.array([bool(z.contains(p[0], p[1])) for z, p in zip(zones[1:], uav_xy[1:])])
+    in_zone = np.array([bool(z.contains(p[0], p[1])) for z, p in zip(zones[1:], uav_xy[1:], strict=True)])
     centres = np.array([z.centre for z in zones])
     zone_speed = np.hypot(*np.diff(centres, axis=0).T) / limits.slot_s
     u_turn = math.ceil(math.pi / (limits.w_max * limits.slot_s))  # slots a half turn takes

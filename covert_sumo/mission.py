@@ -70,7 +70,8 @@ class CovertTracker:
     def zones_for(self, observation: TargetObservation, prediction: Prediction) -> list[Zone]:
         """zones[0] around the measured target, zones[k] around predicted slot k."""
         zones = [feasible_zone((observation.x, observation.y), observation.heading, self.shape)]
-        for pose, e, sigma in zip(prediction.poses, prediction.uncertainty_m, prediction.heading_uncertainty_rad):
+        for pose, e, sigma in zip(prediction.poses, prediction.uncertainty_m, prediction.heading_uncertainty_rad,
+                                  strict=False):
             zones.append(feasible_zone(pose[:2], pose[2], self.shape, float(e), float(sigma)))
         return zones
 

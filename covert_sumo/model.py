@@ -128,7 +128,10 @@ class PredictionChoice(Choice):
 
 @dataclass(frozen=True)
 class Replanning(Section):
-    """When the online loop replans besides the core rules (:mod:`covert_sumo.mission`, :mod:`covert_sumo.sim.tracking`)."""
+    """When the online loop replans besides the core rules.
+
+    See :mod:`covert_sumo.mission` and :mod:`covert_sumo.sim.tracking`.
+    """
 
     mode: str = param("horizon", flag="--replan", choices=REPLAN_MODES,
                       help="replan when the plan runs out (horizon) or every slot (receding)")
@@ -162,9 +165,10 @@ class Simulation(Section):
     net: str | None = param(None, flag="--net", help="ready SUMO network (.net.xml) instead of osm")
     heightmap: str | None = param(None, flag="--heightmap",
                                   help="GeoTIFF elevation model [m] (WGS 84 lon/lat) giving the roads of osm their z")
-    route: str | tuple[str, ...] | None = param(None, flag="--route",
-                                                help=f"auto | EDGE,EDGE,... | known route name (default {DEFAULT_ROUTE} "
-                                                     "on the shipped extract; auto with osm or net)")
+    route: str | tuple[str, ...] | None = param(
+        None, flag="--route",
+        help=f"auto | EDGE,EDGE,... | known route name (default {DEFAULT_ROUTE} on the shipped extract; "
+             "auto with osm or net)")
     slots_to_finish: int | None = param(None, ge=1, unit="slots", flag="--slots-to-finish",
                                         help="drive the route at the constant nominal speed that covers it in N slots")
     background_traffic: int = param(0, ge=0, flag="--background-traffic", help="other cars on random routes")
@@ -274,11 +278,10 @@ def _as_given(text: str, aliases: list[str]) -> str:
         if marker is None:
             continue
         rest = text[marker.end():]
-        renamed = rest
-        for field, key in names.items():
-            renamed = re.sub(rf"(?<![\w.]){field} = ", f"{key} = ", renamed)
-        if renamed != rest:
-            text = f"{text[:marker.start()]}: {renamed}"
+        if any(re.search(rf"(?<![\w.]){field} = ", rest) for field in names):
+            for field, key in names.items():
+                rest = re.sub(rf"(?<![\w.]){field} = ", f"{key} = ", rest)
+            text = f"{text[:marker.start()]}: {rest}"
     return text
 
 
@@ -337,6 +340,9 @@ def override(data: Mapping[str, Any], key: str, value: Any) -> dict[str, Any]:
     """
     path = path_of(key)
     out = _drop({k: v for k, v in data.items() if _key_path(k, v) != path}, path)
+    head = path.split(".", 1)[0]
+    if head in ("planner", "road") and isinstance(out.get(head), str):  # planner = "x" then planner.beam: one table
+        out[head] = {"name": out[head]}
     if key in ALIASES and "." in path and _key_path(key, {}) != key:  # not planner = "x", which names a table too
         out[key] = value
         return out
@@ -354,7 +360,8 @@ def with_values(mission: Mission, values: Mapping[str, Any], where: str) -> Miss
     for key, value in values.items():
         value = to_dict(value) if isinstance(value, Section) else value
         path = path_of(key)
-        if path in ("planner", "prediction") or path.endswith(".name") and path.split(".")[0] in ("planner", "prediction"):
+        if path in ("planner", "prediction") or (path.endswith(".name")
+                                                 and path.split(".")[0] in ("planner", "prediction")):
             section = path.split(".")[0]
             name = value.get("name", data[section]["name"]) if isinstance(value, Mapping) else value
             if name != data[section]["name"]:  # another plug-in: its own parameters, not the previous one's

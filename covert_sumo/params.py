@@ -188,8 +188,8 @@ def _check_value(info: FieldInfo, value: Any) -> Any:
         if not isinstance(value, section_type):  # type: ignore[arg-type]
             raise refuse(f"accepted is a {section_type.__name__ if section_type else 'section'}")
     if kind in ("float", "int"):
-        for op, bound, ok in ((">=", meta.ge, lambda v, b: v >= b), (">", meta.gt, lambda v, b: v > b),
-                              ("<=", meta.le, lambda v, b: v <= b), ("<", meta.lt, lambda v, b: v < b)):
+        for _op, bound, ok in ((">=", meta.ge, lambda v, b: v >= b), (">", meta.gt, lambda v, b: v > b),
+                               ("<=", meta.le, lambda v, b: v <= b), ("<", meta.lt, lambda v, b: v < b)):
             if bound is not None and not ok(value, bound):
                 raise refuse()
     allowed = meta.allowed()
@@ -231,7 +231,8 @@ def to_dict(value: Any) -> Any:
 
 
 def _where(where: str, key: str) -> str:
-    return f"{where} [{key}]" if where.endswith("]") or " " not in where else f"{where}.{key}"
+    """``FILE [table]`` for a table of a file, ``FILE [table.sub]`` one level down."""
+    return f"{where[:-1]}.{key}]" if where.endswith("]") else f"{where} [{key}]"
 
 
 def build(cls: type[S], data: Mapping[str, Any], where: str) -> S:

@@ -113,7 +113,8 @@ class UncertaintyParams(Section):
 
     base_m: float = param(0.5, unit="m", ge=0.0, help="uncertainty e_1 - growth at the first predicted slot")
     growth_m_per_slot: float = param(1.0, unit="m/slot", ge=0.0, help="uncertainty growth per predicted slot")
-    heading_uncertainty_rad: float = param(0.0, unit="rad", ge=0.0, help="heading uncertainty sigma added to every slot")
+    heading_uncertainty_rad: float = param(0.0, unit="rad", ge=0.0,
+                                           help="heading uncertainty sigma added to every slot")
 
     def check_zone(self, shape: ZoneShape, where: str = "prediction") -> None:
         """ConfigError when the first slot's uncertainty leaves no zone of ``shape``."""

@@ -228,7 +228,8 @@ def summary_lines(result_summary: dict[str, Any], slot_s: float, out_dir: Path |
     inside = round(share * tracked) if isinstance(share, float) and math.isfinite(share) else 0
     reasons = ", ".join(f"{k} {v}" for k, v in sorted(s["replans_by_reason"].items(), key=lambda kv: -kv[1]))
     lines = [
-        f"route {s['route_label']} ({len(s['route'])} edges, {s['route_length_m']:.1f} m) on {Path(s['network']).name}; "
+        f"route {s['route_label']} ({len(s['route'])} edges, {s['route_length_m']:.1f} m) "
+        f"on {Path(s['network']).name}; "
         f"planner {s['planner']}, predictor {s['predictor']}"
         f"{' (' + s['prediction_speed_model'] + ' speed' if s.get('prediction_speed_model') else ''}"
         f"{', signal timing' if s.get('prediction_signal_timing') else ''}"
@@ -252,14 +253,16 @@ def summary_lines(result_summary: dict[str, Any], slot_s: float, out_dir: Path |
         f"{s['mean_abs_dd_3d']:.2f} m/slot, kappa3 {s['mean_disguise_3d']:.2f} /slot; height above the target "
         f"{s['min_height_above_target_m']:.1f}-{s['max_height_above_target_m']:.1f} m",
         f"energy: {s['energy_j'] / 1000.0:.1f} kJ over {s['length_m']:.0f} m flown{_climb(s)}",
-        f"real-time factor: {s['real_time_factor']:.1f} ({s['sim_seconds']:.1f} s simulated in {s['wall_s']:.1f} s wall); "
+        f"real-time factor: {s['real_time_factor']:.1f} "
+        f"({s['sim_seconds']:.1f} s simulated in {s['wall_s']:.1f} s wall); "
         f"planner median {s['planner_ms_median']:.0f} ms, p95 {s['planner_ms_p95']:.0f} ms",
     ]
     if s.get("target_faster_than_vmax_slots"):
         lines.append(f"warning: the target was faster than the UAV's Vmax in {s['target_faster_than_vmax_slots']} "
                      "slots (target_faster_than_vmax in steps.csv); the UAV cannot keep up there")
     if s.get("oracle_max_track_deviation_m") is not None:
-        lines.append(f"oracle: recorded vs flown target track differ by at most {s['oracle_max_track_deviation_m']:.3g} m")
+        lines.append("oracle: recorded vs flown target track differ by at most "
+                     f"{s['oracle_max_track_deviation_m']:.3g} m")
     if out_dir is not None:
         lines.append(f"output: {out_dir}")
     return lines

@@ -124,7 +124,8 @@ def feasible_zone(
     """Phi(gamma(q)) for a target predicted at q_xy [m] with heading [rad] and the given uncertainty."""
     if uncertainty_m < 0.0 or heading_uncertainty_rad < 0.0:
         raise ConfigError(
-            f"uncertainty_m = {uncertainty_m!r}, heading_uncertainty_rad = {heading_uncertainty_rad!r}: accepted is >= 0"
+            f"uncertainty_m = {uncertainty_m!r}, heading_uncertainty_rad = {heading_uncertainty_rad!r}: "
+            "accepted is >= 0"
         )
     return Zone(float(q_xy[0]), float(q_xy[1]), float(heading), shape, float(uncertainty_m),
                 float(heading_uncertainty_rad))
@@ -150,7 +151,9 @@ def max_uncertainty_m(shape: ZoneShape, heading_uncertainty_rad: float = 0.0) ->
 
 def check_uncertainty(shape: ZoneShape, uncertainty_m: float, heading_uncertainty_rad: float = 0.0,
                       what: str = "e1") -> None:
-    """:class:`ConfigError` if a prediction disc of ``uncertainty_m`` [m] (and ``heading_uncertainty_rad``) empties the zone.
+    """Raise :class:`ConfigError` if a prediction's uncertainty empties the zone.
+
+    The uncertainty is a disc of ``uncertainty_m`` [m] (and the heading uncertainty ``heading_uncertainty_rad``).
 
     ``what`` names the uncertainty in the message (e.g. ``prediction_base_m + prediction_growth_m_per_slot``).
     """

@@ -184,7 +184,8 @@ def test_progress_line_and_eta():
         bar.update(spec.key, "ok", 1.0)
     bar.update(sc.runs[4].key, "failed", 1.0)
     text = out.getvalue()
-    assert "7/10" in text and "1 failed" in text and "2 already done" in text and "ETA --:--" not in text.splitlines()[-1]
+    assert ("7/10" in text and "1 failed" in text and "2 already done" in text
+            and "ETA --:--" not in text.splitlines()[-1])
     assert _fmt_duration(3725) == "1:02:05" and _fmt_duration(65) == "01:05"
 
 
@@ -224,7 +225,8 @@ def test_batch_writes_one_folder_per_run_and_the_aggregate(tiny_batch):
     assert random["mean_disguise_ci95"] > 0.0  # the random benchmark varies with the seed
     mean, half, _ = mean_ci95([json.loads((result.folder / "runs" / r.key / "summary.json").read_text())
                                ["metrics"]["mean_disguise"] for r in sc.runs
-                               if (r.labels["road"], r.labels["slots"], r.labels["planner"]) == ("road1", 20, "random")])
+                               if (r.labels["road"], r.labels["slots"], r.labels["planner"])
+                               == ("road1", 20, "random")])
     assert random["mean_disguise_mean"] == pytest.approx(mean, rel=1e-9)
     assert random["mean_disguise_ci95"] == pytest.approx(half, rel=1e-9)
     assert "± " in (result.folder / "aggregate.md").read_text()
@@ -386,7 +388,7 @@ def test_dask_local_cluster_gives_the_same_aggregate_as_local_processes(tiny_bat
     b = read_aggregate_csv(dask.folder / "aggregate.csv")
     skip = {f"{m}_{s}" for m in NONDETERMINISTIC for s in ("mean", "ci95")}
     assert len(a) == len(b) == 8
-    for ra, rb in zip(a, b):
+    for ra, rb in zip(a, b, strict=True):
         for col in ra:
             if col not in skip:
                 assert ra[col] == rb[col] or (ra[col] != ra[col] and rb[col] != rb[col]), col
@@ -492,8 +494,8 @@ def test_planning_slots_before_a_swing():
 
 
 def test_report_pools_the_co_sim_seeds_batch(tmp_path):
-    from covert_sumo.studies.report import write_report
     from covert_sumo.sim import synthetic
+    from covert_sumo.studies.report import write_report
 
     net, route = synthetic.t_intersection(tmp_path / "net")
     text = f"""

@@ -201,7 +201,8 @@ def test_bad_scenario_file(cli, inputs, tmp_path, name) -> None:
     ("A2B,NOPE", ["route edge 'NOPE' is not in the network", "expected the ID of a non-internal edge"]),
     (":B_0", ["route edge ':B_0' is not in the network"]),
     ("A2B,D2E", ["route edges 'A2B' -> 'D2E' are not connected", "expected a passenger-drivable path"]),
-    ("A2B,B2C", ["route edge 'B2C' does not allow passenger cars", "expected an edge with a lane open to vClass passenger"]),
+    ("A2B,B2C", ["route edge 'B2C' does not allow passenger cars",
+                 "expected an edge with a lane open to vClass passenger"]),
     ("B2C", ["route edge 'B2C' does not allow passenger cars"]),
     ("auto", ["route 'auto'", "no route of 600-1500 m", "expected a larger, connected network"]),
 ])
@@ -336,7 +337,8 @@ def test_bad_scenario(cli, tmp_path, text, needles) -> None:
 def test_bad_jobs(cli, tmp_path) -> None:
     scenario = tmp_path / "ok.toml"
     scenario.write_text("[run]\nslots = 5\n[grid]\nseed = [1]\n")
-    user_error(cli("batch", scenario, "--out", tmp_path / "out", "--jobs", "0"), "--jobs 0", "accepted is an integer >= 1")
+    user_error(cli("batch", scenario, "--out", tmp_path / "out", "--jobs", "0"), "--jobs 0",
+               "accepted is an integer >= 1")
     assert not (tmp_path / "out").exists()
 
 

@@ -25,8 +25,8 @@ import sumolib
 from covert_sumo import export
 from covert_sumo.config import PlannerConfig
 from covert_sumo.errors import ConfigError, InputFileError
-from covert_sumo.sim import synthetic
 from covert_sumo.model import sumo
+from covert_sumo.sim import synthetic
 from covert_sumo.sim.cosim import run_mission
 from covert_sumo.sim.network import NETWORKS_DIR
 from covert_sumo.sim.output import write_run
@@ -52,7 +52,6 @@ def oakland(tmp_path_factory) -> tuple[Path, list]:
     config = sumo({"osm": str(NETWORKS_DIR / "West-Oakland.osm.gz"), "route": "west-oakland-1", "max_slots": SLOTS,
                    "planner_config": SMALL, "cache_dir": str(base / "net-cache")})
     record = run_mission(config)
-    result, columns = record.result, record.columns
     run_dir = write_run(record, base / "run")
     return run_dir, export.export_run(run_dir)
 
@@ -64,7 +63,6 @@ def straight(tmp_path_factory) -> Path:
     net, route = synthetic.straight_road(base / "net", 300.0)
     config = sumo({"net": str(net), "route": tuple(route), "slots_to_finish": SLOTS, "planner_config": SMALL})
     record = run_mission(config)
-    result, columns = record.result, record.columns
     return write_run(record, base / "run")
 
 

@@ -21,8 +21,8 @@ import pytest
 
 from covert_sumo.cli import main
 from covert_sumo.config import PlannerConfig
-from covert_sumo.sim import cosim, output, session, synthetic
 from covert_sumo.model import Mission, sumo
+from covert_sumo.sim import cosim, output, session, synthetic
 from covert_sumo.sim.cosim import run_mission
 
 SMALL = PlannerConfig(grid_radial=6, grid_angular=8, heading_bins=6, beam=200, lookahead_slots=3)
@@ -81,7 +81,8 @@ def road(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[str]]:
 
 def _config(road: tuple[Path, list[str]], **kw: Any) -> Mission:
     net, route = road
-    return sumo({"net": str(net), "route": tuple(route), "slots_to_finish": 30, "planner": "follow-me", "predictor": "constant-velocity", "planner_config": SMALL, **kw})
+    return sumo({"net": str(net), "route": tuple(route), "slots_to_finish": 30, "planner": "follow-me",
+                 "predictor": "constant-velocity", "planner_config": SMALL, **kw})
 
 
 def _inject(monkeypatch: pytest.MonkeyPatch, fault: str, at: int = FAULT_STEP) -> None:
@@ -180,7 +181,7 @@ grid_angular = 8
 # -- SUMO / TraCI dies --------------------------------------------------------------------------------------------
 def test_sumo_dying_mid_run_keeps_the_metrics_so_far(road) -> None:
     record = run_mission(_config(road), connection=FaultyConnection("die"))
-    result, columns = record.result, record.columns
+    columns = record.columns
     s = record.to_summary()
     assert s["end_reason"] == "sumo-died" and s["interrupted"] is True
     assert "connection closed by SUMO (injected)" in s["end_detail"]
@@ -218,9 +219,10 @@ def test_target_faster_than_vmax_is_flagged_per_slot(road, tmp_path) -> None:
     from covert_sumo.config import UavLimits
 
     net, route = road  # SUMO's default car at the 13.89 m/s lane limit against a 9 m/s UAV
-    config = sumo({"net": str(net), "route": tuple(route), "planner": "follow-me", "predictor": "constant-velocity", "planner_config": SMALL, "limits": UavLimits(v_max=9.0)})
+    config = sumo({"net": str(net), "route": tuple(route), "planner": "follow-me", "predictor": "constant-velocity",
+                   "planner_config": SMALL, "limits": UavLimits(v_max=9.0)})
     record = run_mission(config)
-    result, columns = record.result, record.columns
+    columns = record.columns
     s = record.to_summary()
     fast = [v > 9.0 for v in columns["target_speed"]]
     assert s["target_faster_than_vmax_slots"] == sum(fast[:-1]) > 0

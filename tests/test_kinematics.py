@@ -33,7 +33,8 @@ def bearing_of(x, y, h, xn, yn):
     return math.atan2(-(xn - x) * math.sin(h) + (yn - y) * math.cos(h), (xn - x) * math.cos(h) + (yn - y) * math.sin(h))
 
 
-@pytest.mark.parametrize("params", [PAPER, dict(slot_s=0.5, v_max=15.0, w_max=1.5), dict(slot_s=1.0, v_max=30.0, w_max=2.5)])
+@pytest.mark.parametrize("params", [PAPER, dict(slot_s=0.5, v_max=15.0, w_max=1.5),
+                                    dict(slot_s=1.0, v_max=30.0, w_max=2.5)])
 def test_fast_solver_matches_reference_on_100k_random_transitions(params):
     n = 100_000 if params is PAPER else 10_000
     x, y, h, xn, yn = random_transitions(n, seed=7, reach_m=1.3 * params["v_max"] * params["slot_s"])
@@ -46,7 +47,8 @@ def test_fast_solver_matches_reference_on_100k_random_transitions(params):
             # feasibility may differ only on the boundary: bearing limit or speed limit
             near_bearing = abs(abs(bearing_of(x[i], y[i], h[i], xn[i], yn[i])) - total_turn / 2) < 1e-9
             near_speed = ref is not None and abs(ref.speed - params["v_max"]) < 1e-9
-            assert near_bearing or near_speed or (np.isfinite(fast.speed[i]) and abs(fast.speed[i] - params["v_max"]) < 1e-9), i
+            assert near_bearing or near_speed or (np.isfinite(fast.speed[i])
+                                                  and abs(fast.speed[i] - params["v_max"]) < 1e-9), i
             disagreements += 1
             continue
         if ref is not None:
@@ -95,7 +97,8 @@ def test_bearing_rises_monotonically_to_half_the_turn():
 def test_points_beyond_half_the_turn_are_unreachable_at_any_speed():
     h = 0.3
     for bearing in (0.5 + 1e-6, -0.5 - 1e-6, 1.0, 3.0):
-        speed, _ = slot_speed_heading(0, 0, h, 5 * math.cos(h + bearing), 5 * math.sin(h + bearing), **{**PAPER, "v_max": 1e9})
+        speed, _ = slot_speed_heading(0, 0, h, 5 * math.cos(h + bearing), 5 * math.sin(h + bearing),
+                                      **{**PAPER, "v_max": 1e9})
         assert np.isnan(speed)
     speed, heading = slot_speed_heading(0, 0, 0.0, 10.0, 0.0, **PAPER)
     assert speed == pytest.approx(10.0) and heading == pytest.approx(0.0)

@@ -5,9 +5,8 @@ import pytest
 
 from covert_sumo.energy import RotorcraftModel
 from covert_sumo.experiments import synthetic_mission
-from covert_sumo.model import synthetic
 from covert_sumo.metrics import CAUSE_PHYSICS, CAUSE_PLANNING
-
+from covert_sumo.model import synthetic
 
 LAMBDAS = [0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 15.0]
 
@@ -64,8 +63,7 @@ def test_subclass_replan_trigger_through_the_public_hook():
     from dataclasses import dataclass
 
     from covert_sumo.config import Disguise, PlannerConfig, UavLimits
-    from covert_sumo.mission import PAPER_START
-    from covert_sumo.mission import CovertTracker
+    from covert_sumo.mission import PAPER_START, CovertTracker
     from covert_sumo.planners import make_planner
     from covert_sumo.prediction import OraclePredictor, TargetObservation
     from covert_sumo.roads import constant_speed_track, paper_road

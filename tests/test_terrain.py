@@ -24,16 +24,16 @@ def _rotation(heading: float, pitch: float) -> np.ndarray:
 def view_reference(uav, target, heading, pitch, eta, slot_s):
     """One slot at a time with explicit rotation matrices and arccos: (slant, elevation, dalpha3, dd3, kappa3, vz)."""
     slant, elevation, seen = [], [], []
-    for p, q, phi, gamma in zip(uav, target, heading, pitch):
+    for p, q, phi, gamma in zip(uav, target, heading, pitch, strict=True):
         r = np.subtract(p, q)
         slant.append(math.sqrt(r @ r))
         elevation.append(math.asin(r[2] / slant[-1]))
         local = _rotation(phi, gamma).T @ r
         seen.append(local / math.sqrt(local @ local))
-    dalpha = [math.acos(min(1.0, max(-1.0, float(a @ b)))) for a, b in zip(seen, seen[1:])]
-    dd = [abs(b - a) for a, b in zip(slant, slant[1:])]
-    vz = [(b[2] - a[2]) / slot_s for a, b in zip(uav, uav[1:])]
-    return slant, elevation, dalpha, dd, [eta * a + d for a, d in zip(dalpha, dd)], vz
+    dalpha = [math.acos(min(1.0, max(-1.0, float(a @ b)))) for a, b in zip(seen, seen[1:], strict=False)]
+    dd = [abs(b - a) for a, b in zip(slant, slant[1:], strict=False)]
+    vz = [(b[2] - a[2]) / slot_s for a, b in zip(uav, uav[1:], strict=False)]
+    return slant, elevation, dalpha, dd, [eta * a + d for a, d in zip(dalpha, dd, strict=True)], vz
 
 
 coord = st.floats(-200.0, 200.0)

@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from covert_sumo.errors import ConfigError
-from covert_sumo.geometry import heading_to_sumo_angle, relative_angle, relative_distance, sumo_angle_to_heading, wrap_angle
+from covert_sumo.geometry import (
+    heading_to_sumo_angle,
+    relative_angle,
+    relative_distance,
+    sumo_angle_to_heading,
+    wrap_angle,
+)
 from covert_sumo.zones import ZoneShape, feasible_zone
 
 

@@ -39,7 +39,7 @@ def validate_road(name: str, table: Any, where: str) -> dict[str, Any]:
         raise ConfigError(f"{where}: [roads.{name}] points = {points!r}: accepted is a list of at least two "
                           "[x, y] pairs of numbers [m]")
     pts = [[float(p[0]), float(p[1])] for p in points]
-    if any(math.hypot(b[0] - a[0], b[1] - a[1]) < 1e-6 for a, b in zip(pts, pts[1:])):
+    if any(math.hypot(b[0] - a[0], b[1] - a[1]) < 1e-6 for a, b in zip(pts, pts[1:], strict=False)):
         raise ConfigError(f"{where}: [roads.{name}] points: two consecutive points coincide; accepted are distinct "
                           "consecutive points")
     radius = table.get("turn_radius_m", DEFAULT_TURN_RADIUS_M)

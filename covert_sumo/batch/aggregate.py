@@ -42,7 +42,8 @@ METRICS: tuple[tuple[str, str, int], ...] = (
     ("planner_ms_median", "planner ms (median)", 0),
 )
 NONDETERMINISTIC = ("planner_ms_median",)
-# sumo runs only (covert_sumo.terrain): the 3-D view beside the horizontal metrics, in runs.csv (empty for synthetic runs)
+# sumo runs only (covert_sumo.terrain): the 3-D view beside the horizontal metrics, in runs.csv
+# (empty for synthetic runs)
 VIEW_3D_METRICS = ("mean_abs_dalpha_3d", "mean_abs_dd_3d", "mean_disguise_3d", "min_height_above_target_m",
                    "climb_energy_j")
 _SCALE = {"energy_j": 1e-3, "in_zone_share": 100.0}
@@ -101,7 +102,8 @@ def load_manifest(batch_dir: str | Path) -> dict[str, Any]:
     try:
         return json.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
-        raise InputFileError(f"{path}: not found; expected the folder of a batch (covert-sumo batch writes it)") from None
+        raise InputFileError(f"{path}: not found; expected the folder of a batch "
+                             "(covert-sumo batch writes it)") from None
     except (OSError, ValueError) as exc:
         raise InputFileError(f"{path}: unreadable batch manifest ({exc})") from None
 

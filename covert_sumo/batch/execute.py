@@ -19,6 +19,7 @@ Files of a run folder:
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import platform
@@ -26,7 +27,7 @@ import socket
 import tempfile
 import time
 import traceback
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
@@ -35,15 +36,15 @@ import numpy as np
 
 import covert_sumo
 from covert_sumo.model import Mission
+from covert_sumo.plugins import load_plugins
 from covert_sumo.results.writer import steps_csv_bytes
 from covert_sumo.serialise import json_safe
 
+
 def _versions() -> dict[str, str]:
     out = {"covert_sumo": covert_sumo.__version__, "python": platform.python_version(), "numpy": np.__version__}
-    try:
+    with contextlib.suppress(PackageNotFoundError):  # pragma: no cover - SUMO is a dependency
         out["sumo"] = version("eclipse-sumo")
-    except PackageNotFoundError:  # pragma: no cover - SUMO is a dependency
-        pass
     return out
 
 
@@ -93,6 +94,7 @@ def execute(payload: dict[str, Any]) -> dict[str, Any]:
                                "config": payload["config"]}
     files: dict[str, bytes] = {}
     try:
+        load_plugins(payload.get("plugins", ()))  # a spawned or remote worker imports them itself
         runner = run_synthetic if payload["kind"] == "synthetic" else run_sumo
         metrics, files, extra = runner(payload["config"])
         summary.update({"metrics": metrics, **extra})
@@ -102,7 +104,7 @@ def execute(payload: dict[str, Any]) -> dict[str, Any]:
                         "traceback": traceback.format_exc()})
     wall = time.perf_counter() - t0
     summary.update({"wall_s": wall, "worker": {"host": socket.gethostname(), "pid": os.getpid()},
-                    "versions": _versions(), "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds")})
+                    "versions": _versions(), "finished_utc": datetime.now(UTC).isoformat(timespec="seconds")})
     files["summary.json"] = (json.dumps(json_safe(summary), indent=1, allow_nan=False) + "\n").encode("utf-8")
     return {"key": payload["key"], "status": summary["status"], "error": summary.get("error"), "wall_s": wall,
             "files": files}
@@ -114,6 +116,6 @@ def failed_outcome(payload: dict[str, Any], error: BaseException | str, wall_s: 
     summary = {"key": payload["key"], "status": "failed", "kind": payload["kind"], "scenario": payload.get("scenario"),
                "labels": payload.get("labels", {}), "config": payload["config"], "metrics": None, "error": text,
                "traceback": None, "wall_s": wall_s, "worker": None, "versions": _versions(),
-               "finished_utc": datetime.now(timezone.utc).isoformat(timespec="seconds")}
+               "finished_utc": datetime.now(UTC).isoformat(timespec="seconds")}
     return {"key": payload["key"], "status": "failed", "error": text, "wall_s": wall_s,
             "files": {"summary.json": (json.dumps(json_safe(summary), indent=1) + "\n").encode("utf-8")}}

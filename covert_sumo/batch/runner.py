@@ -37,16 +37,16 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, TextIO
 
+from ..atomic import write_text_atomic
 from ..config import check_output_dir
 from ..errors import ConfigError
 from .aggregate import write_aggregate
 from .execute import execute, failed_outcome
 from .scenario import RunSpec, Scenario
-from ..atomic import write_text_atomic
 from .store import DONE, FAILED, MISSING, PARTIAL, RunStore
 
 DEFAULT_OUT = Path("results") / "batch"
@@ -408,7 +408,7 @@ def run_batch(scenario: Scenario, out: str | os.PathLike[str] | None = None, *, 
     check_output_dir(folder, "--out" if out is not None else "batch folder")  # before anything is written
     store = RunStore(folder)
     t0 = time.monotonic()
-    started = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    started = datetime.now(UTC).isoformat(timespec="seconds")
     code = code_version()
     with store.lock():
         store.clean()

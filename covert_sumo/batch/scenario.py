@@ -7,6 +7,7 @@ A scenario declares what every run shares and which keys vary::
     kind = "synthetic"               # synthetic (numpy roads, no SUMO) | sumo (co-simulation)
     description = "..."
     group_by = ["road", "slots", "planner"]   # aggregate groups (default: every grid key but seed)
+    plugins = ["my_package.planners"]        # modules that register planners/predictors (covert_sumo.plugins)
 
     [run]                            # values shared by every run
     lambda = 10.0
@@ -64,13 +65,14 @@ from ..errors import ConfigError, CovertSumoError, InputFileError
 from ..flags import model_flags
 from ..model import ALIASES, Mission, merge, mission_dict, override, path_of
 from ..params import flatten, is_int
+from ..plugins import load_plugins
 from ._roads import validate_road
 
 SCHEMA_VERSION = 2  # part of every run key: bump when a run's meaning changes (2: the mission model's keys)
 KINDS = ("synthetic", "sumo")
 SECTIONS = ("uav", "disguise", "zone", "planner", "prediction", "replanning", "altitude", "sim", "road")
 TOP_KEYS = ("scenario", "run", "grid", "roads", "planner_config", "limits", *SECTIONS)
-SCENARIO_KEYS = ("name", "kind", "description", "group_by")
+SCENARIO_KEYS = ("name", "kind", "description", "group_by", "plugins")
 PAPER_ROADS = ("straight", "road1", "road2", "road3", "turn90")
 _SUMO_EXCLUDED = ("sim.gui", "sim.cache_dir")  # how a run is watched or cached is not what it is
 RANGE_KEYS = ("start", "count", "step")
@@ -130,11 +132,12 @@ class RunSpec:
     kind: str  # synthetic | sumo
     labels: dict[str, Any]  # values of the grid keys for this run
     config: dict[str, Any]  # resolved configuration, JSON-ready
+    plugins: tuple[str, ...] = ()  # modules the worker imports first (their planners and predictors)
 
     def payload(self, scenario: str) -> dict[str, Any]:
         """Picklable, JSON-ready description sent to a worker."""
         return {"key": self.key, "kind": self.kind, "labels": dict(self.labels), "config": self.config,
-                "scenario": scenario}
+                "scenario": scenario, "plugins": list(self.plugins)}
 
 
 @dataclass(frozen=True, eq=False)
@@ -289,6 +292,11 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     kind = head.get("kind", "synthetic")
     if kind not in KINDS:
         raise ConfigError(f"{where}: [scenario] kind = {kind!r}: accepted are {', '.join(KINDS)}")
+    plugins = head.get("plugins", [])
+    if not (isinstance(plugins, list) and all(isinstance(m, str) and m for m in plugins)):
+        raise ConfigError(f"{where}: [scenario] plugins = {plugins!r}: accepted is a list of module names, e.g. "
+                          '["my_package.planners"]')
+    load_plugins(plugins)
     description = head.get("description", "")
     if not isinstance(description, str):
         raise ConfigError(f"{where}: [scenario] description = {description!r}: accepted is a string")
@@ -327,7 +335,8 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
             seen = []
             for v in values:
                 if any(type(v) is type(s) and v == s for s in seen):
-                    raise ConfigError(f"{where}: {label} {key}: value {v!r} appears twice; accepted are distinct values")
+                    raise ConfigError(f"{where}: {label} {key}: value {v!r} appears twice; "
+                                      "accepted are distinct values")
                 seen.append(v)
             lists[key] = values
             if key not in axes:
@@ -361,7 +370,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     seen_keys: dict[str, dict[str, Any]] = {}
     for lists in expanded:
         for combo in itertools.product(*lists.values()):
-            values = {**base, **dict(zip(lists.keys(), combo))}
+            values = {**base, **dict(zip(lists.keys(), combo, strict=True))}
             config, identity = resolve(values, None)
             key = config_hash(identity)
             labels = {a: _label(a, values, config) for a in axes}
@@ -371,7 +380,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
                 raise ConfigError(f"{where}: the runs {seen_keys[key]} and {labels} are the same mission "
                                   "(same resolved configuration); accepted is a grid without duplicates")
             seen_keys[key] = labels
-            runs.append(RunSpec(key, kind, labels, config))
+            runs.append(RunSpec(key, kind, labels, config, tuple(plugins)))
     if not runs:
         raise ConfigError(f"{where}: the grid has no runs")
     return Scenario(name, file, kind, description, tuple(axes), tuple(group_by), tuple(runs), text)
@@ -379,7 +388,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
 
 def _label(key: str, values: dict[str, Any], config: dict[str, Any]) -> Any:
     """Value of run key ``key`` for labels: as given, else the resolved value at its path."""
-    v: Any = values[key] if key in values else config
+    v: Any = values.get(key, config)
     if key not in values:
         for part in path_of(key).split("."):
             v = v.get(part) if isinstance(v, dict) else None

@@ -94,7 +94,7 @@ class RunStore:
         return data if isinstance(data, dict) else None
 
     def state(self, key: str) -> str:
-        """done | failed | partial | missing (see the module docstring)."""
+        """State of run ``key``: done | failed | partial | missing (see the module docstring)."""
         folder = self.folder(key)
         if not folder.exists():
             return MISSING

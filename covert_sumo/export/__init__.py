@@ -10,15 +10,15 @@ From ``results/<run>/`` (``steps.csv``, ``summary.json``, ``uav_fcd.xml``; see
 :mod:`covert_sumo.sim.output`) and the run's SUMO network, :func:`export_run` writes into the
 same folder (or ``out_dir``):
 
-- ``tracks.geojson`` — RFC 7946 FeatureCollection in lon/lat (WGS 84; on networks with
-  elevation, built with a DEM, positions carry z [m] above sea level as their third value; the
-  per-point properties always have ``target_z`` and ``uav_z``): the target's and the UAV's tracks as LineStrings, one Point per observation k with that row's metrics as
-  properties (d, α, |Δα|, |Δd|, κ, ν, in-zone flag, phase, replan reason, ...), and the
-  nominal zone Φ(q[k]) (annulus R1..R2, sector μ behind the measured target, the zone the
-  in-zone flag is measured against) as a Polygon at each replan. Tracks use the lon/lat
-  columns of ``steps.csv`` (SUMO's conversion); zone outlines are converted from network x/y
-  through sumolib with the network's own ``<location projParameter=.. netOffset=..>``.
-  Opens in QGIS, geojson.io, kepler.gl.
+- ``tracks.geojson`` — RFC 7946 FeatureCollection in lon/lat (WGS 84; on networks with elevation,
+  built with a DEM, positions carry z [m] above sea level as their third value; the per-point
+  properties always have ``target_z`` and ``uav_z``): the target's and the UAV's tracks as
+  LineStrings, one Point per observation k with that row's metrics as properties (d, α, |Δα|, |Δd|,
+  κ, ν, in-zone flag, phase, replan reason, ...), and the nominal zone Φ(q[k]) (annulus R1..R2,
+  sector μ behind the measured target, the zone the in-zone flag is measured against) as a Polygon
+  at each replan. Tracks use the lon/lat columns of ``steps.csv`` (SUMO's conversion); zone outlines
+  are converted from network x/y through sumolib with the network's own
+  ``<location projParameter=.. netOffset=..>``. Opens in QGIS, geojson.io, kepler.gl.
 - ``tracks.kml`` and ``tracks.gpx`` — written by SUMO's own ``tools/traceExporter.py``
   (``--fcd-input <geo FCD> --kml-output .. --gpx-output ..``) from a geo FCD file (x = lon,
   y = lat, as ``sumo --fcd-output.geo`` writes it) made from ``uav_fcd.xml``; afterwards the
@@ -30,9 +30,9 @@ same folder (or ``out_dir``):
   networks with elevation (built with a DEM), where GPX trackpoints also get ``<ele>``.
 - ``replay.html`` — one self-contained page (no network access, data embedded as JSON): the
   road network's lanes, the target and UAV moving with a time slider and a play button, the
-  zone at each slot, the curves of κ, d, ν and the UAV's height above the target below, and the OSM attribution. ``#t=K`` in the
-  URL shows slot K (``#t=K&play`` also starts playing). For tests the page reports itself in
-  ``<output id="status" data-ready data-errors data-slot data-target data-uav>``.
+  zone at each slot, the curves of κ, d, ν and the UAV's height above the target below, and
+  the OSM attribution. ``#t=K`` in the URL shows slot K (``#t=K&play`` also starts playing).
+  For tests the page reports itself in ``<output id="status" data-ready data-errors data-slot data-target data-uav>``.
 
 Networks without a geo projection (the synthetic test networks) get only the replay; the
 geo formats are skipped, with the reason in ``ExportReport.skipped`` (:func:`export_report`).

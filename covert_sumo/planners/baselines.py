@@ -67,7 +67,7 @@ class _ReferenceFollower:
             ys.append(y)
             hs.append(h)
             state = UavState(x, y, h)
-        inside = [bool(z.contains(x, y)) for z, x, y in zip(zones[1:], xs, ys)]
+        inside = [bool(z.contains(x, y)) for z, x, y in zip(zones[1:], xs, ys, strict=False)]
         diag = PlanDiagnostics(self.name, all(inside), not all(inside),
                                not bool(zones[0].contains(start.x, start.y)), sum(z.empty for z in zones[1:]))
         plan = plan_from_waypoints(start, np.array(xs), np.array(ys), np.array(hs), zones, self.limits,

@@ -33,9 +33,9 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from .. import _kernels
 from ..config import Disguise, PlannerConfig, UavLimits
 from ..geometry import relative_angle, wrap_angle
-from .. import _kernels
 from ..kinematics import _solver_args, max_turn_per_slot, primitive_endpoints, primitive_fan, solve_slots
 from ..zones import Zone
 from .plan import Plan, PlanDiagnostics, UavState, plan_from_waypoints
@@ -66,7 +66,7 @@ class _Labels:
 
 
 def _relative(zone: Zone, x: FloatArray, y: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """alpha [rad] and d [m] of points relative to the zone's target pose."""
+    """Angle alpha [rad] and distance d [m] of points relative to the zone's target pose."""
     p = np.stack([x, y], axis=-1)
     return relative_angle(p, (zone.qx, zone.qy), zone.heading), np.hypot(x - zone.qx, y - zone.qy)
 
@@ -86,14 +86,14 @@ def argmin_per_key(key: IntArray, cost: FloatArray, n_keys: int) -> IntArray:
 def argmin_per_key_reference(key: IntArray, cost: FloatArray) -> IntArray:
     """Slow obvious version of :func:`argmin_per_key` (test reference)."""
     best: dict[int, int] = {}
-    for i, (k, c) in enumerate(zip(key.tolist(), cost.tolist())):
+    for i, (k, c) in enumerate(zip(key.tolist(), cost.tolist(), strict=True)):
         if k not in best or c < cost[best[k]]:
             best[k] = i
     return np.array(sorted(best.values()), dtype=np.int64)
 
 
 def _search_args(total_turn: float, limits: UavLimits) -> tuple[float, float, float]:
-    """tan of the bearing cut-off, reach [m] and speed limit [m/s] of the transition search (with margins)."""
+    """Tangent of the bearing cut-off, reach [m] and speed limit [m/s] of the transition search (with margins)."""
     return (math.tan(total_turn / 2.0 - _BEARING_MARGIN_RAD), limits.v_max * limits.slot_s,
             limits.v_max * (1.0 - _SPEED_MARGIN))
 
@@ -200,7 +200,8 @@ class ForwardDP:
         for k in range(1, len(zones)):
             tracking = k <= n_track
             cand_x, cand_y = self._candidates(zones[k], stages[-1], tracking, soft)
-            if warm_start is not None and k <= len(warm_start[0]) and (soft or zones[k].contains(*(w[k - 1] for w in warm_start))):
+            if (warm_start is not None and k <= len(warm_start[0])
+                    and (soft or zones[k].contains(*(w[k - 1] for w in warm_start)))):
                 cand_x = np.append(cand_x, warm_start[0][k - 1])
                 cand_y = np.append(cand_y, warm_start[1][k - 1])
             counts["candidates"].append(len(cand_x))

@@ -1,9 +1,9 @@
 """Planner interface: the :class:`Planner` protocol, the UAV state, the plan a planner returns, and its diagnostics.
 
-Every planner (the DP variants, the baselines, a plug-in) has
-``plan(start, zones, warm_start=None) -> Plan`` and ``zones_per_replan``, where ``zones[0]`` is the zone at the current slot (around the measured target) and
-``zones[k]``, k >= 1, the zone of predicted slot k. A plan always holds at least one
-flyable slot; ``Plan.phase`` says per slot whether it tracks the zone or is an
+Every planner (the DP variants, the baselines, a plug-in) has ``plan(start, zones, warm_start=None)
+-> Plan`` and ``zones_per_replan``, where ``zones[0]`` is the zone at the current slot (around the
+measured target) and ``zones[k]``, k >= 1, the zone of predicted slot k. A plan always holds at
+least one flyable slot; ``Plan.phase`` says per slot whether it tracks the zone or is an
 approach/recovery manoeuvre that ends outside its zone.
 """
 
@@ -16,9 +16,9 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
+from ..config import UavLimits
 from ..geometry import relative_angle, wrap_angle
 from ..kinematics import solve_slots
-from ..config import UavLimits
 from ..zones import Zone
 
 FloatArray = npt.NDArray[np.float64]
@@ -79,7 +79,7 @@ class Plan:
         return len(self.speed)
 
     def turn_rate(self) -> FloatArray:
-        """omega during the arc part of each slot [rad/s]: +-Wmax or 0 (straight); the line part has 0."""
+        """Turn rate omega during the arc part of each slot [rad/s]: +-Wmax or 0 (straight); the line part has 0."""
         return self.turn_sign * np.where(self.arc_angle > 0, 1.0, 0.0)
 
 

@@ -142,19 +142,24 @@ class RunData:
     @cached_property
     def shape(self) -> tuple[float, float, float]:
         """Zone (R1 [m], R2 [m], μ [rad]) of the run (paper defaults if not recorded)."""
-        s = _section(self.config, "shape")
+        s = _section(self.config, "zone") or _section(self.config, "shape")  # mission model; runs before it
         return (float(s.get("r1_m", _PAPER_SHAPE[0])), float(s.get("r2_m", _PAPER_SHAPE[1])),
                 float(s.get("mu_rad", _PAPER_SHAPE[2])))
 
     @property
     def slot_s(self) -> float:
         """Slot length δ [s]."""
-        return float(_section(self.config, "limits").get("slot_s", 1.0))
+        return float(self._uav.get("slot_s", 1.0))
 
     @property
     def v_max(self) -> float:
         """The UAV's Vmax [m/s] (NaN if not recorded)."""
-        return float(_section(self.config, "limits").get("v_max", math.nan))
+        return float(self._uav.get("v_max", math.nan))
+
+    @property
+    def _uav(self) -> dict[str, Any]:
+        """The UAV's limits: ``config["uav"]`` (mission model), ``config["limits"]`` in runs before it."""
+        return _section(self.config, "uav") or _section(self.config, "limits")
 
     @property
     def from_osm(self) -> bool:
@@ -164,7 +169,9 @@ class RunData:
     @property
     def planner(self) -> str:
         """Planner name ("" if not recorded)."""
-        return str(self.config.get("planner") or self.metrics.get("planner") or "")
+        planner = self.config.get("planner")
+        name = planner.get("name") if isinstance(planner, dict) else planner  # mission model: [planner] name
+        return str(name or self.metrics.get("planner") or "")
 
     @property
     def network(self) -> str | None:

@@ -141,7 +141,8 @@ class StepTable:
 
     @cached_property
     def _rows(self) -> list[StepRow]:
-        columns = {n: [None if m else v for v, m in zip(self.values[n].tolist(), self.missing_cells[n].tolist(), strict=True)]
+        columns = {n: [None if m else v
+                       for v, m in zip(self.values[n].tolist(), self.missing_cells[n].tolist(), strict=True)]
                    for n in self.names}
         return [{n: columns[n][k] for n in self.names} for k in range(len(self))]
 

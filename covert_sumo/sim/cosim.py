@@ -2,8 +2,8 @@
 
 :func:`run_mission` flies a :class:`~covert_sumo.model.Mission` with a ``[sim]`` section: it
 builds (or finds in the cache) the network, resolves the route, starts SUMO through
-:class:`~covert_sumo.sim.session.SumoSession` (libsumo by default (libsumo by default; with ``gui=True`` the ``traci`` module
-and the wheel's ``sumo-gui`` binary — the same code path, the connection module is passed in),
+:class:`~covert_sumo.sim.session.SumoSession` (libsumo by default; with ``gui=True`` the
+``traci`` module and the wheel's ``sumo-gui`` binary — the same code path, the connection module is passed in),
 adds the dedicated vehicle type ``covert_target`` and the target vehicle on its route, and
 then, once per slot (SUMO step length = slot length δ):
 
@@ -88,8 +88,8 @@ from covert_sumo.planners import UavState, make_planner
 from covert_sumo.prediction import PREDICTORS, TRUE_TRACK, Predictor, TargetObservation
 from covert_sumo.sim.network import NETWORKS_DIR, load_network, resolve_network
 from covert_sumo.sim.predictor import RouteAwarePredictor, RoutePath, SumoPredictionContext, main_route_path
-from covert_sumo.sim.routes import KNOWN_ROUTE_OSM, KNOWN_ROUTES, auto_route, parse_route
 from covert_sumo.sim.record import MissionRecord, RunFacts
+from covert_sumo.sim.routes import KNOWN_ROUTE_OSM, KNOWN_ROUTES, auto_route, parse_route
 from covert_sumo.sim.session import END_DETAILS, SumoSession, default_connection
 from covert_sumo.sim.tracking import SumoTracker
 from covert_sumo.terrain import uav_altitudes, view_metrics, view_summary
@@ -270,9 +270,11 @@ def run_mission(mission: Mission, connection: ModuleType | None = None) -> Missi
     columns = dict(drive.columns)
     target_z = np.array(columns["target_z"])
     sea_level = world.sea_level_m
-    uav_z = uav_altitudes(target_z, mission.altitude.mode, uav.altitude_m, sea_level if sea_level is not None else math.nan)
-    view = view_metrics(np.column_stack([result.uav_pose[:, :2], uav_z]), np.column_stack([target_pose[:, :2], target_z]),
-                        target_pose[:, 2], np.array(columns["target_pitch"]), mission.disguise.eta, slot_s)
+    uav_z = uav_altitudes(target_z, mission.altitude.mode, uav.altitude_m,
+                          sea_level if sea_level is not None else math.nan)
+    view = view_metrics(np.column_stack([result.uav_pose[:, :2], uav_z]),
+                        np.column_stack([target_pose[:, :2], target_z]), target_pose[:, 2],
+                        np.array(columns["target_pitch"]), mission.disguise.eta, slot_s)
     columns["uav_z"] = uav_z.tolist()
     columns.update(d_3d=view.slant_m.tolist(), elevation=view.elevation_rad.tolist())
     for name in ("abs_dalpha_3d", "abs_dd_3d", "disguise_3d", "climb_rate_mps"):  # per slot: none after the last pose

@@ -70,7 +70,7 @@ class OsmFetchError(NetworkError):
 
 
 def default_osmnx_cache_dir() -> Path:
-    """osmnx's HTTP response cache: ``networks/.cache/osmnx`` (or ``~/.cache/covert_sumo/osmnx``)."""
+    """HTTP response cache of osmnx: ``networks/.cache/osmnx`` (or ``~/.cache/covert_sumo/osmnx``)."""
     from covert_sumo.sim.network import default_cache_dir
 
     return default_cache_dir() / "osmnx"
@@ -111,7 +111,7 @@ def default_out_path(place: str | None = None, bbox: Sequence[float] | None = No
 def osmnx_settings(cache_dir: str | os.PathLike[str], *, online: bool = True,
                    connect_timeout_s: float = CONNECT_TIMEOUT_S,
                    read_timeout_s: float = READ_TIMEOUT_S) -> Iterator[Any]:
-    """osmnx settings for a fetch (restored afterwards); yields the ``osmnx`` module.
+    """Settings of osmnx for a fetch (restored afterwards); yields the ``osmnx`` module.
 
     The HTTP timeout is ``(connect_timeout_s, read_timeout_s)``; the Overpass query asks for a
     server-side timeout of ``read_timeout_s`` (fixed text, so the query, and with it osmnx's cache
@@ -167,7 +167,7 @@ def _query_text(place: str | None, bbox: tuple[float, float, float, float] | Non
 
 def _download_graph(ox: Any, place: str | None, bbox: tuple[float, float, float, float] | None,
                     offline_reason: str | None) -> Any:
-    """osmnx graph of the query; every osmnx/requests failure becomes one :class:`OsmFetchError` line."""
+    """Graph osmnx downloads for the query; every osmnx/requests failure becomes one :class:`OsmFetchError` line."""
     import requests
     from osmnx._errors import InsufficientResponseError, ResponseStatusCodeError
 

@@ -272,8 +272,10 @@ def _passenger_edge_count(net: sumolib.net.Net) -> int:
 
 
 def _convert_osm(osm_xml: Path, source: Path, target: Path, heightmap: Path | None = None) -> None:
-    """Run netconvert on ``osm_xml`` (with the DEM ``heightmap``) into a temp file next to ``target``, check it,
-    then rename."""
+    """Run netconvert on ``osm_xml`` (with the DEM ``heightmap``), check the result and rename it to ``target``.
+
+    netconvert writes into a temp file next to ``target``; it is renamed only once checked.
+    """
     def convert(tmp_net: Path) -> None:
         dem = ["--heightmap.geotiff", str(heightmap)] if heightmap is not None else []
         try:
@@ -331,7 +333,7 @@ def _check_dem_coverage(net: sumolib.net.Net, heightmap: Path) -> None:
     projection only a DEM that gives no road an elevation (every z is 0) can be recognised.
     """
     points = [p for edge in net.getEdges() for lane in edge.getLanes() for p in lane.getShape3D()]
-    lon, lat = zip(*(net.convertXY2LonLat(x, y) for x, y, _ in points))
+    lon, lat = zip(*(net.convertXY2LonLat(x, y) for x, y, _ in points), strict=True)
     roads = (min(lon), min(lat), max(lon), max(lat))
     where = f"lon {roads[0]:.4f}..{roads[2]:.4f}, lat {roads[1]:.4f}..{roads[3]:.4f}"
     extent = dem_extent_lonlat(heightmap)

@@ -50,27 +50,27 @@ Speed models (``speed_model``):
   (``accel`` >= 0.5 m/s^2) further acceleration at ``max_accel`` up to ``allowed_speed``.
 - ``"constant"``: ``speed * slot_s`` per slot at the measured speed.
 
-What the prediction uses, and why a real tracker could have it (the co-simulation fills
-the typed :class:`~covert_sumo.prediction.RoadObservation` each slot): the target's lane and lane position (map matching of the tracked
-position); its route (the premise of the route-aware predictor); the lane speed limits and
-junction geometry (the map: OSM ``maxspeed`` and the road network); the measured speeds and
-lanes of the last 30 slots (the tracker's own track of the target); the vehicle's length and
-its class's acceleration and deceleration (typical passenger-car values; the acceleration is
-re-estimated from the track); for each traffic light ahead on the route its distance and
-current state (``vehicle.getNextTLS``: the camera sees the light the car drives towards, the
-map gives its stop line). Not used: SUMO's per-vehicle speed factor or ``getAllowedSpeed``
-(the ``"signals"`` model reads these), the driver's random imperfection, anything about the
-simulation's future. The opt-in ``signal_timing`` also reads when each light will switch
-(SUMO's signal program and ``trafficlight.getNextSwitch``): what a signal-phase-and-timing
-(SPaT) broadcast of a connected intersection announces, or what a tracker that has watched a
-fixed-time light's cycle knows; a stronger assumption, hence not the default.
+What the prediction uses, and why a real tracker could have it (the co-simulation fills the typed
+:class:`~covert_sumo.prediction.RoadObservation` each slot): the target's lane and lane position
+(map matching of the tracked position); its route (the premise of the route-aware predictor); the
+lane speed limits and junction geometry (the map: OSM ``maxspeed`` and the road network); the
+measured speeds and lanes of the last 30 slots (the tracker's own track of the target); the
+vehicle's length and its class's acceleration and deceleration (typical passenger-car values; the
+acceleration is re-estimated from the track); for each traffic light ahead on the route its distance
+and current state (``vehicle.getNextTLS``: the camera sees the light the car drives towards, the map
+gives its stop line). Not used: SUMO's per-vehicle speed factor or ``getAllowedSpeed`` (the
+``"signals"`` model reads these), the driver's random imperfection, anything about the simulation's
+future. The opt-in ``signal_timing`` also reads when each light will switch (SUMO's signal program
+and ``trafficlight.getNextSwitch``): what a signal-phase-and-timing (SPaT) broadcast of a connected
+intersection announces, or what a tracker that has watched a fixed-time light's cycle knows; a
+stronger assumption, hence not the default.
 
 Measured on Helsinki route 1 (SUMO run of the target alone, seed 1, a prediction every slot,
 10 slots ahead; mean error at k = 5 / k = 10): constant speed 3.8 / 11.7 m, "signals"
 2.2 / 6.3 m, "driver" 1.4 / 4.7 m, "driver" with signal timing 1.0 / 1.9 m.
 
-Observations without a road observation (or its route index), or on a lane unknown to the network, fall back to constant-velocity extrapolation (counted in
-``fallbacks``).
+Observations without a road observation (or its route index), or on a lane unknown to the
+network, fall back to constant-velocity extrapolation (counted in ``fallbacks``).
 """
 
 from __future__ import annotations
@@ -155,7 +155,7 @@ class RoutePath:
         return np.where(ok, chord, tangent)
 
     def at(self, s_m: npt.ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """x [m], y [m], heading [rad] at driving distances s_m (clamped to the path)."""
+        """Position x [m], y [m] and heading [rad] at driving distances s_m (clamped to the path)."""
         cum = self.cum_m
         s = np.clip(np.asarray(s_m, dtype=float), 0.0, cum[-1])
         seg = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(cum) - 2)
@@ -566,7 +566,8 @@ class RouteAwarePredictor:
         accel, vmax, a_max = road.accel_mps2, road.allowed_speed_mps, road.max_accel_mps2
         if accel is not None and vmax is not None and a_max and accel >= ACCELERATING_MPS2 and vmax > v:
             t_cap = (vmax - v) / a_max
-            s = np.where(t < t_cap, v * t + 0.5 * a_max * t * t, v * t_cap + 0.5 * a_max * t_cap ** 2 + vmax * (t - t_cap))
+            s = np.where(t < t_cap, v * t + 0.5 * a_max * t * t,
+                         v * t_cap + 0.5 * a_max * t_cap ** 2 + vmax * (t - t_cap))
         if road.signals_ahead:
             distance, state = road.signals_ahead[0].distance_m, road.signals_ahead[0].state
             decel = float(road.max_decel_mps2 or 4.5)

@@ -206,7 +206,7 @@ def parse_route(net: Net, spec: str | Sequence[str] | Mapping[str, Any]) -> list
 def _point_along(points: Sequence[tuple[float, float]], distance_m: float) -> tuple[float, float]:
     """Point ``distance_m`` along a polyline from its first point (its last point if shorter)."""
     travelled_m = 0.0
-    for (x0, y0), (x1, y1) in zip(points, points[1:]):
+    for (x0, y0), (x1, y1) in zip(points, points[1:], strict=False):
         segment_m = math.hypot(x1 - x0, y1 - y0)
         if segment_m > 0.0 and travelled_m + segment_m >= distance_m:
             fraction = (distance_m - travelled_m) / segment_m
@@ -257,7 +257,7 @@ def turn_angles(net: Net, edges: Sequence[str]) -> list[tuple[str, float]]:
     """
     route = [_edge(net, edge_id) for edge_id in edges]
     return [(incoming.getToNode().getID(), _turn_deg(incoming, outgoing))
-            for incoming, outgoing in zip(route, route[1:])]
+            for incoming, outgoing in zip(route, route[1:], strict=False)]
 
 
 def junction_degree(net: Net, junction_id: str) -> int:

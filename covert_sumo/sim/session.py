@@ -12,6 +12,7 @@ observation. The mission loop around it (what is predicted and planned, the resu
 
 from __future__ import annotations
 
+import contextlib
 import math
 import random
 from collections.abc import Callable
@@ -26,11 +27,11 @@ from covert_sumo.errors import ConfigError, RouteError, SimulationError
 from covert_sumo.geometry import sumo_angle_to_heading, wrap_angle
 from covert_sumo.mission import CovertTracker, SlotDecision
 from covert_sumo.model import Mission
+from covert_sumo.outline import zone_outline
 from covert_sumo.planners import UavState
 from covert_sumo.prediction import RoadObservation, SignalAhead, TargetObservation
 from covert_sumo.sim.network import SUMO_HOME
 from covert_sumo.sim.predictor import RoutePath
-from covert_sumo.outline import zone_outline
 from covert_sumo.zones import Zone, feasible_zone
 
 TARGET_ID = "target"
@@ -216,7 +217,7 @@ class SumoSession:
         assert road is not None
         row = (float(self.conn.simulation.getTime()), road.z_m, road.pitch_rad, lon, lat, obs.speed, road.edge_id,
                road.lane_id, road.lane_pos_m, road.route_index)
-        for name, value in zip(TARGET_COLUMNS, row):
+        for name, value in zip(TARGET_COLUMNS, row, strict=True):
             drive.columns.setdefault(name, []).append(value)
         drive.poses.append((obs.x, obs.y, obs.heading))
         drive.observations.append(obs)
@@ -291,10 +292,8 @@ class SumoSession:
             drive.end_reason = "sumo-died"
             drive.end_detail = _stopped(len(drive.poses), exc)
         finally:
-            try:
+            with contextlib.suppress(fatal, self.error):  # already gone
                 conn.close()
-            except (fatal, self.error):
-                pass  # already gone
         k_slots = len(drive.poses) - 1
         del drive.decisions[k_slots:]
         del drive.uav_lonlat[k_slots + 1:]

@@ -4,9 +4,9 @@ Each generator writes plain-XML node and edge files into ``out_dir`` and runs th
 ``eclipse-sumo`` netconvert (``--no-turnarounds``, fixed ``--seed``, original coordinates
 kept with ``--offset.disable-normalization``), so the output is deterministic apart from
 the time stamp in the header comment. Every file is written under a temporary name and
-renamed into place, so an interrupted build never leaves a file that looks complete. Every road is two-way, one lane per direction,
-13.89 m/s (50 km/h). Edge IDs are ``<from>2<to>`` (e.g. ``W2C``). Each function returns
-``(net_path, route_edge_ids)`` for the target's route.
+renamed into place, so an interrupted build never leaves a file that looks complete. Every
+road is two-way, one lane per direction, 13.89 m/s (50 km/h). Edge IDs are ``<from>2<to>``
+(e.g. ``W2C``). Each function returns ``(net_path, route_edge_ids)`` for the target's route.
 """
 
 from __future__ import annotations
@@ -78,7 +78,7 @@ def _build(out_dir: str | os.PathLike[str], name: str, nodes: dict[str, tuple[Po
     directory.mkdir(parents=True, exist_ok=True)
     node_root = ET.Element("nodes")
     for node_id, (point, node_type) in nodes.items():
-        attrib = {"id": node_id, **{axis: f"{c:.2f}" for axis, c in zip("xyz", point)}}
+        attrib = {"id": node_id, **{axis: f"{c:.2f}" for axis, c in zip("xyz", point, strict=False)}}
         if node_type:
             attrib["type"] = node_type
         ET.SubElement(node_root, "node", attrib)
@@ -232,7 +232,7 @@ def hill_road(out_dir: str | os.PathLike[str], height_m: float = 5.0, length_m: 
     if not (math.isfinite(height_m) and height_m >= 0.0):
         raise ConfigError(f"height_m={height_m!r}: expected a finite number >= 0 [m]")
     if not (math.isfinite(length_m) and length_m >= MIN_ROAD_LENGTH_M and math.isfinite(hill_length_m)
-            and hill_length_m > 0.0 and ROAD_START_X_M <= hill_start_x_m
+            and hill_length_m > 0.0 and hill_start_x_m >= ROAD_START_X_M
             and hill_start_x_m + hill_length_m <= end_x):
         raise ConfigError(f"length_m={length_m!r}, hill_start_x_m={hill_start_x_m!r}, hill_length_m={hill_length_m!r}: "
                           f"expected a hill of positive length inside the road x in [{ROAD_START_X_M:g}, "

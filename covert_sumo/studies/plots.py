@@ -5,13 +5,13 @@
 - :func:`timeseries_figure`: per-slot ν, |Δd| and |Δα| (Figs. 9-11(b-d));
 - :func:`bars_figure`: aggregate means with 95 % CI error bars, grouped like Fig. 8.
 
-:func:`plot_command` (``covert-sumo plot``) takes a batch folder (``results/batch/<name>``) or
-one run folder (``covert-sumo run``'s output or ``runs/<key>``), read through :func:`covert_sumo.results.read_run`. In a batch, each trajectory panel
-is one group without its planner (the planners of that group drawn over each other, as in
-Fig. 7) and shows the group's first finished run (lowest seed); the time series show at most
-eight groups, only the ``heading`` planner's when there are more than four groups and no
-``--where planner=...``. Plots read only ``steps.csv``
-and ``summary.json``; they never rerun anything.
+:func:`plot_command` (``covert-sumo plot``) takes a batch folder (``results/batch/<name>``) or one
+run folder (``covert-sumo run``'s output or ``runs/<key>``), read through
+:func:`covert_sumo.results.read_run`. In a batch, each trajectory panel is one group without its
+planner (the planners of that group drawn over each other, as in Fig. 7) and shows the group's first
+finished run (lowest seed); the time series show at most eight groups, only the ``heading``
+planner's when there are more than four groups and no ``--where planner=...``. Plots read only
+``steps.csv`` and ``summary.json``; they never rerun anything.
 """
 
 from __future__ import annotations

@@ -1,15 +1,14 @@
 """``covert-sumo terrain``: the paper's CoppeliaSim comparison (Figs. 13-14) in SUMO.
 
-An experiment of the studies layer (it runs the co-simulation). A target drives the synthetic hill road (:func:`covert_sumo.sim.synthetic.hill_road`: 600 m
-straight, one hill of height H over x = 100..300 m) and the UAV follows it twice, once per
-altitude mode (:mod:`covert_sumo.terrain`): ``sea-level`` (constant altitude, h = 40 m above
-the road's start) and ``above-target`` (height above the target kept at h). The planner is
-horizontal, so both runs fly the same horizontal track (checked: every horizontal metric is
-equal); what changes is how the target sees the UAV. For each H the study reports, over the
-slots in which the target is on the hill (z > 1 cm at either end of the slot; every slot when
-H = 0), the mean |Δd3| and |Δα3| of both modes
-and how much height-keeping changes them: mean over those slots of |x_sea-level − x_kept|,
-relative to the mean of x_kept.
+An experiment of the studies layer (it runs the co-simulation). A target drives the synthetic hill
+road (:func:`covert_sumo.sim.synthetic.hill_road`: 600 m straight, one hill of height H over
+x = 100..300 m) and the UAV follows it twice, once per altitude mode (:mod:`covert_sumo.terrain`):
+``sea-level`` (constant altitude, h = 40 m above the road's start) and ``above-target`` (height
+above the target kept at h). The planner is horizontal, so both runs fly the same horizontal track
+(checked: every horizontal metric is equal); what changes is how the target sees the UAV. For each H
+the study reports, over the slots in which the target is on the hill (z > 1 cm at either end of the
+slot; every slot when H = 0), the mean |Δd3| and |Δα3| of both modes and how much height-keeping
+changes them: mean over those slots of |x_sea-level − x_kept|, relative to the mean of x_kept.
 
 Outputs in ``--out`` (default ``results/terrain``), each written atomically: ``terrain.csv``
 (one row per height, mode and slot: target z and pitch, UAV z, d, d3, elevation, |Δd|, |Δα|,
@@ -113,7 +112,8 @@ def study_rows(results: Sequence[HillResult]) -> list[dict[str, Any]]:
     for r in results:
         dd_kept, dd_level, dd_rel = r.change("abs_dd_3d")
         da_kept, da_level, da_rel = r.change("abs_dalpha_3d")
-        rows.append({"hill_m": r.hill_m, "seed": r.seed, "slots_on_hill": len(r.on_hill), "horizontal_equal": r.horizontal_equal,
+        rows.append({"hill_m": r.hill_m, "seed": r.seed, "slots_on_hill": len(r.on_hill),
+                     "horizontal_equal": r.horizontal_equal,
                      "in_zone_share": r.in_zone_share,
                      "dd3_kept": dd_kept, "dd3_sea_level": dd_level, "dd3_change": dd_rel,
                      "dalpha3_kept": da_kept, "dalpha3_sea_level": da_level, "dalpha3_change": da_rel})
@@ -136,7 +136,8 @@ def markdown(rows: Sequence[dict[str, Any]]) -> str:
 def summary_markdown(rows: Sequence[dict[str, Any]]) -> str:
     """Per hill height over the seeds: runs, lowest in-zone share, change of |Δd3| and |Δα3| (range, mean)."""
     heights = sorted({r["hill_m"] for r in rows})
-    head = ("| hill | runs | in zone (lowest) | change of \\|Δd3\\| (range, mean) | change of \\|Δα3\\| (range, mean) | "
+    head = ("| hill | runs | in zone (lowest) | change of \\|Δd3\\| (range, mean) "
+            "| change of \\|Δα3\\| (range, mean) | "
             "horizontal track equal |\n|---|---|---|---|---|---|\n")
 
     def spread(values: list[float]) -> str:
@@ -168,7 +169,8 @@ def _figure(results: Sequence[HillResult], path: Path) -> None:
     fig, axes = plt.subplots(len(results), 2, figsize=(10, 3.2 * len(results)), squeeze=False, dpi=110)
     try:
         for row, r in zip(axes, results, strict=False):
-            for ax, column, label in ((row[0], "abs_dd_3d", "|Δd3| [m/slot]"), (row[1], "abs_dalpha_3d", "|Δα3| [rad/slot]")):
+            for ax, column, label in ((row[0], "abs_dd_3d", "|Δd3| [m/slot]"),
+                                      (row[1], "abs_dalpha_3d", "|Δα3| [rad/slot]")):
                 for mode, style in (("sea-level", "-"), ("above-target", "--")):
                     ax.plot(r.series[mode][column], style, lw=1.2, label=f"{mode} altitude")
                 if len(r.on_hill):
@@ -183,7 +185,10 @@ def _figure(results: Sequence[HillResult], path: Path) -> None:
 
 def terrain_study(heights_m: Sequence[float] = DEFAULT_HEIGHTS_M, out_dir: str | os.PathLike[str] = "results/terrain",
                   *, seeds: Sequence[int] = (1,), mission: Mission | None = None) -> tuple[list[dict[str, Any]], Path]:
-    """Run :func:`run_hill` of ``mission`` for each seed and height, write the outputs; returns (rows, output folder)."""
+    """Run :func:`run_hill` of ``mission`` for each seed and height and write the outputs.
+
+    Returns (rows, output folder).
+    """
     bad = [h for h in heights_m if not (isinstance(h, (int, float)) and math.isfinite(h) and 0.0 <= h <= 35.0)]
     if bad or not heights_m:
         raise ConfigError(f"--heights {list(heights_m)!r}: accepted are hill heights in [0, 35] m (the UAV flies "
@@ -197,8 +202,8 @@ def terrain_study(heights_m: Sequence[float] = DEFAULT_HEIGHTS_M, out_dir: str |
     rows = study_rows(results)
     out.mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / "terrain.csv", _csv_text(results))
-    write_text_atomic(out / "terrain.json", json.dumps(json_safe({"seeds": list(seeds), "lambda": mission.disguise.lam, "rows": rows}),
-                                                       indent=1, allow_nan=False) + "\n")
+    study = {"seeds": list(seeds), "lambda": mission.disguise.lam, "rows": rows}
+    write_text_atomic(out / "terrain.json", json.dumps(json_safe(study), indent=1, allow_nan=False) + "\n")
     write_text_atomic(out / "terrain.md", markdown(rows))
     _figure([r for r in results if r.seed == seeds[0]], out / "terrain.png")  # the first seed
     return rows, out
@@ -217,11 +222,13 @@ def _list_of(kind: type, what: str, example: str) -> Any:
 
 def add_terrain_arguments(parser: argparse.ArgumentParser) -> None:
     """Options of ``covert-sumo terrain``."""
-    parser.add_argument("--heights", type=_list_of(float, "heights [m]", "5,20"), default=list(DEFAULT_HEIGHTS_M), metavar="H,H",
+    parser.add_argument("--heights", type=_list_of(float, "heights [m]", "5,20"), default=list(DEFAULT_HEIGHTS_M),
+                        metavar="H,H",
                         help="hill heights [m] (default 0,5,20: a flat control, the paper's 5 m hill, a higher one)")
     parser.add_argument("--seeds", type=_list_of(int, "integer seeds", "1,2,3"), default=[1], metavar="S,S",
                         help="SUMO and planner seeds, one study per seed (default 1)")
-    parser.add_argument("--out", metavar="DIR", default="results/terrain", help="output folder (default results/terrain)")
+    parser.add_argument("--out", metavar="DIR", default="results/terrain",
+                        help="output folder (default results/terrain)")
     add_model_flags(parser, skip=("road", "seed", "altitude", "sim"))
 
 

@@ -17,11 +17,10 @@ from covert_sumo.config import PlannerConfig
 from covert_sumo.errors import ConfigError
 from covert_sumo.geometry import heading_to_sumo_angle
 from covert_sumo.model import Mission, sumo
-from covert_sumo.sim.cosim import network_source
-from covert_sumo.sim.cosim import run_mission
-from covert_sumo.sim.session import uav_start
-from covert_sumo.sim.output import NONDETERMINISTIC_COLUMNS, STEP_COLUMNS, write_run
 from covert_sumo.run_cli import add_run_arguments, config_from_args, run_command
+from covert_sumo.sim.cosim import network_source, run_mission
+from covert_sumo.sim.output import NONDETERMINISTIC_COLUMNS, STEP_COLUMNS, write_run
+from covert_sumo.sim.session import uav_start
 
 U_TURN_SLOTS = 4  # ceil(pi / (Wmax * delta)) with the paper's Wmax = 1 rad/s, delta = 1 s
 SMALL = PlannerConfig(grid_radial=8, grid_angular=10)
@@ -73,8 +72,9 @@ def _has_pyarrow() -> bool:
 
 def test_output_files(straight_run) -> None:
     config, record, out = straight_run
-    result, columns = record.result, record.columns
-    expected = sorted(["steps.csv", "summary.json", "tracks.png", "uav_fcd.xml"] + (["steps.parquet"] if _has_pyarrow() else []))
+    result = record.result
+    expected = sorted(["steps.csv", "summary.json", "tracks.png", "uav_fcd.xml"]
+                      + (["steps.parquet"] if _has_pyarrow() else []))
     assert sorted(p.name for p in out.iterdir()) == expected
     rows = _rows(out)
     assert list(rows[0]) == list(STEP_COLUMNS)
@@ -94,7 +94,7 @@ def test_steps_parquet_matches_csv(straight_run) -> None:
     """With pyarrow, steps.parquet holds the steps.csv table with types (null where the CSV is empty)."""
     pq = pytest.importorskip("pyarrow.parquet")
     config, record, out = straight_run
-    result, columns = record.result, record.columns
+    result = record.result
     table = pq.read_table(out / "steps.parquet")
     assert table.column_names == list(STEP_COLUMNS)
     assert str(table.schema.field("slot").type) == "int64"
@@ -105,7 +105,7 @@ def test_steps_parquet_matches_csv(straight_run) -> None:
     rows = _rows(out)
     assert len(rows) == table.num_rows == result.summary["slots"] + 1
     for name in STEP_COLUMNS:
-        for row, value in zip(rows, data[name]):
+        for row, value in zip(rows, data[name], strict=True):
             text = row[name]
             if text == "":
                 assert value is None or value == "", (name, value)
@@ -136,7 +136,6 @@ def test_deterministic_steps(nets, straight_run, tmp_path) -> None:
     """Same seed, same inputs: identical steps.csv apart from the wall-clock column planner_ms."""
     config, _, out_a = straight_run
     record = run_mission(config)
-    result, columns = record.result, record.columns
     out_b = write_run(record, tmp_path / "again")
 
     def strip(path: Path) -> list[list[str]]:
@@ -178,19 +177,20 @@ def test_turn_replans_at_junction(nets) -> None:
     for result, record in ((cv, cv_record), (ra, ra_record)):
         turn = in_turn(result)
         assert turn.sum() >= 2
-        assert any(d.replan_reason for d, t in zip(result.decisions, turn) if t)
+        assert any(d.replan_reason for d, t in zip(result.decisions, turn, strict=True) if t)
         error = np.array([d.prediction_error_m for d in result.decisions])
         flown_on = ~np.isnan(_uncertainty_in_force(result))
         assert np.all(error[flown_on] <= 0.25 * _uncertainty_in_force(result)[flown_on] + 1e-9)
         assert record.to_summary()["end_reason"] == "arrived"
-    cv_turn = [d.replan_reason for d, t in zip(cv.decisions, in_turn(cv)) if t]
+    cv_turn = [d.replan_reason for d, t in zip(cv.decisions, in_turn(cv), strict=True) if t]
     assert cv_turn[0] in ("deviation", "left-prediction")  # the first slot in the turn
     assert "left-prediction" in cv_turn
-    ra_turn_error = [d.prediction_error_m for d, t in zip(ra.decisions, in_turn(ra)) if t]
-    cv_turn_error = [d.prediction_error_m for d, t in zip(cv.decisions, in_turn(cv)) if t]
+    ra_turn_error = [d.prediction_error_m for d, t in zip(ra.decisions, in_turn(ra), strict=True) if t]
+    cv_turn_error = [d.prediction_error_m for d, t in zip(cv.decisions, in_turn(cv), strict=True) if t]
     assert np.nanmax(ra_turn_error) < np.nanmax(cv_turn_error)
     assert ra_record.to_summary()["in_zone_share"] >= cv_record.to_summary()["in_zone_share"]
-    assert any(edge == "C2N" for edge in ra_cols["target_edge"]) and any(edge == "C2N" for edge in cv_cols["target_edge"])
+    assert (any(edge == "C2N" for edge in ra_cols["target_edge"])
+            and any(edge == "C2N" for edge in cv_cols["target_edge"]))
 
 
 def test_traffic_light_target_waits_uav_loiters(nets) -> None:
@@ -247,7 +247,7 @@ def test_receding_replans_every_slot(nets) -> None:
 
 def test_max_slots_bound(nets) -> None:
     record = run_mission(_config(nets, "straight", slots_to_finish=40, max_slots=6, planner="follow-me"))
-    result, columns = record.result, record.columns
+    columns = record.columns
     assert record.to_summary()["end_reason"] == "max-slots"
     assert record.to_summary()["slots"] == 6 and len(columns["time_s"]) == 7
 
@@ -351,7 +351,8 @@ def test_gui_code_path_headless_with_traci(nets, monkeypatch) -> None:
     spy = _Spy(traci)
     record = run_mission(config, connection=spy)
     result = record.result
-    reference_record = run_mission(dataclasses.replace(config, sim=dataclasses.replace(config.sim, gui=False)))  # libsumo
+    # libsumo
+    reference_record = run_mission(dataclasses.replace(config, sim=dataclasses.replace(config.sim, gui=False)))
     reference = reference_record.result
     assert np.array_equal(result.uav_pose, reference.uav_pose)
     assert np.array_equal(result.target_pose, reference.target_pose)

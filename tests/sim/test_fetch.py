@@ -30,7 +30,7 @@ def _check_extract(out: Path, tmp_path: Path) -> dict[str, Any]:
     assert root.tag == "osm" and root.findall("way") and root.findall("node")
     assert all(w.find("tag[@k='highway']") is not None for w in root.findall("way"))
     lats = [float(n.get("lat")) for n in root.findall("node")]
-    assert 37.80 < min(lats) and max(lats) < 37.82
+    assert min(lats) > 37.80 and max(lats) < 37.82
     record = json.loads(fetch.source_path(out).read_text(encoding="utf-8"))
     assert record["attribution"] == "© OpenStreetMap contributors, ODbL 1.0"
     assert record["osmnx_version"] and record["time_utc"] and record["from_cache"] is True

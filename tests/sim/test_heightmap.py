@@ -18,8 +18,8 @@ import numpy as np
 import pytest
 
 from covert_sumo.cli import main
-from covert_sumo.export import GPX10_NS, trace_exporter_path
 from covert_sumo.errors import ConfigError, InputFileError
+from covert_sumo.export import GPX10_NS, trace_exporter_path
 from covert_sumo.model import sumo
 from covert_sumo.sim.network import NETWORKS_DIR, build_network, load_network
 

@@ -10,11 +10,11 @@ import pytest
 import sumolib
 
 from covert_sumo.errors import ConfigError, RouteError
-from covert_sumo.prediction import RoadObservation, SignalAhead, ConstantVelocityPredictor, TargetObservation
-from covert_sumo.sim import network
-from covert_sumo.model import sumo
-from covert_sumo.sim.cosim import record_target
 from covert_sumo.geometry import wrap_angle
+from covert_sumo.model import sumo
+from covert_sumo.prediction import ConstantVelocityPredictor, RoadObservation, SignalAhead, TargetObservation
+from covert_sumo.sim import network
+from covert_sumo.sim.cosim import record_target
 from covert_sumo.sim.predictor import (
     DriverEstimate,
     RouteAwarePredictor,
@@ -35,7 +35,8 @@ def shared_cache(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return tmp_path_factory.getbasetemp() / "network-cache"
 
 
-def _obs(slot: int, lane: str, lane_pos: float, speed: float, net: sumolib.net.Net, **road: object) -> TargetObservation:
+def _obs(slot: int, lane: str, lane_pos: float, speed: float, net: sumolib.net.Net,
+         **road: object) -> TargetObservation:
     x, y = sumolib.geomhelper.positionAtShapeOffset(net.getLane(lane).getShape(), lane_pos)
     return TargetObservation(slot, x, y, 0.0, speed, RoadObservation(lane.rsplit("_", 1)[0], lane, lane_pos, 0, **road))
 

@@ -15,10 +15,10 @@ from pathlib import Path
 
 import pytest
 
+from covert_sumo import run_cli
 from covert_sumo.cli import main
 from covert_sumo.errors import OutputError
 from covert_sumo.export import trace_exporter_path
-from covert_sumo import run_cli
 from covert_sumo.sim.network import default_cache_dir
 
 from .osm_cache import BBOX, PLACE, WEST_OAKLAND_OSM, offline, prime_bbox, prime_place  # noqa: F401 (offline: autouse)
@@ -243,5 +243,6 @@ def test_run_names_tell_altitude_and_terrain_apart() -> None:
     from covert_sumo.sim.output import default_run_name
 
     assert default_run_name(sumo({"altitude_mode": "sea-level"})).endswith("-seed1-sea-level")
-    assert default_run_name(sumo({"osm": "networks/West-Oakland.osm.gz", "route": "auto", "heightmap": "/x/srtm.tif"})) == \
+    assert default_run_name(sumo({"osm": "networks/West-Oakland.osm.gz", "route": "auto",
+                                  "heightmap": "/x/srtm.tif"})) == \
         "West-Oakland-auto-heading-route-aware-lam5-seed1-demsrtm"

@@ -63,7 +63,8 @@ def test_straight_road_spans_minus_100_to_300(tmp_path: Path) -> None:
 
 
 def _max_abs_heading_deg(shape: list[tuple[float, float]]) -> float:
-    return max(abs(math.degrees(math.atan2(y1 - y0, x1 - x0))) for (x0, y0), (x1, y1) in zip(shape, shape[1:]))
+    return max(abs(math.degrees(math.atan2(y1 - y0, x1 - x0)))
+               for (x0, y0), (x1, y1) in zip(shape, shape[1:], strict=False))
 
 
 def test_curvature_increases_from_road_1_to_3(tmp_path: Path) -> None:

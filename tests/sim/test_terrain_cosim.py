@@ -16,11 +16,11 @@ import numpy as np
 import pytest
 
 from covert_sumo.errors import ConfigError
-from covert_sumo.studies.report import write_report
-from covert_sumo.sim import synthetic
 from covert_sumo.model import sumo
+from covert_sumo.sim import synthetic
 from covert_sumo.sim.cosim import run_mission
 from covert_sumo.sim.output import write_run
+from covert_sumo.studies.report import write_report
 from covert_sumo.studies.terrain_study import markdown, run_hill, study_rows, terrain_study
 
 
@@ -33,7 +33,7 @@ def hills(tmp_path_factory):
 def test_hill_network_has_the_elevation_sumo_reports(tmp_path) -> None:
     net, route = synthetic.hill_road(tmp_path, 5.0)
     record = run_mission(sumo({"net": str(net), "route": tuple(route), "max_slots": 40}))
-    result, columns = record.result, record.columns
+    columns = record.columns
     z, pitch = np.array(columns["target_z"]), np.array(columns["target_pitch"])
     assert z.max() == pytest.approx(5.0, abs=0.05) and z.min() == pytest.approx(0.0, abs=1e-9)
     assert np.degrees(pitch).max() == pytest.approx(math.degrees(math.atan(math.pi * 5.0 / 200.0)), abs=0.5)
@@ -69,12 +69,15 @@ def test_height_keeping_changes_the_view_as_measured(hills) -> None:
 
 def test_sea_level_altitude_below_the_road_is_refused_before_sumo(tmp_path) -> None:
     net, route = synthetic.hill_road(tmp_path, 45.0)
-    with pytest.raises(ConfigError, match=r"default altitude .* = 40\.0 m: not above the route's highest point, 45\.0 m"):
+    with pytest.raises(ConfigError,
+                       match=r"default altitude .* = 40\.0 m: not above the route's highest point, 45\.0 m"):
         run_mission(sumo({"net": str(net), "route": tuple(route), "altitude_mode": "sea-level"}))
     with pytest.raises(ConfigError, match=r"altitude_asl_m = 44\.0 m: not above the route's highest point"):
-        run_mission(sumo({"net": str(net), "route": tuple(route), "altitude_mode": "sea-level", "altitude_asl_m": 44.0}))
-    record = run_mission(sumo({"net": str(net), "route": tuple(route), "altitude_mode": "sea-level", "altitude_asl_m": 60.0, "max_slots": 30}))
-    result, columns = record.result, record.columns
+        run_mission(sumo({"net": str(net), "route": tuple(route), "altitude_mode": "sea-level",
+                          "altitude_asl_m": 44.0}))
+    record = run_mission(sumo({"net": str(net), "route": tuple(route), "altitude_mode": "sea-level",
+                               "altitude_asl_m": 60.0, "max_slots": 30}))
+    columns = record.columns
     assert set(columns["uav_z"]) == {60.0}
     assert record.to_summary()["altitude_asl_m"] == 60.0 and record.to_summary()["altitude_m"] is None
 
@@ -93,7 +96,6 @@ def test_run_folder_has_the_3d_columns(tmp_path) -> None:
     net, route = synthetic.hill_road(tmp_path / "net", 5.0)
     config = sumo({"net": str(net), "route": tuple(route), "altitude_mode": "sea-level"})
     record = run_mission(config)
-    result, columns = record.result, record.columns
     out = write_run(record, tmp_path / "run")
     with (out / "steps.csv").open() as stream:
         rows = list(csv.DictReader(stream))
@@ -142,7 +144,8 @@ def _row(hill, dd, da, seed=1):
 
 @pytest.mark.parametrize("rows, verdict", [
     ([_row(5, 0.01, 0.03), _row(20, 0.02, 0.10)], "| holds |"),
-    ([_row(5, 0.01, 0.03), _row(20, 0.20, 0.10)], "partly: height-keeping changes \\|Δd3\\| more than \\|Δα3\\| in 1 of 2"),
+    ([_row(5, 0.01, 0.03), _row(20, 0.20, 0.10)],
+     "partly: height-keeping changes \\|Δd3\\| more than \\|Δα3\\| in 1 of 2"),
     ([_row(20, 0.20, 0.10), _row(5, 0.05, 0.03), _row(0, 0.0, 0.0), _row(8, None, None)],
      "does not hold with our 3-D definitions: height-keeping changes \\|Δd3\\| more than \\|Δα3\\| in 2 of 2"),
 ])

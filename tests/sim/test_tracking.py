@@ -9,7 +9,7 @@ import pytest
 from covert_sumo.config import Disguise, PlannerConfig, UavLimits
 from covert_sumo.errors import ConfigError
 from covert_sumo.planners import UavState, make_planner
-from covert_sumo.prediction import RoadObservation, SignalAhead, ConstantVelocityPredictor, TargetObservation
+from covert_sumo.prediction import ConstantVelocityPredictor, RoadObservation, SignalAhead, TargetObservation
 from covert_sumo.sim.tracking import DEVIATION, SIGNAL_CHANGE, SumoTracker, nearest_signal, signal_class
 from covert_sumo.zones import ZoneShape
 

@@ -41,20 +41,22 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
     results = Path(results)
     path = Path(out) if out else results / "REPORT.md"
     report_dir = path.resolve().parent
-    batches = {name: load_batch(results, name) for name in ("paper-fig6", "paper-fig8", "turns", "real-roads", "planners",
-                                                         "co-sim-seeds")}
+    batches = {name: load_batch(results, name)
+               for name in ("paper-fig6", "paper-fig8", "turns", "real-roads", "planners", "co-sim-seeds")}
     if not any(batches.values()) and not (results / "terrain" / "terrain.json").is_file():
         raise InputFileError(f"{results / 'batch'}: no batch folders (nor {results / 'terrain' / 'terrain.json'}); run "
                              "e.g. `covert-sumo batch scenarios/paper-fig8.toml` or `covert-sumo terrain` first")
     sections: list[list[str]] = []
     claims: list[Claim] = []
-    for part in (section_fig6(batches["paper-fig6"], report_dir), section_fig8(batches["paper-fig8"], report_dir, batches["planners"]),
+    for part in (section_fig6(batches["paper-fig6"], report_dir),
+                 section_fig8(batches["paper-fig8"], report_dir, batches["planners"]),
                  section_turns(batches["turns"], report_dir, "## Figs. 9–10: hand-made roads with large turns "
-                                "(120 slots, λ = 10)", "The UAV keeps consistent disguise through large turns (Figs. 9–10)",
-                                "road"),
+                                "(120 slots, λ = 10)",
+                               "The UAV keeps consistent disguise through large turns (Figs. 9–10)", "road"),
                  section_turns(batches["real-roads"], report_dir, "## Fig. 11: real roads in SUMO (Helsinki, "
-                                "West-Oakland; route-aware predictor)", "Real roads: consistent disguise through the turn "
-                                "at an intersection (Fig. 11)", "route"),
+                                "West-Oakland; route-aware predictor)",
+                               "Real roads: consistent disguise through the turn at an intersection (Fig. 11)",
+                               "route"),
                  section_planners(batches["planners"], report_dir),
                  section_seeds(batches["co-sim-seeds"])):
         sections.append(part[0])

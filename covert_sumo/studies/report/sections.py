@@ -64,7 +64,8 @@ def section_fig6(b: Batch | None, report_dir: Path) -> tuple[list[str], list[Cla
     out += [b.status_line(), "",
             "Ours: `heading` DP, perfect prediction, means over the slots after the approach phase "
             "(δ = 1 s, so per slot = per second). Paper: Table II.", "",
-            "| λ | ν (m/s) | \\|Δα\\| (rad/slot) | \\|Δd\\| (m/slot) | κ | in zone | paper ν | paper \\|α̇\\| | paper \\|ḋ\\| |",
+            "| λ | ν (m/s) | \\|Δα\\| (rad/slot) | \\|Δd\\| (m/slot) | κ | in zone | paper ν | paper \\|α̇\\| "
+            "| paper \\|ḋ\\| |",
             "|---|---|---|---|---|---|---|---|---|"]
     lams = sorted(float(v) for v in b.values("lambda"))
     for lam in lams:
@@ -90,7 +91,8 @@ def section_fig6(b: Batch | None, report_dir: Path) -> tuple[list[str], list[Cla
             break
     ratio = {m: (on_paper[m][-1] / PAPER_TABLE_II[paper_lams[-1]][i]) if paper_lams else math.nan
              for i, (m, _) in enumerate(metrics)}
-    detail = (f"Ours over λ = {', '.join(_text(x) for x in lams)}: ν = {', '.join(_f(v) for v in series['mean_speed'])} m/s; "
+    detail = (f"Ours over λ = {', '.join(_text(x) for x in lams)}: "
+              f"ν = {', '.join(_f(v) for v in series['mean_speed'])} m/s; "
               f"|Δd| = {', '.join(_f(v) for v in series['mean_abs_dd'])} m/slot; "
               f"|Δα| = {', '.join(_f(v, 3) for v in series['mean_abs_dalpha'])} rad/slot. ")
     if knee is not None:
@@ -99,7 +101,8 @@ def section_fig6(b: Batch | None, report_dir: Path) -> tuple[list[str], list[Cla
                    "allow. ")
     if paper_lams:
         detail += (f"At λ = {_text(paper_lams[-1])} ours are {ratio['mean_speed']:.1f}× (ν), "
-                   f"{ratio['mean_abs_dalpha']:.1f}× (|Δα|) and {ratio['mean_abs_dd']:.1f}× (|Δd|) the paper's: with dense "
+                   f"{ratio['mean_abs_dalpha']:.1f}× (|Δα|) and {ratio['mean_abs_dd']:.1f}× (|Δd|) the paper's: "
+                   "with dense "
                    "candidates (grid + motion primitives) and exact headings our DP finds far more disguise than the "
                    "paper's coarse position-only DP, so it saturates early.")
     verdict = ("holds" if holds_all else
@@ -133,8 +136,8 @@ def section_fig8(b: Batch | None, report_dir: Path, planners: Batch | None = Non
     slots = sorted(b.values("slots"))
     out += ["Mean ± 95 % CI over the seeds (the proposed `heading` DP is deterministic on a fixed road: its 100 seeds "
             "repeat one mission, CI 0). Means over the slots after the approach phase.", "",
-            "| road | slots | target (m/s) | κ proposed | κ random | ν proposed (m/s) | ν random (m/s) | objective proposed "
-            "| objective random | in zone proposed | in zone random |",
+            "| road | slots | target (m/s) | κ proposed | κ random | ν proposed (m/s) | ν random (m/s) "
+            "| objective proposed | objective random | in zone proposed | in zone random |",
             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for road in roads:
         for n in slots:
@@ -197,7 +200,8 @@ def section_fig8(b: Batch | None, report_dir: Path, planners: Batch | None = Non
     hits, total, notes = versus("mean_disguise", lambda p, r: abs(p - r) <= COMPARABLE * abs(r))
     higher, _, _ = versus("mean_disguise", lambda p, r: p > r)
     ratios = [record_mean(b.find(road=road, slots=n, planner=PROPOSED), "mean_disguise") /
-              record_mean(b.find(road=road, slots=n, planner="random"), "mean_disguise") for road in roads for n in slots
+              record_mean(b.find(road=road, slots=n, planner="random"), "mean_disguise")
+              for road in roads for n in slots
               if b.find(road=road, slots=n, planner=PROPOSED) and b.find(road=road, slots=n, planner="random")]
     verdict = ("holds" if hits == total else "does not hold: ours is higher" if higher == total else
                "partly" if hits else "does not hold")
@@ -237,7 +241,8 @@ def section_fig8(b: Batch | None, report_dir: Path, planners: Batch | None = Non
     evidence = ""
     if planners is not None:
         pk = [(road, record_mean(planners.find(road=road, planner="paper", **{"lambda": 10}), "mean_disguise"),
-               record_mean(planners.find(road=road, planner="paper", **{"lambda": 10}), "mean_speed")) for road in roads]
+               record_mean(planners.find(road=road, planner="paper", **{"lambda": 10}), "mean_speed"))
+              for road in roads]
         pk = [x for x in pk if math.isfinite(x[1])]
         if pk:
             evidence = (" The paper-faithful position-only DP (`planner = \"paper\"`, same candidates, batch "
@@ -259,13 +264,14 @@ def section_turns(b: Batch | None, report_dir: Path, title: str, claim: str, key
     """Figs. 9-11: κ at the target's turns and elsewhere, per road or route."""
     out = [title, ""]
     if b is None:
-        out += [f"Not measured: run `covert-sumo batch scenarios/{'turns' if key == 'road' else 'real-roads'}.toml`.", ""]
+        out += [f"Not measured: run `covert-sumo batch scenarios/{'turns' if key == 'road' else 'real-roads'}.toml`.",
+                ""]
         return out, [(claim, "not measured", "")]
     out += [b.status_line(), "",
             f"Turn slots: the target's heading changes by more than {TURN_RATE} rad in a slot, ±{TURN_WINDOW} slots. "
             "κ and in-zone share over the tracked slots (after the approach).", "",
-            f"| {key} | planner | runs | κ | ν (m/s) | in zone | out of zone: physics / planning | κ at turns | κ elsewhere "
-            "| in zone at turns |",
+            f"| {key} | planner | runs | κ | ν (m/s) | in zone | out of zone: physics / planning | κ at turns "
+            "| κ elsewhere | in zone at turns |",
             "|---|---|---|---|---|---|---|---|---|---|"]
     ratios = []
     for place in b.values(key):
@@ -280,7 +286,8 @@ def section_turns(b: Batch | None, report_dir: Path, title: str, claim: str, key
             if planner == PROPOSED and math.isfinite(kt) and math.isfinite(ko) and ko > 0:
                 ratios.append((place, kt / ko))
             out.append(f"| {_text(place)} | {planner} | {rec['done']} | {_ci(rec, 'mean_disguise')} | "
-                       f"{_ci(rec, 'mean_speed')} | {_ci(rec, 'in_zone_share', 1, 100)} % | {_f(phys, 1)} / {_f(plan, 1)} | "
+                       f"{_ci(rec, 'mean_speed')} | {_ci(rec, 'in_zone_share', 1, 100)} % | "
+                       f"{_f(phys, 1)} / {_f(plan, 1)} | "
                        f"{_f(kt)} ({nt} slots) | {_f(ko)} | {_f(100 * zt, 1)} % |")
     out.append("")
     if ratios:
@@ -329,9 +336,12 @@ def section_planners(b: Batch | None, report_dir: Path) -> tuple[list[str], list
                 continue
             gap = record_mean(h, "mean_objective") - record_mean(p, "mean_objective")
             gaps.append(gap)
-            out.append(f"| {road} | {_text(lam)} | {_f(record_mean(p, 'mean_objective'), 1)} | {_f(record_mean(h, 'mean_objective'), 1)} "
-                       f"| {_f(gap, 1)} | {_f(record_mean(p, 'mean_disguise'))} | {_f(record_mean(h, 'mean_disguise'))} | "
-                       f"{_f(100 * record_mean(p, 'in_zone_share'), 1)} % | {_f(100 * record_mean(h, 'in_zone_share'), 1)} % | "
+            out.append(f"| {road} | {_text(lam)} | {_f(record_mean(p, 'mean_objective'), 1)} "
+                       f"| {_f(record_mean(h, 'mean_objective'), 1)} "
+                       f"| {_f(gap, 1)} | {_f(record_mean(p, 'mean_disguise'))} "
+                       f"| {_f(record_mean(h, 'mean_disguise'))} | "
+                       f"{_f(100 * record_mean(p, 'in_zone_share'), 1)} % "
+                       f"| {_f(100 * record_mean(h, 'in_zone_share'), 1)} % | "
                        f"{_f(record_mean(p, 'recovery_replans'), 0)} / {_f(record_mean(h, 'recovery_replans'), 0)} | "
                        f"{_f(record_mean(p, 'planner_ms_median'), 0)} / {_f(record_mean(h, 'planner_ms_median'), 0)} |")
     out.append("")
@@ -381,7 +391,8 @@ def section_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
                     run = load_run(b.folder / "runs" / r["key"])
                     before = planning_before_swing(run.steps, run.v_max)
                     values = (1, tracked_slots(m), round(float(m["in_zone_share"]) * tracked_slots(m)),
-                              int(m["out_of_zone_physics"]), int(m["out_of_zone_planning"]), int(meets_targets(m)), before,
+                              int(m["out_of_zone_physics"]), int(m["out_of_zone_planning"]), int(meets_targets(m)),
+                              before,
                               int(meets_targets(m, int(m["out_of_zone_planning"]) - before)))
                     rows_t = [a + v for a, v in zip(rows_t, values, strict=False)]
                 totals = [a + v for a, v in zip(totals, rows_t, strict=False)]
@@ -423,7 +434,7 @@ def section_terrain(results: Path, report_dir: Path) -> tuple[list[str], list[Cl
               "d3, the angle α3 the UAV's direction turns through in the target's frame) is what differs.")
     figure = os.path.relpath((results / "terrain" / "terrain.png").resolve(), report_dir)
     out = ["## Figs. 13–14: terrain (hill road in SUMO, UAV at sea-level altitude vs height above the target kept)", "",
-           f"From `{path}` (seeds {study.get('seeds')}, λ = {study.get('lambda')}); change = mean over the slots with the "
-           "target on the hill of |sea-level − kept| / mean kept.", "", markdown(rows),
+           f"From `{path}` (seeds {study.get('seeds')}, λ = {study.get('lambda')}); change = mean over the slots "
+           "with the target on the hill of |sea-level − kept| / mean kept.", "", markdown(rows),
            f"**{claim}. Verdict: {verdict}.** {detail}", "", f"![terrain]({figure})", ""]
     return out, [(claim, verdict, detail)]
