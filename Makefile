@@ -2,9 +2,9 @@
 PYTHON ?= python3.11
 VENV := .venv
 BIN := $(VENV)/bin
-# What `make test` runs before pytest: empty for now; `lint` once the tree passes it
-# (`make test TEST_FIRST=lint` runs both today).
-TEST_FIRST ?=
+# What `make test` runs before pytest: `lint` (ruff, mypy, import contracts); `make test TEST_FIRST=`
+# runs pytest alone.
+TEST_FIRST ?= lint
 
 .PHONY: demo test lint bench clean
 

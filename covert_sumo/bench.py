@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 import platform
 import time
+from typing import Any
 
 import numpy as np
 
@@ -42,7 +43,8 @@ def solver_throughput(n_fast: int = 1_000_000, n_ref: int = 3_000, repeats: int 
     ref_args = _random_transitions(n_ref, 1)
     t0 = time.perf_counter()
     for i in range(n_ref):
-        solve_slot_reference(*(float(a[i]) for a in ref_args), **kw)
+        x, y, heading, x_next, y_next = (float(a[i]) for a in ref_args)
+        solve_slot_reference(x, y, heading, x_next, y_next, slot_s=lim.slot_s, v_max=lim.v_max, w_max=lim.w_max)
     ref_s = time.perf_counter() - t0
     fast_rate, ref_rate = n_fast / best, n_ref / ref_s
     return {"fast_transitions_per_s": fast_rate, "reference_transitions_per_s": ref_rate,
@@ -64,7 +66,7 @@ def replan_latency(config: PlannerConfig, lam: float = 5.0) -> dict[str, float]:
 
 def run_bench(as_json: bool = False) -> int:
     """Run all measurements and print them (text or JSON)."""
-    result = {
+    result: dict[str, Any] = {
         "covert_sumo": __version__, "python": platform.python_version(), "numpy": np.__version__,
         "machine": platform.machine(), "solver": solver_throughput(),
         "replan_default": replan_latency(PlannerConfig()), "replan_fine": replan_latency(FINE_PLANNER),

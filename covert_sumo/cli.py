@@ -109,6 +109,13 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """Build the ``covert-sumo`` argument parser with all its subcommands.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The parser.
+    """
     parser = _Parser(prog="covert-sumo", description=__doc__.splitlines()[0])
     parser.add_argument("--plugin", action="append", metavar="MODULE", default=[],
                         help="import MODULE first: it registers planners or predictors (covert_sumo.plugins)")

@@ -42,8 +42,8 @@ class RotorcraftModel:
     @property
     def induced_power_w(self) -> float:
         """Pi [W]."""
-        return ((1.0 + self.induced_power_correction) * self.weight_n ** 1.5
-                / math.sqrt(2.0 * self.air_density * self.rotor_disc_area_m2))
+        return float((1.0 + self.induced_power_correction) * self.weight_n ** 1.5
+                     / math.sqrt(2.0 * self.air_density * self.rotor_disc_area_m2))
 
     @property
     def hover_induced_velocity(self) -> float:
@@ -58,7 +58,8 @@ class RotorcraftModel:
         induced = self.induced_power_w * np.sqrt(np.sqrt(1.0 + v ** 4 / (4.0 * v0 ** 4)) - v * v / (2.0 * v0 * v0))
         parasite = (0.5 * self.fuselage_drag_ratio * self.air_density * self.rotor_solidity
                     * self.rotor_disc_area_m2 * v ** 3)
-        return blade + induced + parasite
+        power: FloatArray = blade + induced + parasite
+        return power
 
     def energy_j(self, speed: npt.ArrayLike, duration_s: float) -> FloatArray:
         """Energy [J] for flying at constant speed [m/s] for duration_s [s]."""

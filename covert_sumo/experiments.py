@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import cast
 
 from .mission import MissionResult, fly_synthetic
 from .model import Mission, SyntheticRoad
@@ -24,7 +25,8 @@ def lambda_table(mission: Mission, lambdas: list[float]) -> list[dict[str, float
     rows = []
     for lam in lambdas:
         s = synthetic_mission(replace(mission, disguise=replace(mission.disguise, lam=lam))).summary
-        rows.append({"lam": lam, **{k: s[k] for k in TABLE_COLUMNS[1:]}})  # type: ignore[misc]
+        # the summary's values are typed object; these metrics are numbers (the counts ints)
+        rows.append({"lam": lam, **{k: cast(float, s[k]) for k in TABLE_COLUMNS[1:]}})
     return rows
 
 

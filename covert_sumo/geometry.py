@@ -27,13 +27,15 @@ def sumo_angle_to_heading(angle_deg: npt.ArrayLike) -> FloatArray:
 
 def heading_to_sumo_angle(heading: npt.ArrayLike) -> FloatArray:
     """Math heading (rad, CCW from +x) -> SUMO navigational angle in [0, 360) degrees."""
-    return np.mod(90.0 - np.degrees(np.asarray(heading, dtype=float)), 360.0)
+    angle: FloatArray = np.mod(90.0 - np.degrees(np.asarray(heading, dtype=float)), 360.0)
+    return angle
 
 
 def relative_distance(p_xy: npt.ArrayLike, q_xy: npt.ArrayLike) -> FloatArray:
     """Distance d = |p - q| between UAV p and target q [m] (eq. (4)); last axis is (x, y)."""
     diff = np.asarray(p_xy, dtype=float) - np.asarray(q_xy, dtype=float)
-    return np.hypot(diff[..., 0], diff[..., 1])
+    distance: FloatArray = np.hypot(diff[..., 0], diff[..., 1])
+    return distance
 
 
 def relative_angle(p_xy: npt.ArrayLike, q_xy: npt.ArrayLike, target_heading: npt.ArrayLike) -> FloatArray:

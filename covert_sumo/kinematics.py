@@ -78,7 +78,8 @@ def _table(total_turn: float) -> tuple[float, float, FloatArray, FloatArray]:
     return tan_half, float(v_grid[1]), tau_grid, 1.0 / np.hypot(cx, cy)
 
 
-def _solver_args(total_turn: float, v_max: float, w_max: float) -> tuple:
+def _solver_args(total_turn: float, v_max: float,
+                 w_max: float) -> tuple[float, float, float, float, FloatArray, FloatArray]:
     """Trailing arguments of the compiled solver kernels."""
     tan_half, v_step, tau_grid, inv_c_grid = _table(total_turn)
     return tan_half, v_max, w_max, v_step, tau_grid, inv_c_grid
@@ -102,6 +103,7 @@ class SlotSolution:
 
     @property
     def feasible(self) -> npt.NDArray[np.bool_]:
+        """True where the transition is feasible (its speed is finite)."""
         return np.isfinite(self.speed)
 
 
@@ -121,8 +123,8 @@ def solve_slots(
     x, y, heading, x_next, y_next = np.broadcast_arrays(
         *(np.asarray(a, dtype=float) for a in (x, y, heading, x_next, y_next))
     )
-    flat = [np.ascontiguousarray(a).ravel() for a in (x, y, heading, x_next, y_next)]
-    kernel_out = _kernels.solve_many(*flat, *_solver_args(total_turn, v_max, w_max))
+    fx, fy, fh, fx_next, fy_next = (np.ascontiguousarray(a).ravel() for a in (x, y, heading, x_next, y_next))
+    kernel_out = _kernels.solve_many(fx, fy, fh, fx_next, fy_next, *_solver_args(total_turn, v_max, w_max))
     speed, sign, tau = (a.reshape(x.shape) for a in kernel_out)
     cos_h, sin_h = np.cos(heading), np.sin(heading)
     radius = speed / w_max

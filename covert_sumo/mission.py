@@ -180,7 +180,8 @@ def fly_track(
     """Fly the online loop against a known target track (K+1 poses); oracle prediction by default."""
     tracker = CovertTracker(planner, predictor or OraclePredictor(track), shape, start, replan_mode)
     speeds = np.concatenate([np.hypot(*np.diff(track[:, :2], axis=0).T) / limits.slot_s, [0.0]])
-    decisions = [tracker.step(TargetObservation(k, *track[k], speed=float(speeds[k]))) for k in range(len(track) - 1)]
+    decisions = [tracker.step(TargetObservation(k, track[k, 0], track[k, 1], track[k, 2], speed=float(speeds[k])))
+                 for k in range(len(track) - 1)]
     return finish_mission(track, start, decisions, limits, disguise, shape, tracker.recovery_replans)
 
 

@@ -351,7 +351,8 @@ def override(data: Mapping[str, Any], key: str, value: Any) -> dict[str, Any]:
 
 def mission_dict(mission: Mission) -> dict[str, Any]:
     """The JSON-ready form of a mission (TOML keys, nested; loading it gives the same mission)."""
-    return to_dict(mission)
+    data: dict[str, Any] = to_dict(mission)
+    return data
 
 
 def with_values(mission: Mission, values: Mapping[str, Any], where: str) -> Mission:

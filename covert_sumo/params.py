@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import operator
 import types
 import typing
 from collections.abc import Callable, Mapping
@@ -139,9 +140,15 @@ def _kind(hint: Any) -> str:
     return {float: "float", int: "int", bool: "bool", str: "str"}.get(hint, "object")
 
 
-@functools.cache
 def fields_of(cls: type) -> tuple[FieldInfo, ...]:
-    """The declared fields of section class ``cls`` (type hints resolved)."""
+    """The declared fields of section class ``cls`` (type hints resolved; cached per class)."""
+    # A class object is hashable, but mypy does not see a dataclass type as ``Hashable`` (its
+    # ``__hash__`` is the instances'), so the cached function is called through this typed one.
+    return _fields_of(cls)
+
+
+@functools.cache
+def _fields_of(cls: type) -> tuple[FieldInfo, ...]:
     hints = typing.get_type_hints(cls)
     out = []
     for f in dataclasses.fields(cls):
@@ -188,8 +195,8 @@ def _check_value(info: FieldInfo, value: Any) -> Any:
         if not isinstance(value, section_type):  # type: ignore[arg-type]
             raise refuse(f"accepted is a {section_type.__name__ if section_type else 'section'}")
     if kind in ("float", "int"):
-        for _op, bound, ok in ((">=", meta.ge, lambda v, b: v >= b), (">", meta.gt, lambda v, b: v > b),
-                               ("<=", meta.le, lambda v, b: v <= b), ("<", meta.lt, lambda v, b: v < b)):
+        for _op, bound, ok in ((">=", meta.ge, operator.ge), (">", meta.gt, operator.gt),
+                               ("<=", meta.le, operator.le), ("<", meta.lt, operator.lt)):
             if bound is not None and not ok(value, bound):
                 raise refuse()
     allowed = meta.allowed()

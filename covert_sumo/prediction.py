@@ -140,6 +140,20 @@ class OraclePredictor:
     name: str = "oracle"
 
     def predict(self, observation: TargetObservation, horizon: int) -> Prediction:
+        """True poses of slots k+1..k+H (the last pose repeated past the track's end), zero uncertainty.
+
+        Parameters
+        ----------
+        observation : TargetObservation
+            The observation at slot k (only ``slot`` is read).
+        horizon : int
+            H, the number of slots to predict.
+
+        Returns
+        -------
+        Prediction
+            The poses (H, 3) and zero uncertainties.
+        """
         idx = np.minimum(np.arange(observation.slot + 1, observation.slot + 1 + horizon), len(self.track) - 1)
         return Prediction(self.track[idx].copy(), np.zeros(horizon), np.zeros(horizon))
 
@@ -154,6 +168,20 @@ class ConstantVelocityPredictor:
     name: str = "constant-velocity"
 
     def predict(self, observation: TargetObservation, horizon: int) -> Prediction:
+        """Poses of slots k+1..k+H straight ahead at the measured speed, uncertainty growing per slot.
+
+        Parameters
+        ----------
+        observation : TargetObservation
+            The observation at slot k (position, heading, speed).
+        horizon : int
+            H, the number of slots to predict.
+
+        Returns
+        -------
+        Prediction
+            The poses (H, 3), e_k = base + growth * k and zero heading uncertainty.
+        """
         steps = np.arange(1, horizon + 1, dtype=float) * self.slot_s * observation.speed
         poses = np.stack([observation.x + steps * math.cos(observation.heading),
                           observation.y + steps * math.sin(observation.heading),

@@ -31,17 +31,19 @@ class Polyline:
 
     @property
     def cumulative_m(self) -> FloatArray:
+        """Arc length [m] at each point (0 at the first)."""
         return np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(self.x), np.diff(self.y)))])
 
     @property
     def length(self) -> float:
+        """Total arc length [m]."""
         return float(self.cumulative_m[-1])
 
     def position(self, s: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
         """x, y [m] at arc length s [m] (clamped to the ends)."""
         cum = self.cumulative_m
-        s = np.clip(np.asarray(s, dtype=float), 0.0, cum[-1])
-        return np.interp(s, cum, self.x), np.interp(s, cum, self.y)
+        s_m = np.clip(np.asarray(s, dtype=float), 0.0, cum[-1])
+        return np.interp(s_m, cum, self.x), np.interp(s_m, cum, self.y)
 
     def heading_at(self, s: npt.ArrayLike) -> FloatArray:
         """Heading [rad] of the segment containing arc length s [m]."""

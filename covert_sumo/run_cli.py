@@ -38,14 +38,13 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from covert_sumo.config import check_output_dir
-from covert_sumo.errors import ConfigError, CovertSumoError, InputFileError, OutputError
+from covert_sumo.errors import ConfigError, CovertSumoError, OutputError
 from covert_sumo.export import export_report
 from covert_sumo.flags import add_model_flags, given
 from covert_sumo.model import Mission, override, path_of
@@ -53,6 +52,7 @@ from covert_sumo.sim.cosim import run_mission
 from covert_sumo.sim.fetch import default_out_path, fetch_and_print, parse_bbox
 from covert_sumo.sim.network import default_cache_dir
 from covert_sumo.sim.output import default_run_name, write_run
+from covert_sumo.tomlfile import read_toml
 
 # TOML keys handled here, not by the mission model: the map to fetch first, the output folder, the export
 _RUN_CLI_KEYS = ("place", "bbox", "out", "export")
@@ -103,25 +103,9 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
     add_model_flags(parser)
 
 
-def _read_toml(path: str) -> dict[str, Any]:
-    file = Path(path)
-    try:
-        with file.open("rb") as stream:
-            data = tomllib.load(stream)
-    except FileNotFoundError as exc:
-        raise InputFileError(f"{file}: config file not found; expected an existing TOML file") from exc
-    except OSError as exc:
-        raise InputFileError(f"{file}: cannot read config file ({exc.strerror}); expected a readable TOML "
-                             "file") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{file}: not valid TOML ({exc}); expected key = value lines and [tables], see "
-                          "`covert-sumo run --help`") from exc
-    return data
-
-
 def config_from_toml(path: str) -> tuple[dict[str, Any], dict[str, Any]]:
     """(mission keys as written, the run's own keys) of a TOML file; map paths made relative to its folder."""
-    data = _read_toml(path)
+    _, data = read_toml(path, "config file", "`covert-sumo run --help`")
     run_keys = {key: data.pop(key) for key in _RUN_CLI_KEYS if key in data}
     base = Path(path).resolve().parent
 

@@ -78,7 +78,8 @@ def sight_lines(uav_xyz: FloatArray, target_xyz: FloatArray, heading_rad: FloatA
     left = np.stack([-sphi, cphi, np.zeros_like(cphi)], axis=1)
     up = np.stack([-sgam * cphi, -sgam * sphi, cgam], axis=1)
     local = np.stack([np.sum(r * forward, axis=1), np.sum(r * left, axis=1), np.sum(r * up, axis=1)], axis=1)
-    return local / np.linalg.norm(local, axis=1, keepdims=True)
+    unit: FloatArray = local / np.linalg.norm(local, axis=1, keepdims=True)
+    return unit
 
 
 def view_metrics(uav_xyz: npt.ArrayLike, target_xyz: npt.ArrayLike, heading_rad: npt.ArrayLike,

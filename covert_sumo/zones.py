@@ -53,10 +53,12 @@ class Zone:
 
     @property
     def inner_m(self) -> float:
+        """Inner radius [m] of the safe zone: R1 + e."""
         return self.shape.r1_m + self.uncertainty_m
 
     @property
     def outer_m(self) -> float:
+        """Outer radius [m] of the safe zone: R2 - e."""
         return self.shape.r2_m - self.uncertainty_m
 
     @property
@@ -66,12 +68,14 @@ class Zone:
 
     def half_width(self, rho: npt.ArrayLike) -> FloatArray:
         """Safe angular half-width [rad] at distance rho [m] from q; negative means none."""
-        rho = np.maximum(np.asarray(rho, dtype=float), 1e-9)
-        shrink = np.arcsin(np.minimum(self.uncertainty_m / rho, 1.0))
-        return self.shape.mu_rad / 2.0 - shrink - self.heading_uncertainty_rad
+        rho_m = np.maximum(np.asarray(rho, dtype=float), 1e-9)
+        shrink = np.arcsin(np.minimum(self.uncertainty_m / rho_m, 1.0))
+        width: FloatArray = self.shape.mu_rad / 2.0 - shrink - self.heading_uncertainty_rad
+        return width
 
     @property
     def empty(self) -> bool:
+        """True if no point is safe (radii crossed or no angular width left at R2 - e)."""
         return self.inner_m > self.outer_m or float(self.half_width(self.outer_m)) <= 0.0
 
     def polar(self, x: npt.ArrayLike, y: npt.ArrayLike) -> tuple[FloatArray, FloatArray]:
@@ -115,13 +119,13 @@ class Zone:
 
 
 def feasible_zone(
-    q_xy: tuple[float, float],
+    q_xy: tuple[float, float] | FloatArray,
     heading: float,
     shape: ZoneShape,
     uncertainty_m: float = 0.0,
     heading_uncertainty_rad: float = 0.0,
 ) -> Zone:
-    """Phi(gamma(q)) for a target predicted at q_xy [m] with heading [rad] and the given uncertainty."""
+    """Phi(gamma(q)) for a target predicted at q_xy [m] (a pair or an array (2,)) with heading [rad] and uncertainty."""
     if uncertainty_m < 0.0 or heading_uncertainty_rad < 0.0:
         raise ConfigError(
             f"uncertainty_m = {uncertainty_m!r}, heading_uncertainty_rad = {heading_uncertainty_rad!r}: "

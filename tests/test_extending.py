@@ -1,91 +1,38 @@
 """The plug-in seams, used as README "Extending" shows: a toy planner and a toy predictor with parameters.
 
-Both are defined and registered here, at import (this module is also the plug-in a scenario
-names, so the batch's spawned workers register them too), and then run through every way a
-mission is configured: the Python API, ``covert-sumo run`` with generated flags and with a TOML
-file, and a scenario grid over the toy planner's parameter.
+Both live in ``tests/toy_plugins.py``, registered by the fixture (and, in the batch's spawned
+workers, by importing the module the scenario names), and run through every way a mission is
+configured: the Python API, ``covert-sumo run`` with generated flags and with a TOML file, and a
+scenario grid over the toy planner's parameter. The fixture unregisters them afterwards.
 """
 
 from __future__ import annotations
 
+import importlib
 import json
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Iterator
 from pathlib import Path
+from types import ModuleType
 
-import numpy as np
 import pytest
 
 from covert_sumo.batch import load_scenario, run_batch
 from covert_sumo.cli import main
-from covert_sumo.config import PlannerConfig
 from covert_sumo.experiments import synthetic_mission
 from covert_sumo.model import synthetic
-from covert_sumo.params import Section, param
-from covert_sumo.planners import PLANNERS, PlannerContext
-from covert_sumo.planners.baselines import FollowMe
-from covert_sumo.planners.plan import Plan, UavState, WarmStart
-from covert_sumo.prediction import PREDICTORS, Prediction, PredictionContext, TargetObservation
-from covert_sumo.zones import Zone
+from covert_sumo.planners import PLANNERS
+from covert_sumo.prediction import PREDICTORS
 
 
-# -- the toy planner: fly to each zone's centre, planning `slots` slots per replan ---------------------------------
-@dataclass(frozen=True)
-class CentreParams(Section):
-    """Parameters of the toy planner."""
-
-    slots: int = param(3, ge=1, unit="slots", help="slots planned per replan")
-
-
-class CentrePlanner:
-    """Follow-Me with its own horizon."""
-
-    name = "toy-centre"
-
-    def __init__(self, params: Section, ctx: PlannerContext) -> None:
-        assert isinstance(params, CentreParams)
-        self.slots = params.slots
-        self._follow = FollowMe(ctx.limits, ctx.disguise, PlannerConfig(horizon_slots=params.slots, lookahead_slots=0))
-
-    @property
-    def zones_per_replan(self) -> int:
-        return self.slots
-
-    def plan(self, start: UavState, zones: Sequence[Zone], warm_start: WarmStart | None = None) -> Plan:
-        assert len(zones) == self.slots + 1  # the current zone and one per predicted slot asked for
-        return self._follow.plan(start, list(zones))
-
-
-# -- the toy predictor: the target stands where it was seen, within `radius_m` -------------------------------------
-@dataclass(frozen=True)
-class StandParams(Section):
-    """Parameters of the toy predictor."""
-
-    radius_m: float = param(1.0, unit="m", ge=0.0, help="uncertainty radius")
-
-
-@dataclass
-class StandStill:
-    """Predicts no motion; records the horizons it is asked for in CALLS."""
-
-    radius_m: float
-    name: str = "toy-stand"
-
-    def predict(self, observation: TargetObservation, horizon: int) -> Prediction:
-        CALLS.append(horizon)
-        poses = np.tile([observation.x, observation.y, observation.heading], (horizon, 1))
-        return Prediction(poses, np.full(horizon, self.radius_m), np.zeros(horizon))
-
-
-def _stand(params: Section, ctx: PredictionContext) -> StandStill:
-    assert isinstance(params, StandParams)
-    return StandStill(params.radius_m)
-
-
-CALLS: list[int] = []
-PLANNERS.register("toy-centre", CentreParams, CentrePlanner, summary="toy: fly to each zone's centre")
-PREDICTORS.register("toy-stand", StandParams, _stand, summary="toy: the target stands still")
+@pytest.fixture(autouse=True)
+def toy() -> Iterator[ModuleType]:
+    """The toy plug-ins, registered for one test."""
+    module = importlib.import_module("toy_plugins")
+    module.register()
+    yield module
+    module.unregister()
+    assert "toy-centre" not in PLANNERS and "toy-stand" not in PREDICTORS
 
 
 @pytest.fixture
@@ -95,14 +42,14 @@ def net(tmp_path: Path) -> tuple[Path, list[str]]:
     return roads.straight_road(tmp_path / "net", 300.0)
 
 
-def test_python_api_flies_the_toy_planner_and_predictor() -> None:
-    CALLS.clear()
+def test_python_api_flies_the_toy_planner_and_predictor(toy: ModuleType) -> None:
+    toy.CALLS.clear()
     mission = synthetic("road1", 20, {"planner": "toy-centre", "planner.slots": 2, "predictor": "toy-stand",
                                       "prediction.radius_m": 0.5})
-    assert mission.planner.params == CentreParams(slots=2) and mission.prediction.params == StandParams(0.5)
+    assert mission.planner.params == toy.CentreParams(slots=2) and mission.prediction.params == toy.StandParams(0.5)
     result = synthetic_mission(mission)
     assert len(result.decisions) == 20
-    assert CALLS and set(CALLS) == {2}  # the tracker asks for the planner's zones_per_replan
+    assert toy.CALLS and set(toy.CALLS) == {2}  # the tracker asks for the planner's zones_per_replan
 
 
 def test_covert_sumo_run_generates_the_plug_ins_flags(net, tmp_path, capsys) -> None:
@@ -140,7 +87,7 @@ def test_toml_file_names_the_plug_in_and_its_keys(net, tmp_path, capsys) -> None
 
 def test_a_scenario_grid_over_the_plug_ins_parameter(tmp_path) -> None:
     scenario = tmp_path / "toy.toml"
-    scenario.write_text('[scenario]\nname = "toy"\nkind = "synthetic"\nplugins = ["test_extending"]\n'
+    scenario.write_text('[scenario]\nname = "toy"\nkind = "synthetic"\nplugins = ["toy_plugins"]\n'
                         '[run]\nplanner = "toy-centre"\npredictor = "toy-stand"\nslots = 15\n'
                         "[grid]\nplanner.slots = [1, 3]\nprediction.radius_m = [0.0, 2.0]\n")
     sc = load_scenario(scenario)

@@ -146,6 +146,18 @@ def group_rows(rows: list[dict[str, Any]], group_by: list[str]) -> list[dict[str
 
 
 def aggregate_columns(group_by: list[str]) -> list[str]:
+    """Columns of ``aggregate.csv``.
+
+    Parameters
+    ----------
+    group_by : list of str
+        The grouping keys (first columns).
+
+    Returns
+    -------
+    list of str
+        The group keys, the run counts, then ``<metric>_mean`` and ``<metric>_ci95`` per metric.
+    """
     cols = [*group_by, "runs", "done", "failed", "not_run"]
     for metric, _, _ in METRICS:
         cols += [f"{metric}_mean", f"{metric}_ci95"]
@@ -153,6 +165,20 @@ def aggregate_columns(group_by: list[str]) -> list[str]:
 
 
 def csv_text(records: list[dict[str, Any]], columns: list[str]) -> str:
+    """CSV text of ``records`` with a header row.
+
+    Parameters
+    ----------
+    records : list of dict
+        One row per record; a missing key is an empty cell.
+    columns : list of str
+        The columns, in order.
+
+    Returns
+    -------
+    str
+        The CSV text (Unix line ends).
+    """
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(columns)
@@ -184,6 +210,20 @@ def markdown_table(records: list[dict[str, Any]], group_by: list[str]) -> str:
 
 
 def runs_csv_text(rows: list[dict[str, Any]], axes: list[str]) -> str:
+    """CSV text of ``runs.csv``: one row per run with its labels, state and metrics.
+
+    Parameters
+    ----------
+    rows : list of dict
+        Per run: ``key``, ``state``, ``labels``, ``metrics`` (None if none), ``wall_s``, ``error``.
+    axes : list of str
+        The grid keys, written as label columns.
+
+    Returns
+    -------
+    str
+        The CSV text; a metric that is not a number is an empty cell.
+    """
     metric_keys = [m for m, _, _ in METRICS] + ["approach_slots", "replans", "out_of_zone_physics",
                                                 "out_of_zone_planning", "slots", "length_m", *VIEW_3D_METRICS]
     cols = ["key", "state", *axes, *metric_keys, "wall_s", "error"]

@@ -90,6 +90,7 @@ class Progress:
         self._classes = {spec.key: _cost_class(spec) for spec in todo}
 
     def eta_s(self) -> float:
+        """Estimated time left [s]: remaining runs at their classes' observed wall times (NaN before any)."""
         if not any(self.remaining.values()):
             return 0.0
         if self.finished == 0:
@@ -105,6 +106,7 @@ class Progress:
         return work * rate
 
     def line(self) -> str:
+        """Progress line: bar, counts, elapsed time and ETA."""
         n = self.done0 + self.finished
         frac = n / self.total if self.total else 1.0
         width = 24
@@ -115,6 +117,17 @@ class Progress:
                 f"elapsed {_fmt_duration(time.monotonic() - self.t0)}  ETA {_fmt_duration(self.eta_s())}")
 
     def update(self, key: str, status: str, wall_s: float) -> None:
+        """Count a finished run and show the progress.
+
+        Parameters
+        ----------
+        key : str
+            The run's key.
+        status : str
+            Its status (``"ok"`` or a failure).
+        wall_s : float
+            Its wall time [s] (calibrates the ETA).
+        """
         cls = self._classes.get(key)
         if cls is not None:
             self.remaining[cls] = max(0, self.remaining.get(cls, 0) - 1)
@@ -124,6 +137,13 @@ class Progress:
         self.show()
 
     def show(self, force: bool = False) -> None:
+        """Show the progress line: in place on a terminal, else at most every ``every_s`` seconds.
+
+        Parameters
+        ----------
+        force : bool
+            Print now even if ``every_s`` has not passed (non-terminal streams).
+        """
         if not self.enabled:
             return
         now = time.monotonic()
@@ -141,6 +161,7 @@ class Progress:
             self._printed = text
 
     def close(self) -> None:
+        """Show the final progress line."""
         if not self.enabled:
             return
         if self.tty:
@@ -386,12 +407,38 @@ def code_version() -> dict[str, Any]:
 
 
 def manifest(scenario: Scenario) -> dict[str, Any]:
+    """JSON-ready manifest of a batch: the scenario's name, kind, axes, groups and runs.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The loaded scenario.
+
+    Returns
+    -------
+    dict
+        The manifest (``manifest.json`` of the batch folder).
+    """
     return {"name": scenario.name, "kind": scenario.kind, "description": scenario.description,
             "scenario_file": str(scenario.path), "axes": list(scenario.axes), "group_by": list(scenario.group_by),
             "runs": [{"key": r.key, "labels": r.labels} for r in scenario.runs]}
 
 
 def batch_folder(scenario: Scenario, out: str | os.PathLike[str] | None = None) -> Path:
+    """Folder of a scenario's batch: ``<out>/<scenario name>``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The loaded scenario.
+    out : str or os.PathLike, optional
+        The parent folder (default ``DEFAULT_OUT``).
+
+    Returns
+    -------
+    Path
+        The batch folder (not created).
+    """
     return Path(out if out is not None else DEFAULT_OUT) / scenario.name
 
 

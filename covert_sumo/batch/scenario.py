@@ -56,16 +56,16 @@ import itertools
 import json
 import math
 import os
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError, CovertSumoError, InputFileError
 from ..flags import model_flags
-from ..model import ALIASES, Mission, merge, mission_dict, override, path_of
-from ..params import flatten, is_int
+from ..model import ALIASES, Mission, mission_dict, override, path_of
+from ..params import flatten, is_int, merge
 from ..plugins import load_plugins
+from ..tomlfile import read_toml
 from ._roads import validate_road
 
 SCHEMA_VERSION = 2  # part of every run key: bump when a run's meaning changes (2: the mission model's keys)
@@ -157,24 +157,6 @@ class Scenario:
         return len(self.runs)
 
 
-def _read(path: Path) -> tuple[str, dict[str, Any]]:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputFileError(f"{path}: scenario file not found; expected an existing TOML file "
-                             "(e.g. scenarios/paper-fig6.toml)") from None
-    except UnicodeDecodeError as exc:
-        raise InputFileError(f"{path}: not UTF-8 text ({exc.reason} at byte {exc.start}); expected a TOML "
-                             "scenario file") from None
-    except OSError as exc:
-        raise InputFileError(f"{path}: cannot read scenario file ({exc.strerror or exc}); expected a readable "
-                             "TOML file") from None
-    try:
-        return text, tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc}); expected a scenario file as in scenarios/*.toml") from None
-
-
 def _axis_values(where: str, key: str, value: Any) -> list[Any]:
     """A grid entry as its list of values: a list, a {start, count, step} range, or a scalar."""
     if isinstance(value, list):
@@ -210,7 +192,7 @@ class _Resolver:
         if kind == "sumo" and (roads or "road" in tables):
             raise ConfigError(f"{path}: [roads]/[road] apply to synthetic runs only; sumo runs take osm/net and route")
         self.tables = {key: tables[key] for key in (*SECTIONS, "planner_config", "limits") if key in tables}
-        self.base = {"road": {}} if kind == "synthetic" else {"sim": {}}
+        self.base: dict[str, Any] = {"road": {}} if kind == "synthetic" else {"sim": {}}
 
     def check_key(self, key: str, section: str) -> None:
         if key not in self.keys:
@@ -263,8 +245,9 @@ class _Resolver:
         osm, net = network_source(mission.sim)
         identity = {k: v for k, v in config.items() if k != "sim"}
         identity["sim"] = {k: v for k, v in config["sim"].items() if k not in ("osm", "net", "heightmap")}
+        source = osm or net
         identity["network"] = {"kind": "osm" if osm else "net",
-                               "sha256": self._digest(osm or net) if (osm or net) else None}
+                               "sha256": self._digest(source) if source else None}
         if mission.sim.heightmap is not None:  # keyed by content, as the network files
             identity["network"]["heightmap_sha256"] = self._digest(mission.sim.heightmap)
         return config, {"schema": SCHEMA_VERSION, "kind": "sumo", **identity}
@@ -273,7 +256,7 @@ class _Resolver:
 def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     """Read, validate and expand a scenario file (see the module docstring)."""
     file = Path(path)
-    text, data = _read(file)
+    text, data = read_toml(file, "scenario file", "scenarios/paper-fig6.toml")
     where = str(file)
     unknown = sorted(set(data) - set(TOP_KEYS))
     if unknown:
@@ -332,7 +315,7 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
             if key in base:
                 raise ConfigError(f"{where}: key {key!r} is in both [run] and {label}; give it in one of them")
             values = _axis_values(f"{where}: {label}", key, value)
-            seen = []
+            seen: list[Any] = []
             for v in values:
                 if any(type(v) is type(s) and v == s for s in seen):
                     raise ConfigError(f"{where}: {label} {key}: value {v!r} appears twice; "
@@ -370,12 +353,12 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     seen_keys: dict[str, dict[str, Any]] = {}
     for lists in expanded:
         for combo in itertools.product(*lists.values()):
-            values = {**base, **dict(zip(lists.keys(), combo, strict=True))}
-            config, identity = resolve(values, None)
+            run_values = {**base, **dict(zip(lists.keys(), combo, strict=True))}
+            config, identity = resolve(run_values, None)
             key = config_hash(identity)
-            labels = {a: _label(a, values, config) for a in axes}
+            labels = {a: _label(a, run_values, config) for a in axes}
             for g in group_by:
-                labels.setdefault(g, _label(g, values, config))
+                labels.setdefault(g, _label(g, run_values, config))
             if key in seen_keys:
                 raise ConfigError(f"{where}: the runs {seen_keys[key]} and {labels} are the same mission "
                                   "(same resolved configuration); accepted is a grid without duplicates")

@@ -52,6 +52,7 @@ class RunStore:
         self.runs = self.root / "runs"
 
     def folder(self, key: str) -> Path:
+        """Folder of run ``key``: ``runs/<key>``."""
         return self.runs / key
 
     @contextlib.contextmanager

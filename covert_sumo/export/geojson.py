@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from covert_sumo.atomic import write_text_atomic
 from covert_sumo.export.georef import NetGeo
@@ -26,8 +26,9 @@ Feature = dict[str, Any]  # a GeoJSON Feature object, as json.dumps writes it
 
 def _position(row: StepRow, role: str, with_z: bool) -> list[float]:
     """[lon, lat] [deg] of the target or the UAV in a ``steps.csv`` row, and z [m] above sea level if ``with_z``."""
-    position = [round_coord(row[f"{role}_lon"]), round_coord(row[f"{role}_lat"])]  # type: ignore[arg-type]
-    return position + [round(row[f"{role}_z"], 3)] if with_z else position  # type: ignore[call-overload]
+    # lon, lat and z are float columns of the run-folder schema (a row's type is the union of every column's)
+    position = [round_coord(cast(float, row[f"{role}_lon"])), round_coord(cast(float, row[f"{role}_lat"]))]
+    return position + [round(cast(float, row[f"{role}_z"]), 3)] if with_z else position
 
 
 def geojson_dict(run: RunData, geo: NetGeo) -> dict[str, Any]:

@@ -10,11 +10,11 @@ of x − x_offset, y − y_offset).
 from __future__ import annotations
 
 import gzip
+import io
 import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO
 
 import numpy as np
 import numpy.typing as npt
@@ -40,7 +40,7 @@ class NetGeo:
         return np.asarray(lon, dtype=float), np.asarray(lat, dtype=float)
 
 
-def _open(path: Path) -> IO[bytes]:
+def _open(path: Path) -> io.BufferedIOBase:
     """``path`` for reading, gunzipped if it is gzip."""
     with path.open("rb") as raw:
         gz = raw.read(2) == b"\x1f\x8b"

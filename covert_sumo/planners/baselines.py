@@ -17,6 +17,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -56,7 +57,7 @@ class _ReferenceFollower:
         best = int(np.argmin(np.hypot(ex - goal[0], ey - goal[1])))
         return float(ex[best]), float(ey[best]), float(eh[best])
 
-    def plan(self, start: UavState, zones: list[Zone], warm_start: object = None) -> Plan:
+    def plan(self, start: UavState, zones: Sequence[Zone], warm_start: object = None) -> Plan:
         """Fly towards each slot's reference point; ``warm_start`` is accepted and ignored."""
         t0 = time.perf_counter()
         n = min(self.config.horizon_slots, len(zones) - 1)
@@ -82,6 +83,7 @@ class FollowMe(_ReferenceFollower):
     name = "follow-me"
 
     def reference_point(self, k: int, zone: Zone, state: UavState) -> tuple[float, float]:
+        """Centre of ``zone`` (``k`` and ``state`` are unused)."""
         return zone.centre
 
 
@@ -92,6 +94,7 @@ class Orbit(_ReferenceFollower):
     rate_rad_s = 0.2
 
     def reference_point(self, k: int, zone: Zone, state: UavState) -> tuple[float, float]:
+        """Point of the (R1 + R2) / 2 circle around the target, ``rate_rad_s * slot_s`` ahead of the UAV's bearing."""
         radius = 0.5 * (zone.shape.r1_m + zone.shape.r2_m)
         now = math.atan2(state.y - zone.qy, state.x - zone.qx)
         ahead = now + self.rate_rad_s * self.limits.slot_s
@@ -109,6 +112,22 @@ class RandomWaypoint(_ReferenceFollower):
         self.rng = np.random.default_rng(seed)
 
     def reference_point(self, k: int, zone: Zone, state: UavState) -> tuple[float, float]:
+        """Random point of ``zone`` reachable in one slot (of ``samples_per_zone`` uniform samples).
+
+        Parameters
+        ----------
+        k : int
+            The slot (unused).
+        zone : Zone
+            The zone of the slot.
+        state : UavState
+            The UAV's state at the start of the slot.
+
+        Returns
+        -------
+        tuple of float
+            x, y [m] of the point (the zone's centre if the zone is empty or no sample is reachable).
+        """
         if zone.empty:
             return zone.centre
         rho = np.sqrt(self.rng.uniform(zone.inner_m ** 2, zone.outer_m ** 2, self.samples_per_zone))

@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -143,7 +144,8 @@ class ForwardDP:
         return self.config.zones_per_replan
 
     # ------------------------------------------------------------------ public
-    def plan(self, start: UavState, zones: list[Zone], warm_start: tuple[FloatArray, FloatArray] | None = None) -> Plan:
+    def plan(self, start: UavState, zones: Sequence[Zone],
+             warm_start: tuple[FloatArray, FloatArray] | None = None) -> Plan:
         """Plan the next ``horizon_slots`` slots from ``start``; zones[0] is the current zone.
 
         ``warm_start``: waypoints (x, y) [m] of the previous plan not flown yet (its look-ahead
@@ -184,7 +186,7 @@ class ForwardDP:
         return dataclasses.replace(plan, diagnostics=dataclasses.replace(diagnostics, time_ms=elapsed_ms))
 
     # ----------------------------------------------------------------- search
-    def _search(self, start: UavState, zones: list[Zone], n_track: int, soft: bool,
+    def _search(self, start: UavState, zones: Sequence[Zone], n_track: int, soft: bool,
                 counts: dict[str, list[int]], warm_start: tuple[FloatArray, FloatArray] | None) -> list[_Labels] | None:
         """Run the DP over stages 1..K; None when some stage has no label (hard search only).
 

@@ -1,10 +1,10 @@
 """Planner interface: the :class:`Planner` protocol, the UAV state, the plan a planner returns, and its diagnostics.
 
-Every planner (the DP variants, the baselines, a plug-in) has ``plan(start, zones, warm_start=None)
--> Plan`` and ``zones_per_replan``, where ``zones[0]`` is the zone at the current slot (around the
-measured target) and ``zones[k]``, k >= 1, the zone of predicted slot k. A plan always holds at
-least one flyable slot; ``Plan.phase`` says per slot whether it tracks the zone or is an
-approach/recovery manoeuvre that ends outside its zone.
+Every planner (the DP variants, the baselines, a plug-in) has
+``plan(start, zones, warm_start=None) -> Plan`` and ``zones_per_replan``, where ``zones[0]`` is the
+zone at the current slot (around the measured target) and ``zones[k]``, k >= 1, the zone of
+predicted slot k. A plan always holds at least one flyable slot; ``Plan.phase`` says per slot
+whether it tracks the zone or is an approach/recovery manoeuvre that ends outside its zone.
 """
 
 from __future__ import annotations
@@ -76,6 +76,7 @@ class Plan:
 
     @property
     def n_slots(self) -> int:
+        """Number of planned slots."""
         return len(self.speed)
 
     def turn_rate(self) -> FloatArray:
@@ -88,7 +89,7 @@ def plan_from_waypoints(
     xs: FloatArray,
     ys: FloatArray,
     headings: FloatArray,
-    zones: list[Zone],
+    zones: Sequence[Zone],
     limits: UavLimits,
     lam_eta: tuple[float, float],
     diagnostics: PlanDiagnostics,
@@ -122,7 +123,7 @@ def plan_from_waypoints(
                 lookahead_x=la_x, lookahead_y=la_y, **parts)
 
 
-def disguise_sum(x: FloatArray, y: FloatArray, zones: list[Zone], eta: float) -> float:
+def disguise_sum(x: FloatArray, y: FloatArray, zones: Sequence[Zone], eta: float) -> float:
     """Sum over slots of eta*|d alpha| + |d d| along points x, y relative to each zone's target pose."""
     p = np.stack([x, y], axis=-1)
     q = np.array([[z.qx, z.qy] for z in zones])

@@ -125,7 +125,8 @@ def osmnx_settings(cache_dir: str | os.PathLike[str], *, online: bool = True,
     try:
         ox.settings.use_cache = True
         ox.settings.cache_folder = str(cache_dir)
-        ox.settings.requests_timeout = (float(connect_timeout_s), float(read_timeout_s))
+        # osmnx annotates a float, but hands the value to requests, which takes (connect, read) as well
+        ox.settings.requests_timeout = (float(connect_timeout_s), float(read_timeout_s))  # type: ignore[assignment]
         ox.settings.overpass_settings = f"[out:json][timeout:{int(read_timeout_s)}]{{maxsize}}"
         ox.settings.all_oneway = True
         ox.settings.useful_tags_way = list(WAY_TAGS)

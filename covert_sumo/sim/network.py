@@ -18,6 +18,7 @@ from __future__ import annotations
 import bz2
 import gzip
 import hashlib
+import io
 import os
 import subprocess
 import tempfile
@@ -25,7 +26,6 @@ import xml.etree.ElementTree as ET
 import zlib
 from importlib.metadata import version
 from pathlib import Path
-from typing import IO
 
 import sumo
 import sumolib
@@ -174,7 +174,7 @@ def _check_heightmap(path: str | os.PathLike[str]) -> Path:
     return dem
 
 
-def _require_root(stream: IO[bytes], source: Path, root: str, expected: str) -> None:
+def _require_root(stream: io.BufferedIOBase, source: Path, root: str, expected: str) -> None:
     """Check that the XML in ``stream`` has root element ``root``; else :class:`InputFileError`."""
     try:
         _, element = next(ET.iterparse(stream, events=("start",)))
@@ -308,10 +308,12 @@ def dem_extent_lonlat(heightmap: Path) -> tuple[float, float, float, float] | No
 
     From the tags ModelPixelScale (33550), ModelTiepoint (33922) and GeoKeyDirectory (34735).
     """
-    from PIL import Image
+    from PIL import Image, TiffImagePlugin
 
     try:
         with Image.open(heightmap) as image:
+            if not isinstance(image, TiffImagePlugin.TiffImageFile):
+                return None  # not a TIFF: no GeoTIFF tags
             tags, (width, height) = image.tag_v2, image.size
             scale, tie, keys = tags.get(33550), tags.get(33922), tags.get(34735)
     except Exception:  # noqa: BLE001 - Pillow cannot read every GeoTIFF GDAL can; the coverage check then falls back
@@ -483,4 +485,5 @@ def resolve_network(osm: str | os.PathLike[str] | None = None, net: str | os.Pat
             raise ConfigError(f"heightmap={os.fspath(heightmap)!r} with net={os.fspath(net)!r}: a heightmap is applied "
                               "while netconvert builds the network; expected it with an OSM extract (osm=)")
         return _existing_file(net, "SUMO network")
+    assert osm is not None  # exactly one of osm and net (checked above)
     return build_network(osm, cache_dir=cache_dir, heightmap=heightmap)

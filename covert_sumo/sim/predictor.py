@@ -82,6 +82,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import numpy.typing as npt
 import sumolib
+from sumolib.net.lane import Lane  # sumolib is untyped: Any to mypy
 
 from covert_sumo.errors import ConfigError, RouteError
 from covert_sumo.geometry import wrap_angle
@@ -101,7 +102,6 @@ from covert_sumo.prediction import (
 from covert_sumo.zones import ZoneShape
 
 FloatArray = npt.NDArray[np.float64]
-Lane = sumolib.net.lane.Lane
 
 _MAX_PIECES = 10_000  # guard against malformed connection loops
 SPEED_MODELS = ("constant", "signals", "driver")
@@ -135,6 +135,7 @@ class RoutePath:
 
     @property
     def length_m(self) -> float:
+        """Total driving length [m] of the path."""
         return float(self.cum_m[-1])
 
     def body_heading(self, s_m: npt.ArrayLike, length_m: float) -> FloatArray:

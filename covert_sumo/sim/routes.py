@@ -18,7 +18,8 @@ import warnings
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import sumolib
+from sumolib.net import Net  # sumolib is untyped: Net and Edge are Any to mypy
+from sumolib.net.edge import Edge
 
 from covert_sumo.errors import ConfigError, RouteError
 
@@ -27,9 +28,6 @@ TURN_WINDOW_M = 15.0
 MIN_INTERSECTION_DEGREE = 3
 SNAP_RADII_M = (10.0, 20.0, 40.0, 80.0, 160.0, 320.0)
 AUTO_ROUTE_MAX_TRIES = 2000
-
-Edge = sumolib.net.edge.Edge
-Net = sumolib.net.Net
 
 KNOWN_ROUTES: dict[str, tuple[str, ...]] = {
     "helsinki-1": tuple(

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import os
 import xml.etree.ElementTree as ET
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -68,7 +69,7 @@ def _write_xml(path: Path, root: ET.Element) -> None:
     write_atomic(path, lambda tmp: ET.ElementTree(root).write(tmp, encoding="UTF-8", xml_declaration=True))
 
 
-def _build(out_dir: str | os.PathLike[str], name: str, nodes: dict[str, tuple[Point, str]],
+def _build(out_dir: str | os.PathLike[str], name: str, nodes: Mapping[str, tuple[Point, str]],
            roads: list[_Road]) -> Path:
     """Write ``<name>.nod.xml``/``<name>.edg.xml`` into ``out_dir`` and netconvert them to ``<name>.net.xml``.
 
@@ -155,7 +156,7 @@ def curved_road(out_dir: str | os.PathLike[str], curvature: int = 1) -> tuple[Pa
 def _junction_nodes(arms: str, centre_type: str) -> dict[str, tuple[Point, str]]:
     """Centre node ``C`` at the origin plus 200 m arms towards the compass letters in ``arms``."""
     offsets = {"W": (-1.0, 0.0), "E": (1.0, 0.0), "N": (0.0, 1.0), "S": (0.0, -1.0)}
-    nodes = {"C": ((0.0, 0.0), centre_type)}
+    nodes: dict[str, tuple[Point, str]] = {"C": ((0.0, 0.0), centre_type)}
     nodes.update({arm: ((ARM_LENGTH_M * offsets[arm][0], ARM_LENGTH_M * offsets[arm][1]), "") for arm in arms})
     return nodes
 

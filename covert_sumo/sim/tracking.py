@@ -61,6 +61,21 @@ class SumoTracker(CovertTracker):
             raise ConfigError(f"deviation_share = {self.deviation_share!r}: accepted is a finite number > 0")
 
     def extra_replan_reason(self, observation: TargetObservation, prediction_error_m: float) -> str:
+        """Replan reason of the SUMO triggers: ``deviation`` or ``signal-change``, "" for none.
+
+        Parameters
+        ----------
+        observation : TargetObservation
+            The observation of this slot.
+        prediction_error_m : float
+            Distance [m] between the observed and the predicted target position.
+
+        Returns
+        -------
+        str
+            ``deviation`` if the error exceeds ``deviation_share`` of the predicted uncertainty,
+            ``signal-change`` if the nearest light's class changed since the plan (with ``signal_trigger``), else "".
+        """
         k, prediction = self.predicted_index, self.prediction
         if prediction is not None and 0 <= k < len(prediction.poses) and \
                 prediction_error_m > self.deviation_share * float(prediction.uncertainty_m[k]):
@@ -70,6 +85,18 @@ class SumoTracker(CovertTracker):
         return ""
 
     def step(self, observation: TargetObservation) -> SlotDecision:
+        """One slot of the core tracker; on a replan, remember the nearest light's class.
+
+        Parameters
+        ----------
+        observation : TargetObservation
+            The observation of this slot.
+
+        Returns
+        -------
+        SlotDecision
+            The core tracker's decision.
+        """
         decision = super().step(observation)
         if decision.replan_reason:
             self._signal_at_plan = nearest_signal(observation)

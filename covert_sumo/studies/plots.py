@@ -184,9 +184,9 @@ def bars_figure(records: list[dict[str, Any]], group_by: list[str], out: str | o
             for j, hv in enumerate(hue_values):
                 means, errs = [], []
                 for xv in x_values:
-                    rec = lookup.get((xv, hv))
-                    means.append(rec[f"{metric}_mean"] if rec else math.nan)
-                    e = rec[f"{metric}_ci95"] if rec else math.nan
+                    found = lookup.get((xv, hv))
+                    means.append(found[f"{metric}_mean"] if found else math.nan)
+                    e = found[f"{metric}_ci95"] if found else math.nan
                     errs.append(e if isinstance(e, float) and math.isfinite(e) else 0.0)
                 pos = np.arange(len(x_values)) - 0.4 + width * (j + 0.5)
                 label = ", ".join(f"{k} {_text(v)}" for k, v in zip(hue_keys, hv, strict=False)) or name

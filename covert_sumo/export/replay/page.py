@@ -11,7 +11,7 @@ import json
 from functools import cache
 from importlib.resources import files
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import sumolib
 
@@ -60,11 +60,13 @@ def _num(v: Any, digits: int = 3) -> float | None:
 def replay_data(run: RunData, net_path: Path | None) -> dict[str, Any]:
     """Return the JSON embedded in ``replay.html``."""
     rows = run.rows
-    pts = [(r["target_x"], r["target_y"]) for r in rows] + [(r["uav_x"], r["uav_y"]) for r in rows]
+    # x, y are float columns of the run-folder schema (a row's type is the union of every column's)
+    pts = cast(list[tuple[float, float]],
+               [(r["target_x"], r["target_y"]) for r in rows] + [(r["uav_x"], r["uav_y"]) for r in rows])
     r1, r2, mu = run.shape
     pad = r2 + ZONE_PAD_M
-    xmin, xmax = min(p[0] for p in pts) - pad, max(p[0] for p in pts) + pad  # type: ignore[operator]
-    ymin, ymax = min(p[1] for p in pts) - pad, max(p[1] for p in pts) + pad  # type: ignore[operator]
+    xmin, xmax = min(p[0] for p in pts) - pad, max(p[0] for p in pts) + pad
+    ymin, ymax = min(p[1] for p in pts) - pad, max(p[1] for p in pts) + pad
     lanes = _lane_shapes(net_path, (xmin - VIEW_MARGIN_M, ymin - VIEW_MARGIN_M, xmax + VIEW_MARGIN_M,
                                     ymax + VIEW_MARGIN_M)) if net_path is not None else []
     m = run.metrics

@@ -10,7 +10,8 @@ def _f(value: float, decimals: int = 2) -> str:
     return "n/a" if value is None or not math.isfinite(value) else f"{value:.{decimals}f}"
 
 
-def _ci(rec: dict[str, Any], metric: str, decimals: int = 2, scale: float = 1.0) -> str:
+def _ci(rec: dict[str, Any] | None, metric: str, decimals: int = 2, scale: float = 1.0) -> str:
+    assert rec is not None, "no group record"  # the tables only ask for the groups the batch has
     mean, half = rec.get(f"{metric}_mean", math.nan), rec.get(f"{metric}_ci95", math.nan)
     if not math.isfinite(mean):
         return "n/a"

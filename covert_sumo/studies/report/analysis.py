@@ -84,7 +84,7 @@ class Batch:
         runs = sum(int(s.get("ran", 0)) for s in self.sessions)
         n_sessions = len(self.sessions)
         interrupted = sum(bool(s.get("interrupted")) for s in self.sessions)
-        code = next((s.get("code") for s in reversed(self.sessions) if s.get("code")), {}) or {}
+        code: dict[str, Any] = next((s.get("code") for s in reversed(self.sessions) if s.get("code")), {}) or {}
         commit = code.get("git_commit", "")[:7]
         modified = code.get("git_modified") or []
         where = f"commit {commit}" + (f" with uncommitted changes in {', '.join(modified)}" if modified else "") \
