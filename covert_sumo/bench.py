@@ -51,7 +51,7 @@ def solver_throughput(n_fast: int = 1_000_000, n_ref: int = 3_000, repeats: int 
             "fast_over_reference": fast_rate / ref_rate}
 
 
-def replan_latency(config: PlannerConfig, lam: float = 5.0) -> dict[str, float]:
+def replan_latency(config: PlannerConfig, lam: float = Disguise.lam) -> dict[str, float]:
     """Median and p95 planner time [ms] over the replans of a 90-slot Road 1 mission."""
     res = synthetic_mission(Mission(road=SyntheticRoad("road1", 90), planner=PlannerChoice("heading", config),
                                     disguise=Disguise(lam=lam)))

@@ -86,8 +86,9 @@ from covert_sumo.mission import CovertTracker, finish_mission
 from covert_sumo.model import DEFAULT_ROUTE, Mission, Simulation
 from covert_sumo.planners import UavState, make_planner
 from covert_sumo.prediction import PREDICTORS, TRUE_TRACK, Predictor, TargetObservation
+from covert_sumo.sim.lanes import RoutePath, main_route_path
 from covert_sumo.sim.network import NETWORKS_DIR, load_network, resolve_network
-from covert_sumo.sim.predictor import RouteAwarePredictor, RoutePath, SumoPredictionContext, main_route_path
+from covert_sumo.sim.predictor import RouteAwarePredictor, SumoPredictionContext
 from covert_sumo.sim.record import MissionRecord, RunFacts
 from covert_sumo.sim.routes import KNOWN_ROUTE_OSM, KNOWN_ROUTES, auto_route, parse_route
 from covert_sumo.sim.session import END_DETAILS, SumoSession, default_connection

@@ -77,12 +77,11 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 import sumolib
-from sumolib.net.lane import Lane  # sumolib is untyped: Any to mypy
 
 from covert_sumo.errors import ConfigError, RouteError
 from covert_sumo.geometry import wrap_angle
@@ -93,312 +92,28 @@ from covert_sumo.prediction import (
     ConstantVelocityPredictor,
     Prediction,
     PredictionContext,
-    RoadObservation,
     SignalAhead,
     TargetObservation,
     UncertaintyParams,
     growing_uncertainty,
 )
+from covert_sumo.sim.driver import (
+    STOP_LINE_GAP_M,
+    DriverEstimate,
+    estimate_driver,
+    red_light_stop_m,
+    simulate_driver,
+)
+from covert_sumo.sim.lanes import RoutePath, best_start_lane, build_route_path
 from covert_sumo.zones import ZoneShape
 
 FloatArray = npt.NDArray[np.float64]
 
-_MAX_PIECES = 10_000  # guard against malformed connection loops
 SPEED_MODELS = ("constant", "signals", "driver")
-STOP_LINE_GAP_M = 1.0  # SUMO cars stop about this far before a red light's stop line
 ACCELERATING_MPS2 = 0.5  # measured acceleration above which the "signals" model keeps accelerating
 _STOP_STATES = frozenset("rRyYu")  # red, yellow, red-yellow
-_RED_STATES = frozenset("rRu")  # red, red-yellow: the driver stops
-_YELLOW_STATES = frozenset("yY")  # yellow: the driver stops if it comfortably can
-# "driver" model priors (SUMO's default passenger car; a tracker would use typical car values)
-DEFAULT_ACCEL_MPS2 = 2.6
-DEFAULT_DECEL_MPS2 = 4.5
 DEFAULT_VEHICLE_LENGTH_M = 5.0
-CRUISING_MIN_MPS = 2.0  # speed history: samples at least this fast ...
-CRUISING_STEP_MPS2 = 1.0  # ... whose speed changes by at most this per second are steady ...
-CRUISING_RUN = 3  # ... and a sample ending this many steady slots in a row under one limit is cruising
-FOLLOWS_LIMITS_RATIO = 0.85  # median cruise speed / limit below this: the driver keeps its own speed
-ACCELERATING_STEP_MPS2 = 0.5  # speed history: increments above this [m/s^2] ...
-SPEEDING_UP_SHARE = 0.9  # ... below this share of the cruise speed estimate the acceleration
 MIN_HALF_WIDTH_RAD = 0.05  # heading spread capped to leave the zone this half-width at its outer radius
-
-
-@dataclass(frozen=True)
-class RoutePath:
-    """A route's lane polyline: vertices (n, 2) [m], cumulative driving distance (n,) [m]."""
-
-    points: FloatArray
-    cum_m: FloatArray
-    seg_heading: FloatArray  # (n-1,) heading of each segment [rad] (zero-length segments inherit)
-    pieces: tuple[tuple[str, int, float], ...]  # (lane ID, route index, driving distance at lane start)
-    piece_speed_mps: FloatArray = field(default_factory=lambda: np.empty(0))  # speed limit of each piece's lane
-
-    @property
-    def length_m(self) -> float:
-        """Total driving length [m] of the path."""
-        return float(self.cum_m[-1])
-
-    def body_heading(self, s_m: npt.ArrayLike, length_m: float) -> FloatArray:
-        """Heading [rad] of a vehicle whose front is at ``s_m`` and back ``length_m`` behind it on the path.
-
-        SUMO's vehicle angle is the direction from the back to the front position (the chord
-        over the vehicle's length), not the lane tangent at the front; where the back lies
-        before the path's start, the tangent at the front is used.
-        """
-        s = np.asarray(s_m, dtype=float)
-        x1, y1, tangent = self.at(s)
-        if length_m <= 0.0:
-            return tangent
-        back = s - length_m
-        x0, y0, _ = self.at(back)
-        chord = np.arctan2(y1 - y0, x1 - x0)
-        ok = (back >= self.cum_m[0]) & (np.hypot(x1 - x0, y1 - y0) > 1e-6)
-        return np.where(ok, chord, tangent)
-
-    def at(self, s_m: npt.ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray]:
-        """Position x [m], y [m] and heading [rad] at driving distances s_m (clamped to the path)."""
-        cum = self.cum_m
-        s = np.clip(np.asarray(s_m, dtype=float), 0.0, cum[-1])
-        seg = np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(cum) - 2)
-        ds = cum[seg + 1] - cum[seg]
-        t = np.where(ds > 0.0, (s - cum[seg]) / np.where(ds > 0.0, ds, 1.0), 1.0)
-        p0, p1 = self.points[seg], self.points[seg + 1]
-        xy = p0 + t[..., None] * (p1 - p0)
-        return xy[..., 0], xy[..., 1], self.seg_heading[seg]
-
-
-def _lane_geometry(lane: Lane) -> tuple[FloatArray, FloatArray]:
-    """Lane vertices (n, 2) [m] and their driving distance from the lane start [m]."""
-    pts = np.asarray([p[:2] for p in lane.getShape()], dtype=float)
-    if len(pts) == 1:
-        pts = np.vstack([pts, pts])
-    geo = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
-    scale = lane.getLength() / geo[-1] if geo[-1] > 0.0 else 0.0
-    return pts, geo * scale
-
-
-def _connections_to(lane: Lane, edge_id: str) -> list[sumolib.net.connection.Connection]:
-    return [c for c in lane.getOutgoing() if c.getTo().getID() == edge_id]
-
-
-def _pick_connection(lane: Lane, route: tuple[str, ...], nxt: int) -> sumolib.net.connection.Connection | None:
-    """Connection from ``lane`` to route edge ``nxt``; prefer one that continues to ``nxt + 1``."""
-    conns = _connections_to(lane, route[nxt])
-    if not conns:
-        return None
-    after = route[nxt + 1] if nxt + 1 < len(route) else None
-
-    def key(c: sumolib.net.connection.Connection) -> tuple[int, int]:
-        continues = after is None or bool(_connections_to(c.getToLane(), after))
-        return (0 if continues else 1, c.getToLane().getIndex())
-
-    return min(conns, key=key)
-
-
-def build_route_path(net: sumolib.net.Net, route: tuple[str, ...], lane_id: str, route_index: int) -> RoutePath:
-    """The lane polyline from the start of ``lane_id`` (on or after route edge ``route_index``) to the route's end."""
-    lane = net.getLane(lane_id)
-    i = route_index
-    chunks: list[tuple[FloatArray, FloatArray]] = []
-    pieces: list[tuple[str, int, float]] = []
-    offset = 0.0
-
-    def add(ln: Lane, ri: int, end_only: bool = False) -> None:
-        nonlocal offset
-        pts, cum = _lane_geometry(ln)
-        if end_only:  # sideways jump to the end of a parallel lane: zero driving distance
-            chunks.append((pts[-1:], np.array([offset])))
-            return
-        pieces.append((ln.getID(), ri, offset))
-        chunks.append((pts, cum + offset))
-        offset += float(cum[-1])
-
-    add(lane, i)
-    for _ in range(_MAX_PIECES):
-        if i + 1 >= len(route):
-            break
-        conn = _pick_connection(lane, route, i + 1)
-        if conn is None:
-            if lane.getEdge().getFunction() == "internal":  # no recorded continuation: go to the target lane
-                targets = [ln for ln in net.getEdge(route[i + 1]).getLanes()]
-                lane, i = targets[0], i + 1
-                add(lane, i)
-                continue
-            options = [ln for ln in lane.getEdge().getLanes() if _connections_to(ln, route[i + 1])]
-            if not options:
-                raise RouteError(f"route edge {lane.getEdge().getID()!r} has no lane leading to {route[i + 1]!r}; "
-                                 "expected a connected route")
-            lane = min(options, key=lambda ln: (abs(ln.getIndex() - lane.getIndex()), ln.getIndex()))
-            add(lane, i, end_only=True)
-            conn = _pick_connection(lane, route, i + 1)
-            assert conn is not None
-        via = conn.getViaLaneID()
-        if via:
-            lane = net.getLane(via)
-            add(lane, i)
-        else:
-            lane, i = conn.getToLane(), i + 1
-            add(lane, i)
-    points = np.vstack([c[0] for c in chunks])
-    cum = np.concatenate([c[1] for c in chunks])
-    d = np.diff(points, axis=0)
-    raw = np.arctan2(d[:, 1], d[:, 0])
-    moving = np.diff(cum) > 0.0
-    heading = np.empty(len(raw))
-    last = float(raw[np.argmax(moving)]) if moving.any() else 0.0
-    for k in range(len(raw)):  # zero-length (and sideways-jump) segments inherit the previous heading
-        if moving[k]:
-            last = float(raw[k])
-        heading[k] = last
-    limits = np.array([net.getLane(lane_id).getSpeed() for lane_id, _, _ in pieces], dtype=float)
-    return RoutePath(points, cum, heading, tuple(pieces), limits)
-
-
-def _best_start_lane(net: sumolib.net.Net, route: tuple[str, ...]) -> str:
-    """A lane of the first route edge that connects to the second (lowest index), else lane 0."""
-    lanes = net.getEdge(route[0]).getLanes()
-    if len(route) > 1:
-        ok = [ln for ln in lanes if _connections_to(ln, route[1])]
-        if ok:
-            return ok[0].getID()
-    return lanes[0].getID()
-
-
-def main_route_path(net: sumolib.net.Net, route: Sequence[str]) -> RoutePath:
-    """The route's lane path from the best lane of its first edge (its length is the route's driving distance)."""
-    return build_route_path(net, tuple(route), _best_start_lane(net, tuple(route)), 0)
-
-
-@dataclass(frozen=True)
-class DriverEstimate:
-    """What the "driver" speed model assumes about the target's driver (see :func:`estimate_driver`)."""
-
-    speed_ratio: float  # cruise speed / lane speed limit [-]
-    accel_mps2: float  # acceleration while speeding up [m/s^2]
-    decel_mps2: float  # deceleration when braking for a lower limit or a stop line [m/s^2]
-    speed_cap_mps: float = math.inf  # the driver's own top speed [m/s]
-
-    def cruise_mps(self, limit_mps: npt.ArrayLike) -> FloatArray:
-        """Cruise speed [m/s] on lanes with these speed limits."""
-        return np.minimum(self.speed_ratio * np.asarray(limit_mps, dtype=float), self.speed_cap_mps)
-
-
-def free_speed_mps(gap_m: float, target_mps: float, decel_mps2: float, dt_s: float) -> float:
-    """Largest speed for the coming step from which braking reaches ``target_mps`` within ``gap_m``.
-
-    For a driver who sets its speed once per step of ``dt_s`` and then moves ``speed * dt_s``
-    (the explicit update SUMO uses by default), braking by ``decel_mps2 * dt_s`` per step: the
-    closed form of the step count y with (y^2 + y)/2 * b + y * v = gap (b = decel * dt^2,
-    v = target * dt), as in SUMO's ``MSCFModel::freeSpeed``. ``target_mps = 0`` is a stop.
-    """
-    v = target_mps * dt_s
-    if gap_m < v:
-        return target_mps
-    b = decel_mps2 * dt_s * dt_s
-    y = max(0.0, ((math.sqrt((b + 2.0 * v) ** 2 + 8.0 * b * gap_m) - b) * 0.5 - v) / b)
-    y_full = math.floor(y)
-    exact = (y_full * y_full + y_full) * 0.5 * b + y_full * v + (v if y > y_full else 0.0)
-    return max(0.0, gap_m - exact) / (y_full + 1.0) / dt_s + y_full * decel_mps2 * dt_s + target_mps
-
-
-def simulate_driver(path: RoutePath, s0_m: float, v0_mps: float, horizon: int, dt_s: float,
-                    driver: DriverEstimate, stop_m: float | npt.ArrayLike | None = None) -> FloatArray:
-    """Driving distance [m] after 1..H steps of a driver on ``path`` from (s0, v0).
-
-    Each step the driver takes the largest speed that (a) exceeds the last one by at most
-    ``accel * dt``, (b) is at most its cruise speed on the lane its front is on
-    (:meth:`DriverEstimate.cruise_mps` of the lane's limit), (c) still lets it slow to the cruise
-    speed of each slower lane ahead by that lane's start and
-    (d) to a standstill at ``stop_m`` (a red light's stop position; one per step, NaN for none,
-    when the light switches within the horizon), braking at ``decel``
-    (:func:`free_speed_mps`); then it moves ``speed * dt``. At the path's end (the route's end,
-    where SUMO removes the vehicle at speed) it stands.
-    """
-    starts = np.array([start for _, _, start in path.pieces])
-    limits = driver.cruise_mps(path.piece_speed_mps) if len(path.piece_speed_mps) == len(starts) \
-        else np.full(len(starts), driver.speed_cap_mps)
-    if stop_m is None or np.ndim(stop_m) == 0:
-        stops = np.full(horizon, math.inf if stop_m is None else float(stop_m))  # type: ignore[arg-type]
-    else:
-        stops = np.where(np.isnan(np.asarray(stop_m, dtype=float)), math.inf, np.asarray(stop_m, dtype=float))
-    s, v = float(s0_m), max(float(v0_mps), 0.0)
-    out = np.empty(horizon)
-    for k in range(horizon):
-        stop = float(stops[k])
-        i = max(int(np.searchsorted(starts, s, side="right")) - 1, 0)
-        cap = min(v + driver.accel_mps2 * dt_s, float(limits[i]))
-        reach = cap * cap / (2.0 * driver.decel_mps2) + 2.0 * cap * dt_s  # beyond this nothing binds yet
-        for j in range(i + 1, len(starts)):
-            gap = starts[j] - s
-            if gap > reach:
-                break
-            if limits[j] < cap:
-                cap = min(cap, free_speed_mps(gap, float(limits[j]), driver.decel_mps2, dt_s))
-        if stop - s <= reach:
-            cap = min(cap, free_speed_mps(max(stop - s, 0.0), 0.0, driver.decel_mps2, dt_s))
-        v = max(cap, 0.0)
-        s = min(s + v * dt_s, max(stop, s), path.length_m)
-        out[k] = s - s0_m
-    return out
-
-
-def estimate_driver(net: sumolib.net.Net, road: RoadObservation, slot_s: float) -> DriverEstimate:
-    """The driver's cruise speeds and acceleration from the measured speed history (priors otherwise).
-
-    ``road.speed_history_mps``: the measured speeds [m/s] of the last slots, oldest first, the
-    current one last; ``road.lane_history``: the lanes the target was on then (map matching,
-    for their speed limits). Cruising samples: the last of three slots in a row on lanes with the
-    same limit, each at least 2 m/s and changing by at most 1 m/s per second. A driver whose
-    median speed / limit ratio over them is at least 0.85 follows the limits at that ratio; one
-    well below the limits drives at its own speed (the median cruising speed) and at most at the
-    limit. Without samples: at the limit. The acceleration is the mean
-    of the speed increments above 0.5 m/s^2 below 90 % of the cruise speed (prior
-    ``road.max_accel_mps2``, else 2.6 m/s^2); the deceleration is ``road.max_decel_mps2`` (else
-    4.5 m/s^2), the vehicle class's comfortable braking.
-    """
-    accel_prior = float(road.max_accel_mps2 or DEFAULT_ACCEL_MPS2)
-    decel = float(road.max_decel_mps2 or DEFAULT_DECEL_MPS2)
-    dt = float(slot_s)
-    speeds = np.array([float(v) for v in road.speed_history_mps])
-    limits = []
-    for lane_id in road.lane_history[: len(speeds)]:
-        try:
-            limits.append(net.getLane(str(lane_id)).getSpeed())
-        except KeyError:
-            limits.append(math.nan)
-    limit = np.array(limits, dtype=float)
-    speeds = speeds[: len(limit)]
-    step = np.concatenate([[0.0], np.diff(speeds) / dt]) if len(speeds) else speeds
-    steady = (speeds >= CRUISING_MIN_MPS) & (np.abs(step) <= CRUISING_STEP_MPS2) & (limit > 0.0)
-    cruising = steady.copy()  # steady for CRUISING_RUN slots in a row under the same limit
-    for lag in range(1, CRUISING_RUN):
-        cruising[lag:] &= steady[:-lag] & (limit[:-lag] == limit[lag:])
-        cruising[:lag] = False
-    ratio, cap = 1.0, math.inf
-    if cruising.any():
-        ratio = float(np.median(speeds[cruising] / limit[cruising]))
-        if ratio < FOLLOWS_LIMITS_RATIO:
-            ratio, cap = 1.0, float(np.median(speeds[cruising]))
-    cruise = np.minimum(ratio * limit, cap)
-    speeding_up = (step > ACCELERATING_STEP_MPS2) & (speeds < SPEEDING_UP_SHARE * cruise)
-    speeding_up[:1] = False
-    accel = float(np.mean(step[speeding_up])) if speeding_up.any() else accel_prior
-    return DriverEstimate(ratio, accel, decel, cap)
-
-
-def red_light_stop_m(signals: Sequence[tuple[float, str]], speed_mps: float, decel_mps2: float) -> float | None:
-    """Distance ahead [m] where the driver will stand, from the traffic lights ahead, or None.
-
-    ``signals``: (distance to the stop line [m], state) of the traffic lights ahead on
-    the route, nearest first (SUMO ``vehicle.getNextTLS``). The first red (or red-yellow) light, or
-    yellow light the driver can still stop at braking at ``decel``, is a stop 1 m before its line;
-    the states are assumed to hold over the horizon (a change triggers a replan, see cosim).
-    """
-    for distance, state in signals:
-        d, c = float(distance), str(state)[:1]
-        if c in _RED_STATES or (c in _YELLOW_STATES and d >= speed_mps * speed_mps / (2.0 * decel_mps2)):
-            return max(d - STOP_LINE_GAP_M, 0.0)
-    return None
 
 
 class RouteAwarePredictor:
@@ -438,7 +153,7 @@ class RouteAwarePredictor:
         self.signal_timing = bool(signal_timing)
         self.fallbacks = 0
         self._index: dict[tuple[str, int], tuple[RoutePath, float]] = {}
-        self.main_path = self._path_from(_best_start_lane(net, self.route), 0)
+        self.main_path = self._path_from(best_start_lane(net, self.route), 0)
         self._fallback = ConstantVelocityPredictor(self.slot_s, self.base_m, self.growth_m_per_slot)
 
     @property

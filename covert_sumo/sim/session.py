@@ -30,8 +30,8 @@ from covert_sumo.model import Mission
 from covert_sumo.outline import zone_outline
 from covert_sumo.planners import UavState
 from covert_sumo.prediction import RoadObservation, SignalAhead, TargetObservation
+from covert_sumo.sim.lanes import RoutePath
 from covert_sumo.sim.network import SUMO_HOME
-from covert_sumo.sim.predictor import RoutePath
 from covert_sumo.zones import Zone, feasible_zone
 
 TARGET_ID = "target"

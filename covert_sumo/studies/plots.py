@@ -27,6 +27,7 @@ import numpy as np
 from covert_sumo.atomic import write_atomic
 from covert_sumo.batch.aggregate import group_rows, load_manifest, run_rows
 from covert_sumo.errors import ConfigError, InputFileError
+from covert_sumo.model import PlannerChoice
 from covert_sumo.results.figure import draw_network, pyplot
 from covert_sumo.results.reader import RunData, read_run
 from covert_sumo.results.schema import OSM_ATTRIBUTION, STEPS_CSV, SUMMARY_JSON
@@ -278,7 +279,7 @@ def batch_figures(batch_dir: str | os.PathLike[str], kinds: list[str] | None = N
     if "timeseries" in kinds:
         chosen = reps
         if len(reps) > MAX_SERIES // 2 and "planner" not in cond:  # many groups: the proposed planner's runs
-            proposed = [(labels, run) for labels, run in reps if labels.get("planner") == "heading"]
+            proposed = [(labels, run) for labels, run in reps if labels.get("planner") == PlannerChoice.name]
             chosen = proposed or reps
         series = [(_label_line(labels, group_by) or name, run) for labels, run in chosen][:MAX_SERIES]
         written.append(timeseries_figure(series, out / "timeseries.png"))

@@ -15,15 +15,9 @@ from covert_sumo.model import sumo
 from covert_sumo.prediction import ConstantVelocityPredictor, RoadObservation, SignalAhead, TargetObservation
 from covert_sumo.sim import network
 from covert_sumo.sim.cosim import record_target
-from covert_sumo.sim.predictor import (
-    DriverEstimate,
-    RouteAwarePredictor,
-    build_route_path,
-    estimate_driver,
-    free_speed_mps,
-    red_light_stop_m,
-    simulate_driver,
-)
+from covert_sumo.sim.driver import DriverEstimate, estimate_driver, free_speed_mps, red_light_stop_m, simulate_driver
+from covert_sumo.sim.lanes import build_route_path
+from covert_sumo.sim.predictor import RouteAwarePredictor
 from covert_sumo.sim.routes import KNOWN_ROUTES
 
 H = 10

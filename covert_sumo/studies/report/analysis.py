@@ -19,6 +19,7 @@ from covert_sumo.batch.aggregate import group_rows, load_manifest, run_rows
 from covert_sumo.batch.runner import sessions
 from covert_sumo.errors import InputFileError
 from covert_sumo.geometry import wrap_angle
+from covert_sumo.model import PlannerChoice
 from covert_sumo.results.reader import read_steps
 
 PAPER_TABLE_II = {5.0: (5.39, 0.032, 2.72), 10.0: (6.91, 0.034, 4.92), 15.0: (9.18, 0.044, 7.06)}  # ν, |α̇|, |ḋ|
@@ -26,7 +27,7 @@ PAPER_FIG8 = {"mean_disguise": (6.5, 8.5), "mean_speed": (7.0, 11.0), "mean_obje
 COMPARABLE = 0.2  # disguise within ±20 % of the random benchmark's counts as "comparable"
 TURN_RATE = 0.1  # [rad/slot] target heading change that marks a turn
 TURN_WINDOW = 3  # slots either side of a turn counted as "at the turn"
-PROPOSED = "heading"
+PROPOSED = PlannerChoice.name  # the proposed method: the default planner
 IN_ZONE_TARGET = 0.95  # co-simulation targets per run: in zone after the approach ...
 PLANNING_TARGET = 0.01  # ... and planning/prediction out-of-zone slots, as shares of the tracked slots
 SWING_AHEAD_SLOTS = 2  # how far ahead of an out-of-zone stretch a zone faster than Vmax is looked for
