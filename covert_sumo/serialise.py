@@ -7,8 +7,11 @@ so a value is written the same way wherever it appears: non-finite floats become
 
 from __future__ import annotations
 
+import csv
+import io
 import math
 import os
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -40,3 +43,14 @@ def csv_cell(value: Any) -> str:
     if isinstance(value, (float, np.floating)):
         return "" if not math.isfinite(float(value)) else format(float(value), ".10g")
     return str(value)
+
+
+def csv_table_text(rows: Sequence[Mapping[str, Any]], header: Sequence[str],
+                   cell: Callable[[Any], str] = csv_cell) -> str:
+    """CSV text (Unix line ends) of ``rows`` under ``header``; a missing key is an empty cell, values by ``cell``."""
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(header)
+    for row in rows:
+        writer.writerow([cell(row.get(c)) for c in header])
+    return buf.getvalue()

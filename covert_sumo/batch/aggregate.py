@@ -17,7 +17,6 @@ executed (local processes or Dask) and however often the batch was interrupted. 
 from __future__ import annotations
 
 import csv
-import io
 import json
 import math
 from pathlib import Path
@@ -27,6 +26,7 @@ import numpy as np
 from scipy import stats
 
 from ..atomic import write_text_atomic
+from ..serialise import csv_table_text
 from .store import DONE, RunStore
 
 # (metric key in summary["metrics"], Markdown header, decimals)
@@ -179,12 +179,7 @@ def csv_text(records: list[dict[str, Any]], columns: list[str]) -> str:
     str
         The CSV text (Unix line ends).
     """
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(columns)
-    for rec in records:
-        writer.writerow([_csv_value(rec.get(c)) for c in columns])
-    return buf.getvalue()
+    return csv_table_text(records, columns, _csv_value)
 
 
 def markdown_table(records: list[dict[str, Any]], group_by: list[str]) -> str:

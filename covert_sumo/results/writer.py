@@ -12,8 +12,6 @@ are written by :func:`covert_sumo.serialise.csv_cell`.
 
 from __future__ import annotations
 
-import csv
-import io
 import os
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -23,7 +21,7 @@ from covert_sumo.metrics import CAUSE_APPROACH
 from covert_sumo.mission import MissionResult
 from covert_sumo.results.schema import COLUMN, STEP_COLUMNS, SYNTHETIC_STEP_COLUMNS
 from covert_sumo.results.table import StepTable
-from covert_sumo.serialise import csv_cell
+from covert_sumo.serialise import csv_table_text
 from covert_sumo.zones import ZoneShape, feasible_zone
 
 SumoColumns = Mapping[str, Sequence[Any]]  # per-observation values recorded by the co-simulation, by name
@@ -98,12 +96,7 @@ def _sumo_cells(columns: SumoColumns, k: int, *, slot: bool) -> Row:
 
 def rows_csv_text(rows: Sequence[Mapping[str, Any]], header: Sequence[str]) -> str:
     """``steps.csv`` text of built rows under ``header``."""
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(header)
-    for row in rows:
-        writer.writerow([csv_cell(row.get(c)) for c in header])
-    return buf.getvalue()
+    return csv_table_text(rows, header)
 
 
 def steps_csv_text(result: MissionResult, columns: SumoColumns | None = None, *, w_max: float,
