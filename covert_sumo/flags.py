@@ -93,11 +93,3 @@ def add_model_flags(parser: argparse.ArgumentParser, skip: tuple[str, ...] = ("r
 def given(args: argparse.Namespace) -> dict[str, Any]:
     """``{dotted path: value}`` of the generated flags given on the command line."""
     return {dest[len(_PREFIX):]: value for dest, value in vars(args).items() if dest.startswith(_PREFIX)}
-
-
-def flag_of(path: str) -> str:
-    """The option string of the value at ``path`` (for messages)."""
-    for flag in model_flags(skip=()):
-        if flag.path == path:
-            return flag.option
-    return "--" + path.replace(".", "-").replace("_", "-")

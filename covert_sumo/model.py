@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from .config import Disguise, PlannerConfig, UavLimits
@@ -300,15 +300,15 @@ def normalise(data: Mapping[str, Any], where: str) -> tuple[dict[str, Any], set[
     seen: dict[str, str] = {}
     for key, value in data.items():
         path = _key_path(key, value)  # [planner] is the table, planner = "x" the alias of planner.name
-        if isinstance(value, Mapping) and path in ("planner", "uav") and key in ALIASES:  # [planner_config], [limits]
-            pieces = {f"{path}.{k}": v for k, v in value.items()}
+        if isinstance(value, Mapping) and value and "." not in path:  # a table: key by key, so both forms meet
+            pieces = {f"{path}.{k}": (v, f"[{key}] {k}") for k, v in value.items()}
         else:
-            pieces = {path: value}
-        for p, v in pieces.items():
+            pieces = {path: (value, key)}
+        for p, (v, given_as) in pieces.items():
             earlier = seen.get(p)
-            if earlier is not None and earlier != key:
-                raise ConfigError(f"{where}: {earlier} and {key} both set {p}; give it once")
-            seen[p] = key
+            if earlier is not None:
+                raise ConfigError(f"{where}: {earlier} and {given_as} both set {p}; give it once")
+            seen[p] = given_as
             if key in ALIASES and p.startswith("prediction."):
                 legacy.add(p.split(".", 1)[1])
             out = merge(out, nest(p, v)) if "." in p else merge(out, {p: v})
@@ -385,13 +385,6 @@ def sumo(values: Mapping[str, Any] | None = None) -> Mission:
     return with_values(Mission(sim=Simulation()), values or {}, "mission")
 
 
-def replace_sim(mission: Mission, **changes: Any) -> Mission:
-    """``mission`` with fields of its ``sim`` section changed (the section must be there)."""
-    if mission.sim is None:
-        raise ConfigError("this mission has no [sim] section (a synthetic road); accepted is a SUMO mission")
-    return replace(mission, sim=replace(mission.sim, **changes))
-
-
 __all__ = ["ALIASES", "Altitude", "Choice", "Disguise", "Mission", "PlannerChoice", "PlannerConfig",
            "PredictionChoice", "Replanning", "Simulation", "SyntheticRoad", "UavLimits", "ZoneShape",
-           "default_predictor", "mission_dict", "normalise", "path_of", "sumo", "synthetic", "with_values"]
+           "default_predictor", "mission_dict", "normalise", "override", "path_of", "sumo", "synthetic", "with_values"]

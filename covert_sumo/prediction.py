@@ -60,6 +60,7 @@ class RoadObservation:
     max_decel_mps2: float | None = None  # the vehicle class's comfortable deceleration [m/s^2]
     accel_mps2: float | None = None  # measured acceleration now [m/s^2]
     allowed_speed_mps: float | None = None  # the lane limit times the driver's speed factor [m/s]
+    vehicle_signals: int | None = None  # SUMO getSignals() bits (1 right blinker, 2 left blinker), where observed
 
 
 @dataclass(frozen=True)

@@ -90,13 +90,13 @@ from covert_sumo.sim.lanes import RoutePath, main_route_path
 from covert_sumo.sim.network import NETWORKS_DIR, load_network, resolve_network
 from covert_sumo.sim.predictor import RouteAwarePredictor, SumoPredictionContext
 from covert_sumo.sim.record import MissionRecord, RunFacts
+from covert_sumo.sim.road_network import RoadNetworkPredictor
 from covert_sumo.sim.routes import KNOWN_ROUTE_OSM, KNOWN_ROUTES, auto_route, parse_route
 from covert_sumo.sim.session import END_DETAILS, SumoSession, default_connection
 from covert_sumo.sim.tracking import SumoTracker
 from covert_sumo.terrain import uav_altitudes, view_metrics, view_summary
 
 STOPPED_SPEED_MPS = 0.1
-DEFAULT_OSM = NETWORKS_DIR / KNOWN_ROUTE_OSM[DEFAULT_ROUTE]
 
 
 def route_label(sim: Simulation) -> str:
@@ -318,7 +318,8 @@ def run_mission(mission: Mission, connection: ModuleType | None = None) -> Missi
         target_nominal_speed_mps=drive.nominal_speed_mps,
         target_stopped_slots=int(np.sum(speeds[:-1] < STOPPED_SPEED_MPS)),
         background_vehicles=drive.background,
-        predictor_fallbacks=predictor.fallbacks if isinstance(predictor, RouteAwarePredictor) else 0,
+        predictor_fallbacks=predictor.fallbacks if isinstance(predictor, (RouteAwarePredictor, RoadNetworkPredictor))
+        else 0,
         oracle_max_track_deviation_m=deviation,
         first_time_s=float(columns["time_s"][0]),
         altitude_mode=mission.altitude.mode,

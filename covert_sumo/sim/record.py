@@ -11,7 +11,7 @@ values SUMO gave (lanes, z, lon/lat, the 3-D view), ``record.facts`` the typed
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -86,7 +86,3 @@ class MissionRecord:
     def to_pandas(self) -> Any:
         """The ``steps.csv`` table as a pandas DataFrame."""
         return self.steps().to_pandas()
-
-    def column(self, name: str) -> Sequence[Any]:
-        """One per-observation SUMO column (K+1 values)."""
-        return self.columns[name]

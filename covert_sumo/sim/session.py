@@ -186,7 +186,7 @@ class SumoSession:
             pitch_rad=math.radians(float(v.getSlope(c))), signals_ahead=signals, speed_history_mps=tuple(self._speeds),
             lane_history=tuple(self._lanes), vehicle_class=str(v.getVehicleClass(c)), vehicle_length_m=self.length,
             max_accel_mps2=self.max_accel, max_decel_mps2=self.max_decel, accel_mps2=float(v.getAcceleration(c)),
-            allowed_speed_mps=float(v.getAllowedSpeed(c)))
+            allowed_speed_mps=float(v.getAllowedSpeed(c)), vehicle_signals=int(v.getSignals(c)))
         return TargetObservation(k, float(x), float(y), heading, speed, road)
 
     def _signal_changes(self, tls_id: str, link: int) -> tuple[tuple[float, str], ...]:

@@ -358,6 +358,9 @@ def section_planners(b: Batch | None, report_dir: Path) -> tuple[list[str], list
     return out, [(claim, verdict, detail)]
 
 
+OUTRUN_ROUTE = "west-oakland-3"  # its target drives faster than Vmax: out of zone whatever the prediction
+
+
 def section_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
     """Return the six known routes x seeds: pooled in-zone share, physics/planning shares, runs meeting both targets."""
     out = ["## Co-simulation over seeds: the six known routes, SUMO seeds 1–10", ""]
@@ -373,13 +376,20 @@ def section_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
             "| route | predictor | runs | in zone | physics / planning | runs meeting both | planning slots | "
             "before a swing | runs meeting, if physics |", "|---|---|---|---|---|---|---|---|---|"]
     settings = [("route-aware", False, "route-aware (driver)"), ("route-aware", True, "route-aware + signal timing"),
-                ("oracle", None, "oracle")]  # None: the oracle has no signal timing to tell apart
+                ("oracle", None, "oracle"),  # None: no signal timing to tell apart
+                ("road-network", None, "road-network (route hidden)"),
+                ("constant-velocity", None, "constant velocity (no map)")]
     for predictor, timing, label in settings:
         totals = [0, 0, 0, 0, 0, 0, 0, 0]  # runs, tracked, inside, physics, planning, meeting, before, if-physics
-        for route in [*b.values("route"), None]:
+        outrun = [0] * 8  # the same for the route whose target outruns Vmax (its own row, and left out of 'five')
+        routes = b.values("route")
+        for route in [*routes, None, *([""] if OUTRUN_ROUTE in routes else [])]:
             if route is None:
                 rows_t = totals
                 name = "**all**"
+            elif route == "":
+                rows_t = [a - v for a, v in zip(totals, outrun, strict=True)]
+                name = f"**all but {OUTRUN_ROUTE}**"
             else:
                 timing_label = {} if timing is None else {"prediction_signal_timing": timing}
                 runs = b.finished_rows(route=route, predictor=predictor, **timing_label)
@@ -396,6 +406,8 @@ def section_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
                               int(meets_targets(m, int(m["out_of_zone_planning"]) - before)))
                     rows_t = [a + v for a, v in zip(rows_t, values, strict=False)]
                 totals = [a + v for a, v in zip(totals, rows_t, strict=False)]
+                if route == OUTRUN_ROUTE:
+                    outrun = rows_t
                 name = str(route)
             n, tracked, inside, phys, plan, meeting, before, if_phys = rows_t
             if n == 0:

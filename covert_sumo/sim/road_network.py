@@ -1,0 +1,446 @@
+"""Road-network target prediction without the route: a mixture over the lane sequences the target can drive.
+
+The first step of issue 11 (Salmond, Clark, Vinter and Godsill's road-network target model). The
+predictor knows the map (lanes, their connections and speed limits) and what a tracker observes
+of the target (its lane and lane position, its speed history, the light it drives towards and,
+where the session records it, its blinkers), and never the vehicle's route or
+``RoadObservation.route_index``.
+
+Branches. From the target's current lane the lane connections are walked (``lane.getOutgoing()``,
+through the internal (via) lanes of each connection, as :mod:`covert_sumo.sim.lanes` does) out to
+the distance the target's driver covers in the horizon plus a look-ahead (the largest uncertainty
+radius and the driver's braking distance), giving a tree of lane sequences; each leaf is a branch.
+Its prior weight is the product over the lanes it leaves of the choice weight of the connection
+it takes, normalised over that lane's connections the vehicle class may use (a left-turn-only
+lane gives one branch):
+
+    w(c) = (straight_prior if |theta| < STRAIGHT_MAX_RAD else turn_prior) * exp(-|theta| / turn_scale_rad),
+
+theta the turn angle of the connection (heading at the start of its destination lane minus that
+at the end of the lane it leaves). A blinker (``vehicle_signals`` bits of SUMO's
+``vehicle.getSignals()``: 1 right, 2 left; hazard lights, both bits, are ignored) multiplies by
+``blinker_weight`` the weight of the branches whose first choice (at the first lane ahead with
+more than one connection) turns to that side. Branches under ``prune_weight`` are pruned, at most
+``max_branches`` kept (the heaviest) and the weights renormalised. A lane without a connection
+(a dead end, or a network built without them) ends its branch: the driver stops at the lane's
+end.
+
+Weights between calls. The branches are hypotheses kept from call to call: at each call a branch
+whose lanes do not contain the target's current lane (and every lane it drove since the last call,
+``lane_history``) gets weight 0 and is dropped, the rest are renormalised, trimmed to start at the
+current lane and extended where the horizon now reaches past their end (each extension splits a
+branch's weight by the choice weights of the new junctions). If no branch is left (the target
+took a pruned branch, changed lanes, or the predictor starts) the tree is enumerated afresh from
+the current lane (counted in ``resets``).
+
+Each branch: the poses along its lane polyline (each lane's shape scaled to SUMO's driving
+distance, as :func:`covert_sumo.sim.lanes.build_route_path` does) from the speed model
+(``driver``: :func:`covert_sumo.sim.driver.simulate_driver` with the driver estimated from the
+speed history, braking for slower lanes, e.g. a sharp turn, on that branch, and stopping for a red
+light at the end of the current lane; ``constant``: the measured speed), the heading from the
+vehicle's back to its front, e_k = base_m + growth_m_per_slot * k and, with ``heading_spread``,
+the heading uncertainty of the route-aware predictor (the largest heading change within e_k along
+the branch, capped to leave the zone non-empty).
+
+What it does not use: the route, ``route_index``, any light beyond the end of the current lane
+(SUMO's ``getNextTLS`` lists the lights along the vehicle's route; the one at the end of the
+current lane is where every branch crosses, though its state is that of the route's link there).
+
+:meth:`RoadNetworkPredictor.predict` returns the most probable branch (the core
+:class:`~covert_sumo.prediction.Prediction` has no branches yet); :meth:`RoadNetworkPredictor.branches`
+the whole mixture. Observations without a road observation, or on a lane unknown to the network,
+fall back to constant-velocity extrapolation (counted in ``fallbacks``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import sumolib
+
+from covert_sumo.errors import ConfigError
+from covert_sumo.geometry import wrap_angle
+from covert_sumo.params import Section, param
+from covert_sumo.prediction import (
+    PREDICTORS,
+    ROAD_MAP,
+    ConstantVelocityPredictor,
+    Prediction,
+    PredictionContext,
+    RoadObservation,
+    TargetObservation,
+    UncertaintyParams,
+    growing_uncertainty,
+)
+from covert_sumo.sim.driver import estimate_driver, red_light_stop_m, simulate_driver
+from covert_sumo.sim.lanes import RoutePath, _lane_geometry
+from covert_sumo.sim.predictor import DEFAULT_VEHICLE_LENGTH_M, MIN_HALF_WIDTH_RAD, SumoPredictionContext
+from covert_sumo.zones import ZoneShape
+
+FloatArray = npt.NDArray[np.float64]
+
+SPEED_MODELS = ("constant", "driver")
+STRAIGHT_MAX_RAD = 0.5  # a connection turning less than this is "straight" [rad]
+BLINKER_RIGHT, BLINKER_LEFT = 1, 2  # SUMO VEH_SIGNAL_BLINKER_RIGHT / _LEFT bits of vehicle.getSignals()
+LIGHT_AT_LANE_END_M = 2.0  # a light ahead this close to the current lane's end is that lane's light [m]
+MAX_EXPANSIONS = 4096  # lane-sequence evaluations per call (guard against dense networks and loops)
+_PATH_CACHE_SIZE = 4096
+
+
+@dataclass(frozen=True)
+class RoadNetworkParams(UncertaintyParams):
+    """The road-network predictor's parameters: uncertainty growth, speed model, branch priors, pruning."""
+
+    speed_model: str = param("driver", choices=SPEED_MODELS,
+                             help="driver (lane limits, braking for turns and a red light ahead, speed history) "
+                                  "or constant speed")
+    heading_spread: bool = param(True, help="heading uncertainty from the along-road position uncertainty")
+    max_branches: int = param(8, ge=1, le=64, unit="branches", help="most branches kept per prediction")
+    prune_weight: float = param(0.02, ge=0.0, lt=1.0, help="branches under this weight are dropped")
+    straight_prior: float = param(1.0, gt=0.0, help="relative weight of going straight at a junction")
+    turn_prior: float = param(1.0, gt=0.0, help="relative weight of turning at a junction (times the angle factor)")
+    turn_scale_rad: float = param(1.5, gt=0.0, unit="rad",
+                                  help="choice weight falls as exp(-|turn angle| / turn_scale_rad)")
+    blinker_weight: float = param(4.0, ge=1.0,
+                                  help="factor on the branches a blinker points to (1: blinkers ignored)")
+
+
+@dataclass(frozen=True)
+class Branch:
+    """One feasible lane sequence of the target with its weight and predicted poses for slots k+1..k+H."""
+
+    weight: float
+    lane_ids: tuple[str, ...]  # from the target's current lane on, internal lanes included
+    poses: FloatArray  # (H, 3) x [m], y [m], heading [rad]
+    uncertainty_m: FloatArray  # (H,) disc radius e_k [m]
+    heading_uncertainty_rad: FloatArray  # (H,)
+
+    def prediction(self) -> Prediction:
+        """The branch as a core :class:`~covert_sumo.prediction.Prediction`."""
+        return Prediction(self.poses, self.uncertainty_m, self.heading_uncertainty_rad)
+
+
+@dataclass(frozen=True)
+class _Hypothesis:
+    """A kept lane sequence: base weight (priors, without the blinker) and its choices (lane, side)."""
+
+    lanes: tuple[str, ...]
+    weight: float
+    choices: tuple[tuple[str, str], ...] = ()  # (lane ID the choice is made at the end of, left|right|straight)
+
+    def trimmed(self, lane_id: str) -> _Hypothesis:
+        i = self.lanes.index(lane_id)
+        lanes = self.lanes[i:]
+        return _Hypothesis(lanes, self.weight, tuple(c for c in self.choices if c[0] in lanes))
+
+
+def turn_side(theta_rad: float) -> str:
+    """``left`` (counter-clockwise), ``right`` or ``straight`` for a signed turn angle [rad]."""
+    if theta_rad >= STRAIGHT_MAX_RAD:
+        return "left"
+    if theta_rad <= -STRAIGHT_MAX_RAD:
+        return "right"
+    return "straight"
+
+
+def blinker_side(signals: int | None) -> str | None:
+    """The side a blinker points to from SUMO's signal bits (None: no blinker, or both: hazard lights)."""
+    if signals is None:
+        return None
+    right, left = bool(signals & BLINKER_RIGHT), bool(signals & BLINKER_LEFT)
+    if right == left:
+        return None
+    return "left" if left else "right"
+
+
+def _end_heading(shape: Sequence[Sequence[float]], at_end: bool) -> float:
+    pts = np.asarray([p[:2] for p in shape], dtype=float)
+    d = np.diff(pts, axis=0)
+    moving = np.hypot(d[:, 0], d[:, 1]) > 1e-9
+    if not moving.any():
+        return 0.0
+    seg = d[moving][-1] if at_end else d[moving][0]
+    return math.atan2(float(seg[1]), float(seg[0]))
+
+
+def lane_sequence_path(net: sumolib.net.Net, lanes: Sequence[str]) -> RoutePath:
+    """One polyline through ``lanes`` (consecutive, internal lanes included) with SUMO's driving distances.
+
+    The pieces are (lane ID, index in ``lanes``, driving distance at the lane's start); the
+    piece speed limits are the lanes' (what :func:`~covert_sumo.sim.driver.simulate_driver` reads).
+    """
+    chunks_p, chunks_c, pieces, limits = [], [], [], []
+    offset = 0.0
+    for i, lane_id in enumerate(lanes):
+        lane = net.getLane(lane_id)
+        pts, cum = _lane_geometry(lane)
+        pieces.append((lane_id, i, offset))
+        limits.append(float(lane.getSpeed()))
+        chunks_p.append(pts)
+        chunks_c.append(cum + offset)
+        offset += float(cum[-1])
+    points = np.vstack(chunks_p)
+    cum_m = np.concatenate(chunks_c)
+    d = np.diff(points, axis=0)
+    raw = np.arctan2(d[:, 1], d[:, 0])
+    moving = np.diff(cum_m) > 0.0
+    heading = np.empty(len(raw))
+    last = float(raw[np.argmax(moving)]) if moving.any() else 0.0
+    for k in range(len(raw)):  # zero-length segments (lane joints) inherit the previous heading
+        if moving[k]:
+            last = float(raw[k])
+        heading[k] = last
+    return RoutePath(points, cum_m, heading, tuple(pieces), np.array(limits, dtype=float))
+
+
+class RoadNetworkPredictor:
+    """A mixture over the lane sequences the target can drive, from the map alone (see module docstring)."""
+
+    name = "road-network"
+
+    def __init__(self, net: sumolib.net.Net, slot_s: float, params: RoadNetworkParams | None = None,
+                 zone_shape: ZoneShape | None = None, vehicle_length_m: float = DEFAULT_VEHICLE_LENGTH_M) -> None:
+        if not (isinstance(slot_s, (int, float)) and math.isfinite(slot_s) and slot_s > 0.0):
+            raise ConfigError(f"slot_s = {slot_s!r}: accepted is a finite number > 0")
+        self.net = net
+        self.slot_s = float(slot_s)
+        self.params = params if params is not None else RoadNetworkParams()
+        self.zone_shape = zone_shape
+        self.vehicle_length_m = float(vehicle_length_m)
+        self.fallbacks = 0
+        self.resets = 0  # fresh enumerations (start, or no kept branch contained the target's lane)
+        self._fallback = ConstantVelocityPredictor(self.slot_s, self.params.base_m, self.params.growth_m_per_slot)
+        self._hyps: list[_Hypothesis] = []
+        self._last_slot: int | None = None
+        self._last: tuple[TargetObservation, int, list[Branch]] | None = None
+        self._paths: dict[tuple[str, ...], RoutePath] = {}
+        self._choices: dict[tuple[str, str], list[tuple[str, float, str]]] = {}
+
+    # -- the map ---------------------------------------------------------------------------------------------------
+    def successors(self, lane_id: str, vehicle_class: str = "passenger") -> list[tuple[str, float, str]]:
+        """(next lane ID, normalised choice weight, side) of each connection the vehicle class may take.
+
+        The next lane is the connection's first internal (via) lane, else its destination lane.
+        Empty for a lane without connections (a dead end).
+        """
+        key = (lane_id, vehicle_class)
+        if key in self._choices:
+            return self._choices[key]
+        p = self.params
+        lane = self.net.getLane(lane_id)
+        out_heading = _end_heading(lane.getShape(), at_end=True)
+        options: list[tuple[str, float, str]] = []
+        for conn in lane.getOutgoing():
+            to_lane = conn.getToLane()
+            via = conn.getViaLaneID()
+            nxt = via or to_lane.getID()
+            if not (to_lane.allows(vehicle_class) and self.net.getLane(nxt).allows(vehicle_class)):
+                continue
+            theta = float(wrap_angle(_end_heading(to_lane.getShape(), at_end=False) - out_heading))
+            side = turn_side(theta)
+            prior = p.straight_prior if side == "straight" else p.turn_prior
+            options.append((nxt, prior * math.exp(-abs(theta) / p.turn_scale_rad), side))
+        total = sum(w for _, w, _ in options)
+        result = [(nxt, w / total, side) for nxt, w, side in options] if total > 0.0 else []
+        self._choices[key] = result
+        return result
+
+    def _known_lane(self, lane_id: str) -> bool:
+        try:
+            self.net.getLane(lane_id)
+        except (KeyError, ValueError, IndexError):
+            return False
+        return True
+
+    def path(self, lanes: tuple[str, ...]) -> RoutePath:
+        """The polyline of a lane sequence (cached)."""
+        found = self._paths.get(lanes)
+        if found is None:
+            if len(self._paths) >= _PATH_CACHE_SIZE:
+                self._paths.clear()
+            found = self._paths[lanes] = lane_sequence_path(self.net, lanes)
+        return found
+
+    # -- the speed model -------------------------------------------------------------------------------------------
+    def travel_m(self, observation: TargetObservation, path: RoutePath, dead_end: bool, horizon: int) -> FloatArray:
+        """Driving distance [m] after 1..H slots along ``path`` from the observed lane position (its first lane)."""
+        road = observation.road
+        assert road is not None
+        s0 = float(road.lane_pos_m)
+        v = max(float(observation.speed), 0.0)
+        end = path.length_m
+        if self.params.speed_model == "constant":
+            return np.minimum(s0 + v * self.slot_s * np.arange(1, horizon + 1, dtype=float), end) - s0
+        driver = estimate_driver(self.net, road, self.slot_s)
+        stop = end if dead_end else math.inf
+        remaining = float(path.pieces[1][2]) - s0 if len(path.pieces) > 1 else end - s0
+        lights = [(light.distance_m, light.state) for light in road.signals_ahead[:1]
+                  if abs(light.distance_m - remaining) <= LIGHT_AT_LANE_END_M]
+        red = red_light_stop_m(lights, v, driver.decel_mps2)
+        if red is not None:
+            stop = min(stop, s0 + red)
+        return simulate_driver(path, s0, v, horizon, self.slot_s, driver, None if math.isinf(stop) else stop)
+
+    def _lookahead_m(self, observation: TargetObservation, horizon: int) -> float:
+        """Distance beyond the last predicted position a branch must still cover [m]: e_H and the braking distance."""
+        e_h = self.params.base_m + self.params.growth_m_per_slot * horizon
+        road = observation.road
+        decel = float(road.max_decel_mps2 or 4.5) if road is not None else 4.5
+        v = max(float(observation.speed), 0.0, *(road.speed_history_mps[-1:] if road is not None else ()))
+        return e_h + v * v / (2.0 * decel) + 2.0 * v * self.slot_s
+
+    # -- the mixture -----------------------------------------------------------------------------------------------
+    def _condition(self, road: RoadObservation, slot: int) -> list[_Hypothesis]:
+        """The kept hypotheses consistent with the lanes driven since the last call, trimmed to the current lane."""
+        lane = road.lane_id
+        since = slot - self._last_slot if self._last_slot is not None else 1
+        driven = [ln for ln in road.lane_history[-max(since, 1):] if ln] or [lane]
+        if driven[-1] != lane:
+            driven.append(lane)
+        kept: dict[tuple[str, ...], _Hypothesis] = {}
+        for h in self._hyps:
+            if not self._drove(h.lanes, driven):
+                continue  # the target has left this branch: weight 0
+            t = h.trimmed(lane)
+            if t.lanes in kept:  # two branches that differ only behind the target
+                t = _Hypothesis(t.lanes, kept[t.lanes].weight + t.weight, t.choices)
+            kept[t.lanes] = t
+        return list(kept.values())
+
+    @staticmethod
+    def _drove(lanes: tuple[str, ...], driven: Sequence[str]) -> bool:
+        """True if every lane of ``driven`` is on ``lanes``, in order (repeats allowed)."""
+        at = 0
+        for ln in driven:
+            try:
+                at = lanes.index(ln, at)
+            except ValueError:
+                return False
+        return True
+
+    def _expand(self, observation: TargetObservation, hyps: list[_Hypothesis], horizon: int,
+                ) -> list[tuple[_Hypothesis, FloatArray, bool]]:
+        """Extend each hypothesis through the lane connections until its driver's reach is covered.
+
+        Returns (hypothesis, travel (H,), dead end) per leaf; a child whose weight cannot reach
+        ``prune_weight`` even with the blinker's factor is not kept.
+        """
+        road = observation.road
+        assert road is not None
+        vclass = road.vehicle_class
+        p = self.params
+        floor = p.prune_weight / p.blinker_weight
+        extra = self._lookahead_m(observation, horizon)
+        stack = list(hyps)
+        leaves: list[tuple[_Hypothesis, FloatArray, bool]] = []
+        evaluations = 0
+        while stack:
+            h = stack.pop()
+            evaluations += 1
+            succ = self.successors(h.lanes[-1], vclass)
+            path = self.path(h.lanes)
+            travel = self.travel_m(observation, path, not succ, horizon)
+            need = float(road.lane_pos_m) + float(travel[-1]) + extra
+            if not succ or need <= path.length_m or evaluations >= MAX_EXPANSIONS:
+                leaves.append((h, travel, not succ))
+                continue
+            for nxt, w, side in succ:
+                weight = h.weight * w
+                if weight < floor and len(succ) > 1:
+                    continue
+                choices = h.choices + ((h.lanes[-1], side),) if len(succ) > 1 else h.choices
+                stack.append(_Hypothesis(h.lanes + (nxt,), weight, choices))
+        return leaves
+
+    def _blinker_factor(self, h: _Hypothesis, side: str | None) -> float:
+        if side is None or not h.choices:
+            return 1.0
+        return self.params.blinker_weight if h.choices[0][1] == side else 1.0
+
+    def _branch(self, observation: TargetObservation, h: _Hypothesis, weight: float, travel: FloatArray,
+                horizon: int) -> Branch:
+        road = observation.road
+        assert road is not None
+        p = self.params
+        path = self.path(h.lanes)
+        s = float(road.lane_pos_m) + travel
+        x, y, _ = path.at(s)
+        length = float(road.vehicle_length_m or self.vehicle_length_m)
+        heading = path.body_heading(s, length)
+        e = growing_uncertainty(horizon, p.base_m, p.growth_m_per_slot)
+        sigma = np.full(horizon, p.heading_uncertainty_rad)
+        if p.heading_spread:
+            offsets = np.linspace(-1.0, 1.0, 9)
+            around = path.body_heading(s[:, None] + e[:, None] * offsets[None, :], length)
+            spread = np.max(np.abs(wrap_angle(around - heading[:, None])), axis=1)
+            if self.zone_shape is not None:
+                spread = np.minimum(spread, self._spread_cap_rad(e))
+            sigma = sigma + spread
+        return Branch(weight, h.lanes, np.stack([x, y, heading], axis=1), e, sigma)
+
+    def _spread_cap_rad(self, e: FloatArray) -> FloatArray:
+        """The route-aware predictor's cap: the zone keeps a half-width of ``MIN_HALF_WIDTH_RAD``."""
+        shape = self.zone_shape
+        assert shape is not None
+        outer = np.maximum(shape.r2_m - e, 1e-9)
+        room = shape.mu_rad / 2.0 - np.arcsin(np.minimum(e / outer, 1.0)) - self.params.heading_uncertainty_rad
+        return np.maximum(room - MIN_HALF_WIDTH_RAD, 0.0)
+
+    def branches(self, observation: TargetObservation, horizon: int) -> list[Branch]:
+        """The weighted branches for slots k+1..k+H, heaviest first, weights summing to 1 (updates the kept set).
+
+        Empty for an observation without a road observation or on a lane unknown to the network
+        (:meth:`predict` then falls back to constant velocity).
+        """
+        if self._last is not None and self._last[1] == horizon and self._last[0] == observation:
+            return self._last[2]
+        road = observation.road
+        if road is None or not self._known_lane(road.lane_id):
+            return []
+        hyps = self._condition(road, observation.slot)
+        if not hyps:
+            self.resets += 1
+            hyps = [_Hypothesis((road.lane_id,), 1.0)]
+        total = sum(h.weight for h in hyps)
+        hyps = [_Hypothesis(h.lanes, h.weight / total, h.choices) for h in hyps]
+        leaves = self._expand(observation, hyps, horizon)
+        side = blinker_side(road.vehicle_signals)
+        effective = np.array([h.weight * self._blinker_factor(h, side) for h, _, _ in leaves])
+        effective = effective / effective.sum()
+        order = [i for i in np.argsort(-effective, kind="stable") if effective[i] >= self.params.prune_weight]
+        if not order:  # everything under the threshold: keep the heaviest
+            order = [int(np.argmax(effective))]
+        order = order[: self.params.max_branches]
+        kept_eff = effective[order] / effective[order].sum()
+        base_total = sum(leaves[i][0].weight for i in order)
+        self._hyps = [_Hypothesis(leaves[i][0].lanes, leaves[i][0].weight / base_total, leaves[i][0].choices)
+                      for i in order]
+        self._last_slot = observation.slot
+        result = [self._branch(observation, leaves[i][0], float(w), leaves[i][1], horizon)
+                  for i, w in zip(order, kept_eff, strict=True)]
+        self._last = (observation, horizon, result)
+        return result
+
+    def predict(self, observation: TargetObservation, horizon: int) -> Prediction:
+        """The most probable branch's poses and uncertainty for slots k+1..k+H."""
+        found = self.branches(observation, horizon)
+        if not found:
+            self.fallbacks += 1
+            return self._fallback.predict(observation, horizon)
+        return found[0].prediction()
+
+
+def make_road_network(params: Section, context: PredictionContext) -> RoadNetworkPredictor:
+    """The road-network predictor of ``params`` on the context's network (the route is not read)."""
+    if not (isinstance(context, SumoPredictionContext) and context.net is not None):
+        raise ConfigError("predictor 'road-network' needs a SUMO road network")
+    assert isinstance(params, RoadNetworkParams)
+    return RoadNetworkPredictor(context.net, context.limits.slot_s, params, zone_shape=context.shape)
+
+
+PREDICTORS.register("road-network", RoadNetworkParams, make_road_network, needs=frozenset({ROAD_MAP}),
+                    summary="mixture over the lane sequences the target can drive, from the map alone (no route)")
