@@ -30,6 +30,8 @@ class Flag:
     option: str
     info: FieldInfo
     default: Any
+    owners: tuple[str, ...] = ()  # the plug-ins that have this parameter (empty for the model's own values)
+    choices: tuple[str, ...] | None = None  # accepted values, where not declared with the field
 
 
 def _walk(cls: type[Section], prefix: str, skip: tuple[str, ...]) -> Iterator[Flag]:
@@ -40,23 +42,25 @@ def _walk(cls: type[Section], prefix: str, skip: tuple[str, ...]) -> Iterator[Fl
             continue
         section_type = info.section_type
         if section_type is not None and issubclass(section_type, Choice):
-            yield _flag(path + ".name", fields_of(section_type)[0], section_type.name)
-            seen: set[str] = set()
-            for name in section_type.registry.names():
+            names = section_type.registry.names()
+            yield _flag(path + ".name", fields_of(section_type)[0], section_type.name, choices=names)
+            params: dict[str, tuple[FieldInfo, Any, list[str]]] = {}  # key -> (first declaration, default, owners)
+            for name in names:
                 entry_params = section_type.registry.get(name).params
                 for sub in fields_of(entry_params):
-                    if sub.key not in seen:
-                        seen.add(sub.key)
-                        yield _flag(f"{path}.{sub.key}", sub, getattr(entry_params(), sub.name))
+                    params.setdefault(sub.key, (sub, getattr(entry_params(), sub.name), []))[2].append(name)
+            for key, (sub, default, owners) in params.items():
+                yield _flag(f"{path}.{key}", sub, default, owners=tuple(owners))
         elif section_type is not None:
             yield from _walk(section_type, path + ".", skip)
         else:
             yield _flag(path, info, getattr(defaults, info.name))
 
 
-def _flag(path: str, info: FieldInfo, default: Any) -> Flag:
+def _flag(path: str, info: FieldInfo, default: Any, owners: tuple[str, ...] = (),
+          choices: tuple[str, ...] | None = None) -> Flag:
     option = info.meta.flag or "--" + path.replace(".", "-").replace("_", "-")
-    return Flag(path, option, info, default)
+    return Flag(path, option, info, default, owners, choices)
 
 
 def model_flags(skip: tuple[str, ...] = ("road",)) -> list[Flag]:
@@ -76,14 +80,15 @@ def add_model_flags(parser: argparse.ArgumentParser, skip: tuple[str, ...] = ("r
         meta, kind = flag.info.meta, flag.info.kind
         default = "" if flag.default in (None, "") else f"; default {flag.default!r}"
         unit = f" [{meta.unit}]" if meta.unit else ""
-        text = f"{meta.help}{unit} ({flag.path}{default})".replace("%", "%%")
+        owners = f"; {', '.join(flag.owners)}" if flag.owners else ""
+        text = f"{meta.help}{unit} ({flag.path}{owners}{default})".replace("%", "%%")
         kwargs: dict[str, Any] = {"dest": _PREFIX + flag.path, "default": argparse.SUPPRESS, "help": text}
         if kind == "bool":
             kwargs["action"] = argparse.BooleanOptionalAction
         else:
             kwargs["type"] = {"float": float, "int": int, "strings": _parse_strings}.get(kind, str)
             kwargs["metavar"] = flag.path.rsplit(".", 1)[-1].upper()
-            allowed = meta.allowed()
+            allowed = flag.choices if flag.choices is not None else meta.allowed()
             if allowed is not None:
                 kwargs["choices"] = allowed
                 kwargs.pop("metavar")
