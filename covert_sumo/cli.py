@@ -42,11 +42,15 @@ def _sweep(args: argparse.Namespace) -> int:
 
     mission = synthetic(values=given(args))
     cfg, road = mission.planner.options, mission.road
-    assert isinstance(cfg, PlannerConfig) and road is not None
+    assert road is not None
     rows = lambda_table(mission, _floats(args.lambdas))
-    print(f"road {road.name}, {road.slots} slots, planner {mission.planner.name}, perfect prediction, grid "
-          f"{cfg.grid_radial}x{cfg.grid_angular} + primitives, {cfg.heading_bins} heading bins, "
-          f"N={cfg.horizon_slots} + {cfg.lookahead_slots} look-ahead; means after the approach phase")
+    prediction = "perfect prediction" if mission.prediction.name == "oracle" else \
+        f"predictor {mission.prediction.name}"
+    setup = (f"grid {cfg.grid_radial}x{cfg.grid_angular} + primitives, {cfg.heading_bins} heading bins, "
+             f"N={cfg.horizon_slots} + {cfg.lookahead_slots} look-ahead" if isinstance(cfg, PlannerConfig)
+             else f"parameters {cfg}")
+    print(f"road {road.name}, {road.slots} slots, planner {mission.planner.name}, {prediction}, {setup}; means "
+          "after the approach phase")
     print(markdown_table(rows))
     return 0
 
@@ -127,7 +131,7 @@ def build_parser() -> argparse.ArgumentParser:
     sweep.add_argument("--lambdas", default="0.1,0.2,0.5,1,2,5,10,15", help="the lambdas of the sweep")
     from .flags import add_model_flags
 
-    add_model_flags(sweep, skip=("sim",))
+    add_model_flags(sweep, skip=("sim", "altitude", "uav.altitude_m", "disguise.lambda"))  # λ: --lambdas
     bench = sub.add_parser("bench", help="solver throughput and replan latency")
     bench.add_argument("--json", action="store_true", help="print JSON instead of text")
     batch = sub.add_parser("batch", help="run a scenario grid (scenarios/*.toml), resumable, locally or on Dask")

@@ -32,6 +32,7 @@ class Flag:
     default: Any
     owners: tuple[str, ...] = ()  # the plug-ins that have this parameter (empty for the model's own values)
     choices: tuple[str, ...] | None = None  # accepted values, where not declared with the field
+    kind: str = ""  # how the command line's text is parsed (params.FieldInfo.kind, or "literal")
 
 
 def _walk(cls: type[Section], prefix: str, skip: tuple[str, ...]) -> Iterator[Flag]:
@@ -44,13 +45,13 @@ def _walk(cls: type[Section], prefix: str, skip: tuple[str, ...]) -> Iterator[Fl
         if section_type is not None and issubclass(section_type, Choice):
             names = section_type.registry.names()
             yield _flag(path + ".name", fields_of(section_type)[0], section_type.name, choices=names)
-            params: dict[str, tuple[FieldInfo, Any, list[str]]] = {}  # key -> (first declaration, default, owners)
+            params: dict[str, list[tuple[str, FieldInfo, Any]]] = {}  # key -> (owner, declaration, default) each
             for name in names:
                 entry_params = section_type.registry.get(name).params
                 for sub in fields_of(entry_params):
-                    params.setdefault(sub.key, (sub, getattr(entry_params(), sub.name), []))[2].append(name)
-            for key, (sub, default, owners) in params.items():
-                yield _flag(f"{path}.{key}", sub, default, owners=tuple(owners))
+                    params.setdefault(sub.key, []).append((name, sub, getattr(entry_params(), sub.name)))
+            for key, declared in params.items():
+                yield _shared_flag(f"{path}.{key}", declared)
         elif section_type is not None:
             yield from _walk(section_type, path + ".", skip)
         else:
@@ -58,9 +59,28 @@ def _walk(cls: type[Section], prefix: str, skip: tuple[str, ...]) -> Iterator[Fl
 
 
 def _flag(path: str, info: FieldInfo, default: Any, owners: tuple[str, ...] = (),
-          choices: tuple[str, ...] | None = None) -> Flag:
+          choices: tuple[str, ...] | None = None, kind: str | None = None) -> Flag:
     option = info.meta.flag or "--" + path.replace(".", "-").replace("_", "-")
-    return Flag(path, option, info, default, owners, choices)
+    return Flag(path, option, info, default, owners, choices, kind or info.kind)
+
+
+def _shared_flag(path: str, declared: list[tuple[str, FieldInfo, Any]]) -> Flag:
+    """One flag for a parameter key several plug-ins declare, maybe differently.
+
+    The flag accepts what any of them accepts (the union of their choices, and a value parsed as
+    the most general of their types); the chosen plug-in's own declaration checks it when the
+    mission is built.
+    """
+    owners = tuple(name for name, _, _ in declared)
+    first, default = declared[0][1], declared[0][2]
+    kinds = {info.kind for _, info, _ in declared}
+    allowed = [info.meta.allowed() for _, info, _ in declared]
+    choices = None
+    if len(declared) > 1 and all(a is not None for a in allowed):
+        choices = tuple(dict.fromkeys(c for a in allowed if a is not None for c in a))
+    default = default if all(d == default for _, _, d in declared) else None
+    kind = kinds.pop() if len(kinds) == 1 else "literal"
+    return _flag(path, first, default, owners, choices, kind)
 
 
 def model_flags(skip: tuple[str, ...] = ("road",)) -> list[Flag]:
@@ -72,12 +92,25 @@ def _parse_strings(text: str) -> tuple[str, ...]:
     return tuple(v.strip() for v in text.split(",") if v.strip())
 
 
+def _parse_literal(text: str) -> int | float | str:
+    """An integer, else a number, else the text (for a parameter plug-ins declare with different types)."""
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return text
+
+
+_PARSERS: dict[str, Any] = {"float": float, "int": int, "strings": _parse_strings, "literal": _parse_literal}
+
+
 def add_model_flags(parser: argparse.ArgumentParser, skip: tuple[str, ...] = ("road",),
                     title: str = "mission model (TOML keys and scenario paths in brackets)") -> None:
     """Add a flag per declared value to ``parser`` (unset flags are absent from the namespace)."""
     group = parser.add_argument_group(title)
     for flag in model_flags(skip):
-        meta, kind = flag.info.meta, flag.info.kind
+        meta, kind = flag.info.meta, flag.kind
         default = "" if flag.default in (None, "") else f"; default {flag.default!r}"
         unit = f" [{meta.unit}]" if meta.unit else ""
         owners = f"; {', '.join(flag.owners)}" if flag.owners else ""
@@ -86,7 +119,7 @@ def add_model_flags(parser: argparse.ArgumentParser, skip: tuple[str, ...] = ("r
         if kind == "bool":
             kwargs["action"] = argparse.BooleanOptionalAction
         else:
-            kwargs["type"] = {"float": float, "int": int, "strings": _parse_strings}.get(kind, str)
+            kwargs["type"] = _PARSERS.get(kind, str)
             kwargs["metavar"] = flag.path.rsplit(".", 1)[-1].upper()
             allowed = flag.choices if flag.choices is not None else meta.allowed()
             if allowed is not None:

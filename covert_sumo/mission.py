@@ -194,12 +194,7 @@ def fly_synthetic(mission: Mission, road: Polyline, start: UavState = PAPER_STAR
     slots = mission.road.slots if mission.road is not None else 90
     track = constant_speed_track(road, slots)
     planner = make_planner(mission.planner.name, mission.uav, mission.disguise, mission.planner.options, mission.seed)
-    entry = PREDICTORS.get(mission.prediction.name)
-    missing = entry.needs - {"true_track"}
-    if missing:
-        raise ConfigError(f"predictor {entry.name!r} needs {', '.join(sorted(missing))}, which a synthetic road does "
-                          f"not have; accepted here: "
-                          f"{', '.join(n for n in PREDICTORS.names() if not PREDICTORS.get(n).needs - {'true_track'})}")
+    entry = PREDICTORS.get(mission.prediction.name)  # one that needs a road map is refused by Mission.check
     predictor = entry.factory(mission.prediction.options, PredictionContext(mission.uav, mission.zone, track))
     return fly_track(track, planner, mission.uav, mission.disguise, mission.zone, start, predictor,
                      mission.replanning.mode)

@@ -40,7 +40,7 @@ from .config import Disguise, PlannerConfig, UavLimits
 from .errors import ConfigError
 from .params import Section, build, fields_of, merge, nest, param, section, to_dict
 from .planners import PLANNERS
-from .prediction import PREDICTORS, UncertaintyParams
+from .prediction import PREDICTORS, ROAD_MAP, UncertaintyParams
 from .registry import Registry
 from .terrain import ALTITUDE_MODES, DEFAULT_ALTITUDE_MODE
 from .zones import ZoneShape
@@ -218,6 +218,10 @@ class Mission(Section):
                               "not both")
         if not self.prediction.name:
             object.__setattr__(self, "prediction", PredictionChoice(default_predictor(self.sim is not None)))
+        if self.sim is None and ROAD_MAP in PREDICTORS.get(self.prediction.name).needs:
+            usable = [n for n in PREDICTORS.names() if ROAD_MAP not in PREDICTORS.get(n).needs]
+            raise ConfigError(f"predictor = {self.prediction.name!r} needs a SUMO road network, which a synthetic road "
+                              f"does not have; accepted here are {', '.join(usable)}")
         params = self.prediction.params
         if isinstance(params, UncertaintyParams):
             params.check_zone(self.zone)
@@ -339,14 +343,38 @@ def override(data: Mapping[str, Any], key: str, value: Any) -> dict[str, Any]:
     predictor lacks it, see :func:`normalise`); a dotted path is set in its table.
     """
     path = path_of(key)
+    head, _, rest = path.partition(".")
     out = _drop({k: v for k, v in data.items() if _key_path(k, v) != path}, path)
-    head = path.split(".", 1)[0]
+    for k, v in list(out.items()):  # the same value inside a table alias ([limits] v_max for uav.v_max)
+        if k in ALIASES and path_of(k) == head and isinstance(v, Mapping) and rest:
+            out[k] = _drop(v, rest)
     if head in ("planner", "road") and isinstance(out.get(head), str):  # planner = "x" then planner.beam: one table
         out[head] = {"name": out[head]}
+    if rest == "name" and head in ("planner", "prediction"):
+        out = _keep_parameters_of(out, head, value)
     if key in ALIASES and "." in path and _key_path(key, {}) != key:  # not planner = "x", which names a table too
         out[key] = value
         return out
     return merge(out, nest(path, value))
+
+
+def _keep_parameters_of(data: dict[str, Any], section: str, name: Any) -> dict[str, Any]:
+    """``data`` where ``section`` names another plug-in than ``name``: only the parameters ``name`` has too.
+
+    A flag or grid value that chooses another planner or predictor than the file's keeps the file's
+    values that the new one also has (e.g. ``[planner] beam`` for any DP) and drops those that only
+    other plug-ins have; a key no plug-in has stays, and is refused when the mission is built.
+    """
+    registry = PLANNERS if section == "planner" else PREDICTORS
+    if not (isinstance(name, str) and name in registry):
+        return data  # refused when the mission is built, naming the accepted ones
+    keys = {info.key for info in fields_of(registry.get(name).params)}
+    others = {info.key for n in registry.names() for info in fields_of(registry.get(n).params)} - keys
+    out = dict(data)
+    for k, v in data.items():
+        if isinstance(v, Mapping) and (_key_path(k, v) == section or (k in ALIASES and path_of(k) == section)):
+            out[k] = {p: x for p, x in v.items() if p not in others}
+    return out
 
 
 def mission_dict(mission: Mission) -> dict[str, Any]:
@@ -361,15 +389,12 @@ def with_values(mission: Mission, values: Mapping[str, Any], where: str) -> Miss
     for key, value in values.items():
         value = to_dict(value) if isinstance(value, Section) else value
         path = path_of(key)
-        if path in ("planner", "prediction") or (path.endswith(".name")
-                                                 and path.split(".")[0] in ("planner", "prediction")):
-            section = path.split(".")[0]
-            name = value.get("name", data[section]["name"]) if isinstance(value, Mapping) else value
-            if name != data[section]["name"]:  # another plug-in: its own parameters, not the previous one's
-                data[section] = {"name": name}
-        if isinstance(value, Mapping) and key in ("planner_config", "limits"):  # a table alias: key by key
+        if isinstance(value, Mapping) and "." not in path:  # a table (or a table alias): key by key
+            if "name" in value:
+                data = override(data, f"{path}.name", value["name"])
             for sub, v in value.items():
-                data = override(data, f"{path}.{sub}", v)
+                if sub != "name":
+                    data = override(data, f"{path}.{sub}", v)
         else:
             data = override(data, key, value)
     return Mission.from_mapping(data, where)

@@ -11,7 +11,7 @@ From that one declaration come: the check of every value when the object is buil
 finiteness, range, choices: :meth:`Section.__post_init__`, with cross-field rules in
 :meth:`Section.check`), the TOML key (the field name unless ``key=`` says otherwise), the
 loading from a mapping with unknown keys rejected (:func:`build`), the JSON-ready form
-(:func:`to_dict`) and the command-line flags (:mod:`covert_sumo.cli_params`). Values of
+(:func:`to_dict`) and the command-line flags (:mod:`covert_sumo.flags`). Values of
 type ``float`` are stored as floats (an integer 5 in TOML becomes 5.0), lists of strings as
 tuples, so equal configurations compare and hash equal.
 """

@@ -193,6 +193,19 @@ class _Resolver:
             raise ConfigError(f"{path}: [roads]/[road] apply to synthetic runs only; sumo runs take osm/net and route")
         self.tables = {key: tables[key] for key in (*SECTIONS, "planner_config", "limits") if key in tables}
         self.base: dict[str, Any] = {"road": {}} if kind == "synthetic" else {"sim": {}}
+        if isinstance(self.tables.get("sim"), dict):  # map files relative to the scenario file, as in [run]
+            self.tables["sim"] = {k: self._file_path(k, v) if k in ("osm", "net", "heightmap") and v is not None
+                                  else v for k, v in self.tables["sim"].items()}
+
+    def table_paths(self) -> dict[str, str]:
+        """Dotted path -> how the scenario's section tables give it (``[limits] v_max``), to refuse a second one."""
+        out = {}
+        for table, values in self.tables.items():
+            if isinstance(values, dict):
+                for key in values:
+                    out[f"{path_of(table) if table in ('planner_config', 'limits') else table}.{key}"] = \
+                        f"[{table}] {key}"
+        return out
 
     def check_key(self, key: str, section: str) -> None:
         if key not in self.keys:
@@ -291,8 +304,10 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
 
     resolver = _Resolver(file, kind, data, roads)
     base = flatten(data.get("run", {}))
+    given = resolver.table_paths()  # dotted path -> where the file gives it: each path once, whatever its name
     for key in base:
         resolver.check_key(key, "[run]")
+        _given_once(where, given, path_of(key), f"[run] {key}")
     blocks = data.get("grid")
     if blocks is None:
         raise ConfigError(f"{where}: no [grid]; accepted is a [grid] table (or [[grid]] tables) with at least one "
@@ -310,10 +325,12 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
         if not block:
             raise ConfigError(f"{where}: {label} is empty; accepted is at least one key, e.g. seed = [1, 2, 3]")
         lists = {}
+        in_block = dict(given)
         for key, value in flatten(block, leaf=_is_range).items():
             resolver.check_key(key, label)
             if key in base:
                 raise ConfigError(f"{where}: key {key!r} is in both [run] and {label}; give it in one of them")
+            _given_once(where, in_block, path_of(key), f"{label} {key}")
             values = _axis_values(f"{where}: {label}", key, value)
             seen: list[Any] = []
             for v in values:
@@ -367,6 +384,13 @@ def load_scenario(path: str | os.PathLike[str]) -> Scenario:
     if not runs:
         raise ConfigError(f"{where}: the grid has no runs")
     return Scenario(name, file, kind, description, tuple(axes), tuple(group_by), tuple(runs), text)
+
+
+def _given_once(where: str, given: dict[str, str], path: str, name: str) -> None:
+    """Record that ``name`` gives ``path``; ConfigError if the file gives it already under another name."""
+    if path in given:
+        raise ConfigError(f"{where}: {given[path]} and {name} both set {path}; give it once")
+    given[path] = name
 
 
 def _label(key: str, values: dict[str, Any], config: dict[str, Any]) -> Any:

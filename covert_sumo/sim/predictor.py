@@ -116,6 +116,52 @@ DEFAULT_VEHICLE_LENGTH_M = 5.0
 MIN_HALF_WIDTH_RAD = 0.05  # heading spread capped to leave the zone this half-width at its outer radius
 
 
+def heading_spread_rad(path: RoutePath, s: FloatArray, heading: FloatArray, e: FloatArray, length_m: float,
+                       samples: int = 9) -> FloatArray:
+    """Largest heading change [rad] between s_k and any point within e_k of it along the path.
+
+    The target is somewhere in the disc of radius e_k around the predicted point, so along
+    the road within e_k of s_k; on a bend its heading there differs from the predicted one.
+    """
+    offsets = np.linspace(-1.0, 1.0, samples)
+    around = s[:, None] + e[:, None] * offsets[None, :]
+    h = path.body_heading(around, length_m)
+    return np.asarray(np.max(np.abs(wrap_angle(h - heading[:, None])), axis=1), dtype=float)
+
+
+def spread_cap_rad(shape: ZoneShape, e: FloatArray, heading_uncertainty_rad: float) -> FloatArray:
+    """Largest heading spread [rad] that leaves the zone of uncertainty e a half-width of ``MIN_HALF_WIDTH_RAD``.
+
+    Where no place is safe for every heading within e_k along the road (a sharp turn far
+    ahead in the horizon), the zone is kept non-empty around the predicted heading instead,
+    so the planner's hard-constrained search is not failed by an empty look-ahead stage.
+    """
+    outer = np.maximum(shape.r2_m - e, 1e-9)
+    room = shape.mu_rad / 2.0 - np.arcsin(np.minimum(e / outer, 1.0)) - heading_uncertainty_rad
+    return np.asarray(np.maximum(room - MIN_HALF_WIDTH_RAD, 0.0), dtype=float)
+
+
+def poses_along(path: RoutePath, s: FloatArray, length_m: float, base_m: float, growth_m_per_slot: float,
+                heading_uncertainty_rad: float, heading_spread: bool, shape: ZoneShape | None) -> Prediction:
+    """The prediction of a target at driving distances ``s`` [m] on ``path``: poses and bounded uncertainty.
+
+    The heading is the body's (back-to-front chord over ``length_m``); e_k = base + growth * k; the
+    heading uncertainty is ``heading_uncertainty_rad`` plus, with ``heading_spread``, the headings
+    within e_k along the road (capped by :func:`spread_cap_rad` for ``shape``).
+    """
+    horizon = len(s)
+    x, y, _ = path.at(s)
+    heading = path.body_heading(s, length_m)
+    e = growing_uncertainty(horizon, base_m, growth_m_per_slot)
+    sigma = np.full(horizon, heading_uncertainty_rad)
+    if heading_spread:
+        spread = heading_spread_rad(path, s, heading, e, length_m)
+        if shape is not None:
+            spread = np.minimum(spread, spread_cap_rad(shape, e, heading_uncertainty_rad))
+        sigma = sigma + spread
+    return Prediction(np.stack([x, y, heading], axis=1), e, sigma)
+
+
 class RouteAwarePredictor:
     """Extrapolate the target along its route's lanes with a speed model (see module docstring)."""
 
@@ -186,30 +232,8 @@ class RouteAwarePredictor:
             return self._fallback.predict(observation, horizon)
         s0 = start + road.lane_pos_m
         s = s0 + self.travel_m(observation, horizon, path, s0)
-        x, y, _ = path.at(s)
-        length = float(road.vehicle_length_m or self.vehicle_length_m)
-        heading = path.body_heading(s, length)
-        e = growing_uncertainty(horizon, self.base_m, self.growth_m_per_slot)
-        sigma = np.full(horizon, self.heading_uncertainty_rad)
-        if self.heading_spread:
-            spread = self.heading_spread_rad(path, s, heading, e, length)
-            if self.zone_shape is not None:
-                spread = np.minimum(spread, self.spread_cap_rad(e))
-            sigma = sigma + spread
-        return Prediction(np.stack([x, y, heading], axis=1), e, sigma)
-
-    def spread_cap_rad(self, e: FloatArray) -> FloatArray:
-        """Largest heading spread [rad] that leaves the zone of uncertainty e a half-width of ``MIN_HALF_WIDTH_RAD``.
-
-        Where no place is safe for every heading within e_k along the road (a sharp turn far
-        ahead in the horizon), the zone is kept non-empty around the predicted heading instead,
-        so the planner's hard-constrained search is not failed by an empty look-ahead stage.
-        """
-        shape = self.zone_shape
-        assert shape is not None
-        outer = np.maximum(shape.r2_m - e, 1e-9)
-        room = shape.mu_rad / 2.0 - np.arcsin(np.minimum(e / outer, 1.0)) - self.heading_uncertainty_rad
-        return np.maximum(room - MIN_HALF_WIDTH_RAD, 0.0)
+        return poses_along(path, s, float(road.vehicle_length_m or self.vehicle_length_m), self.base_m,
+                           self.growth_m_per_slot, self.heading_uncertainty_rad, self.heading_spread, self.zone_shape)
 
     def _timed_travel(self, signals: Sequence[SignalAhead], path: RoutePath, s0_m: float, v: float, horizon: int,
                       driver: DriverEstimate) -> FloatArray:
@@ -244,18 +268,6 @@ class RouteAwarePredictor:
             travel = simulate_driver(path, s0_m, v, horizon, self.slot_s, driver, stops)
             speeds = np.concatenate([[v], np.diff(np.concatenate([[0.0], travel])) / self.slot_s])[:horizon]
         return travel
-
-    def heading_spread_rad(self, path: RoutePath, s: FloatArray, heading: FloatArray, e: FloatArray,
-                           length_m: float, samples: int = 9) -> FloatArray:
-        """Largest heading change [rad] between s_k and any point within e_k of it along the path.
-
-        The target is somewhere in the disc of radius e_k around the predicted point, so along
-        the road within e_k of s_k; on a bend its heading there differs from the predicted one.
-        """
-        offsets = np.linspace(-1.0, 1.0, samples)
-        around = s[:, None] + e[:, None] * offsets[None, :]
-        h = path.body_heading(around, length_m)
-        return np.max(np.abs(wrap_angle(h - heading[:, None])), axis=1)
 
     def travel_m(self, observation: TargetObservation, horizon: int, path: RoutePath | None = None,
                  s0_m: float = 0.0) -> FloatArray:

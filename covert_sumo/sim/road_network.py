@@ -74,11 +74,10 @@ from covert_sumo.prediction import (
     RoadObservation,
     TargetObservation,
     UncertaintyParams,
-    growing_uncertainty,
 )
 from covert_sumo.sim.driver import estimate_driver, red_light_stop_m, simulate_driver
 from covert_sumo.sim.lanes import RoutePath, _lane_geometry
-from covert_sumo.sim.predictor import DEFAULT_VEHICLE_LENGTH_M, MIN_HALF_WIDTH_RAD, SumoPredictionContext
+from covert_sumo.sim.predictor import DEFAULT_VEHICLE_LENGTH_M, SumoPredictionContext, poses_along
 from covert_sumo.zones import ZoneShape
 
 FloatArray = npt.NDArray[np.float64]
@@ -366,29 +365,10 @@ class RoadNetworkPredictor:
         road = observation.road
         assert road is not None
         p = self.params
-        path = self.path(h.lanes)
         s = float(road.lane_pos_m) + travel
-        x, y, _ = path.at(s)
-        length = float(road.vehicle_length_m or self.vehicle_length_m)
-        heading = path.body_heading(s, length)
-        e = growing_uncertainty(horizon, p.base_m, p.growth_m_per_slot)
-        sigma = np.full(horizon, p.heading_uncertainty_rad)
-        if p.heading_spread:
-            offsets = np.linspace(-1.0, 1.0, 9)
-            around = path.body_heading(s[:, None] + e[:, None] * offsets[None, :], length)
-            spread = np.max(np.abs(wrap_angle(around - heading[:, None])), axis=1)
-            if self.zone_shape is not None:
-                spread = np.minimum(spread, self._spread_cap_rad(e))
-            sigma = sigma + spread
-        return Branch(weight, h.lanes, np.stack([x, y, heading], axis=1), e, sigma)
-
-    def _spread_cap_rad(self, e: FloatArray) -> FloatArray:
-        """The route-aware predictor's cap: the zone keeps a half-width of ``MIN_HALF_WIDTH_RAD``."""
-        shape = self.zone_shape
-        assert shape is not None
-        outer = np.maximum(shape.r2_m - e, 1e-9)
-        room = shape.mu_rad / 2.0 - np.arcsin(np.minimum(e / outer, 1.0)) - self.params.heading_uncertainty_rad
-        return np.maximum(room - MIN_HALF_WIDTH_RAD, 0.0)
+        pred = poses_along(self.path(h.lanes), s, float(road.vehicle_length_m or self.vehicle_length_m), p.base_m,
+                           p.growth_m_per_slot, p.heading_uncertainty_rad, p.heading_spread, self.zone_shape)
+        return Branch(weight, h.lanes, pred.poses, pred.uncertainty_m, pred.heading_uncertainty_rad)
 
     def branches(self, observation: TargetObservation, horizon: int) -> list[Branch]:
         """The weighted branches for slots k+1..k+H, heaviest first, weights summing to 1 (updates the kept set).

@@ -237,7 +237,8 @@ def terrain_command(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     mission = sumo(given(args))  # every value checked before the first run
     rows, out = terrain_study(args.heights, args.out, seeds=args.seeds, mission=mission)
-    print("hill road (600 m, hill over x = 100..300 m), UAV h = 40 m; both altitude modes fly the same horizontal "
+    print(f"hill road (600 m, hill over x = 100..300 m), UAV h = {mission.uav.altitude_m:g} m; both altitude modes "
+          "fly the same horizontal "
           "track; means over the slots with the target on the hill (every slot on the flat road); "
           "change = mean |sea-level - kept| / mean kept")
     print(markdown(rows), end="")
