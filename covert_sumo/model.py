@@ -174,7 +174,9 @@ class Simulation(Section):
     background_traffic: int = param(0, ge=0, flag="--background-traffic", help="other cars on random routes")
     gui: bool = param(False, flag="--gui", help="show the mission in sumo-gui (UAV as a POI, its zone as a polygon)")
     max_slots: int = param(3600, ge=1, unit="slots", flag="--max-slots", help="safety bound on the mission length")
-    cache_dir: str | None = param(None, flag="--cache-dir", help="network cache folder (default networks/.cache)")
+    cache_dir: str | None = param(None, flag="--cache-dir",
+                                  help="network cache folder (default: covert_sumo.settings.cache_dir(), "
+                                       "networks/.cache in a checkout)")
 
     def check(self) -> None:
         """At most one map source; a heightmap only with an OSM extract; the route's default filled in."""
@@ -286,6 +288,9 @@ def _as_given(text: str, aliases: list[str]) -> str:
             for field, key in names.items():
                 rest = re.sub(rf"(?<![\w.]){field} = ", f"{key} = ", rest)
             text = f"{text[:marker.start()]}: {rest}"
+    for key in aliases:  # a dotted path in a message across sections (e1 = prediction.base_m + ...)
+        if "." in path_of(key):
+            text = re.sub(rf"(?<![\w.]){re.escape(path_of(key))}(?![\w])", key, text)
     return text
 
 

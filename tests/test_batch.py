@@ -18,7 +18,7 @@ from scipy import stats
 
 from covert_sumo.batch import RunStore, config_hash, load_scenario, mean_ci95, run_batch
 from covert_sumo.batch.aggregate import NONDETERMINISTIC, read_aggregate_csv
-from covert_sumo.batch.runner import Progress, _fmt_duration
+from covert_sumo.batch.progress import Progress, _fmt_duration
 from covert_sumo.batch.scenario import canonical
 from covert_sumo.cli import main
 from covert_sumo.errors import ConfigError, InputFileError
