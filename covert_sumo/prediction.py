@@ -124,6 +124,13 @@ class UncertaintyParams(Section):
 
 
 @dataclass(frozen=True)
+class LaneParams(UncertaintyParams):
+    """What the predictors along the lanes share: the uncertainty growth and the heading spread."""
+
+    heading_spread: bool = param(True, help="heading uncertainty from the along-road position uncertainty")
+
+
+@dataclass(frozen=True)
 class NoParams(Section):
     """A plug-in without parameters."""
 

@@ -90,11 +90,11 @@ from covert_sumo.prediction import (
     PREDICTORS,
     ROAD_MAP,
     ConstantVelocityPredictor,
+    LaneParams,
     Prediction,
     PredictionContext,
     SignalAhead,
     TargetObservation,
-    UncertaintyParams,
     growing_uncertainty,
 )
 from covert_sumo.sim.driver import (
@@ -305,13 +305,12 @@ class RouteAwarePredictor:
 
 
 @dataclass(frozen=True)
-class RouteAwareParams(UncertaintyParams):
-    """The route-aware predictor's parameters: the uncertainty growth and the speed model."""
+class RouteAwareParams(LaneParams):
+    """The route-aware predictor's parameters: the uncertainty growth, heading spread and the speed model."""
 
     speed_model: str = param("driver", choices=SPEED_MODELS,
                              help="driver (lane limits, red lights, speed history), signals (stop at red lights, "
                                   "keep accelerating) or constant speed")
-    heading_spread: bool = param(True, help="heading uncertainty from the along-road position uncertainty")
     signal_timing: bool = param(False, help="driver model: also use the lights' announced switching times (SPaT-like)")
 
 

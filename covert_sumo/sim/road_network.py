@@ -69,11 +69,11 @@ from covert_sumo.prediction import (
     PREDICTORS,
     ROAD_MAP,
     ConstantVelocityPredictor,
+    LaneParams,
     Prediction,
     PredictionContext,
     RoadObservation,
     TargetObservation,
-    UncertaintyParams,
 )
 from covert_sumo.sim.driver import estimate_driver, red_light_stop_m, simulate_driver
 from covert_sumo.sim.lanes import RoutePath, _lane_geometry
@@ -91,13 +91,12 @@ _PATH_CACHE_SIZE = 4096
 
 
 @dataclass(frozen=True)
-class RoadNetworkParams(UncertaintyParams):
-    """The road-network predictor's parameters: uncertainty growth, speed model, branch priors, pruning."""
+class RoadNetworkParams(LaneParams):
+    """The road-network predictor's parameters: uncertainty growth, heading spread, speed model, priors, pruning."""
 
     speed_model: str = param("driver", choices=SPEED_MODELS,
                              help="driver (lane limits, braking for turns and a red light ahead, speed history) "
                                   "or constant speed")
-    heading_spread: bool = param(True, help="heading uncertainty from the along-road position uncertainty")
     max_branches: int = param(8, ge=1, le=64, unit="branches", help="most branches kept per prediction")
     prune_weight: float = param(0.02, ge=0.0, lt=1.0, help="branches under this weight are dropped")
     straight_prior: float = param(1.0, gt=0.0, help="relative weight of going straight at a junction")
