@@ -3,8 +3,9 @@
 :class:`CovertTracker` is called once per slot with the measured target state. It
 replans when there is no plan left, when the measured target has left the region
 predicted for this slot ("left-prediction"), when the last slot was not a tracking
-slot (approach/recovery: replan at once), or every slot in receding-horizon mode;
-otherwise it flies the next slot of the plan in force. Subclasses add triggers of their own
+slot (approach/recovery: replan at once), every slot in receding-horizon mode, or when a
+branching predictor's kept branches change ("branch-change": one pruned, a new one in reach,
+a blinker reordering them; :class:`~covert_sumo.prediction.BranchingPredictor`); otherwise it flies the next slot of the plan in force. Subclasses add triggers of their own
 through :meth:`CovertTracker.extra_replan_reason` (the co-simulation's ``deviation`` and
 ``signal-change``, :mod:`covert_sumo.sim.tracking`). :func:`fly_track` runs the
 loop against a known target track (synthetic roads, perfect or imperfect prediction);
@@ -25,11 +26,20 @@ from .metrics import SlotMetrics, slot_metrics, summarise
 from .model import REPLAN_MODES, Mission
 from .planners import make_planner
 from .planners.plan import APPROACH, RECOVERY, TRACK, Plan, Planner, UavState, WarmStart
-from .prediction import PREDICTORS, OraclePredictor, Prediction, PredictionContext, Predictor, TargetObservation
+from .prediction import (
+    PREDICTORS,
+    BranchingPredictor,
+    OraclePredictor,
+    Prediction,
+    PredictionContext,
+    Predictor,
+    TargetObservation,
+)
 from .roads import Polyline, constant_speed_track
 from .zones import Zone, ZoneShape, feasible_zone
 
 FloatArray = npt.NDArray[np.float64]
+BRANCH_CHANGE = "branch-change"  # replan reason: a branching predictor's kept branches changed
 PAPER_START = UavState(60.0, 0.0, math.pi)  # p[0] = (60, 0) m, theta[0] = pi (paper §IV)
 
 
@@ -61,6 +71,7 @@ class CovertTracker:
     _step: int = 0
     _prediction: Prediction | None = None
     recovery_replans: int = 0  # replans that found no feasible plan from inside the zone
+    _branches: tuple[str, ...] = ()  # a branching predictor's branch set the plan in force rests on
     _tracked: bool = False  # some slot has ended in its zone: later approach slots are recoveries
 
     def __post_init__(self) -> None:
@@ -111,6 +122,9 @@ class CovertTracker:
             return "off-zone", err
         if self.replan_mode == "receding":
             return "receding", err
+        if isinstance(self.predictor, BranchingPredictor) and \
+                self.predictor.branch_set(observation, self.planner.zones_per_replan) != self._branches:
+            return BRANCH_CHANGE, err
         return self.extra_replan_reason(observation, err), err
 
     def _unflown_waypoints(self) -> WarmStart | None:
@@ -126,6 +140,8 @@ class CovertTracker:
         ms = 0.0
         if reason:
             self._prediction = self.predictor.predict(observation, self.planner.zones_per_replan)
+            if isinstance(self.predictor, BranchingPredictor):
+                self._branches = self.predictor.branch_set(observation, self.planner.zones_per_replan)
             zones = self.zones_for(observation, self._prediction)
             self._plan = self.planner.plan(self.state, zones, warm_start=self._unflown_waypoints())
             self._step = 0

@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
@@ -91,6 +91,19 @@ class Predictor(Protocol):
 
     def predict(self, observation: TargetObservation, horizon: int) -> Prediction:
         """Poses and uncertainty for the next ``horizon`` slots."""
+        ...
+
+
+@runtime_checkable
+class BranchingPredictor(Protocol):
+    """A predictor over several possible routes: it also tells which branches it keeps now."""
+
+    def branch_set(self, observation: TargetObservation, horizon: int) -> tuple[str, ...]:
+        """The kept branches for this observation, heaviest first, each named by the road it takes next.
+
+        Called every slot: the online loop replans (``branch-change``) when this changes, i.e. when a
+        branch is pruned, a new one comes into reach at the next junction, or a blinker reorders them.
+        """
         ...
 
 

@@ -89,3 +89,38 @@ def test_subclass_replan_trigger_through_the_public_hook():
     custom = [k for k, r in enumerate(reasons) if r == "every-third"]
     assert custom and all(k % 3 == 0 for k in custom)
     assert set(reasons) <= {"", "initial", "every-third", "horizon-end", "off-zone"}
+
+
+def test_branching_predictor_replans_when_its_branches_change():
+    """A predictor that names its kept branches makes the loop replan (branch-change) when they change."""
+    from dataclasses import dataclass
+
+    from covert_sumo.config import Disguise, PlannerConfig, UavLimits
+    from covert_sumo.mission import BRANCH_CHANGE, PAPER_START, CovertTracker
+    from covert_sumo.planners import make_planner
+    from covert_sumo.prediction import BranchingPredictor, OraclePredictor, TargetObservation
+    from covert_sumo.roads import constant_speed_track, paper_road
+    from covert_sumo.zones import ZoneShape
+
+    @dataclass
+    class TwoWays(OraclePredictor):
+        """The oracle's poses; 'left' and 'right' kept until slot 12, then only 'left'."""
+
+        asked: int = 0
+
+        def branch_set(self, observation, horizon):
+            self.asked += 1
+            return ("left", "right") if observation.slot < 12 else ("left",)
+
+    track = constant_speed_track(paper_road("road1"), 30)
+    predictor = TwoWays(track)
+    assert isinstance(predictor, BranchingPredictor)
+    tracker = CovertTracker(make_planner("heading", UavLimits(), Disguise(), PlannerConfig(), 0), predictor,
+                            ZoneShape(), PAPER_START)
+    reasons = [tracker.step(TargetObservation(k, *track[k], speed=10.0)).replan_reason for k in range(30)]
+    assert reasons.count(BRANCH_CHANGE) == 1 and reasons.index(BRANCH_CHANGE) == 12
+    assert predictor.asked >= 20  # asked every slot while a plan is in force, so its weights follow the target
+    plain = CovertTracker(make_planner("heading", UavLimits(), Disguise(), PlannerConfig(), 0), OraclePredictor(track),
+                          ZoneShape(), PAPER_START)
+    assert BRANCH_CHANGE not in [plain.step(TargetObservation(k, *track[k], speed=10.0)).replan_reason
+                                 for k in range(30)]

@@ -404,6 +404,11 @@ class RoadNetworkPredictor:
         self._last = (observation, horizon, result)
         return result
 
+    def branch_set(self, observation: TargetObservation, horizon: int) -> tuple[str, ...]:
+        """The kept branches, heaviest first, each by the first normal lane after the current one (or its last)."""
+        return tuple(next((lane for lane in b.lane_ids[1:] if not lane.startswith(":")), b.lane_ids[-1])
+                     for b in self.branches(observation, horizon))
+
     def predict(self, observation: TargetObservation, horizon: int) -> Prediction:
         """The most probable branch's poses and uncertainty for slots k+1..k+H."""
         found = self.branches(observation, horizon)

@@ -253,3 +253,12 @@ def test_cosim_on_the_t_junction_runs_to_the_end(nets) -> None:
     assert record.facts.end_reason == "arrived" and record.facts.predictor == "road-network"
     share = record.to_summary()["in_zone_share"]
     assert isinstance(share, float) and share > 0.5
+
+
+def test_cosim_replans_when_the_branches_change(four_way) -> None:
+    """At the four-way the branch set changes (the junction comes into reach, the blinker, the turn): branch-change."""
+    path, route = four_way
+    record = run_mission(sumo({"net": str(path), "route": tuple(route), "slots_to_finish": 45,
+                               "predictor": "road-network"}))
+    reasons = record.result.summary["replans_by_reason"]
+    assert isinstance(reasons, dict) and reasons.get("branch-change", 0) >= 1
