@@ -1,15 +1,16 @@
 """The online predict-plan-fly loop (paper Fig. 1, Remark III.1), independent of the simulator.
 
-:class:`CovertTracker` is called once per slot with the measured target state. It
-replans when there is no plan left, when the measured target has left the region
-predicted for this slot ("left-prediction"), when the last slot was not a tracking
-slot (approach/recovery: replan at once), every slot in receding-horizon mode, or when a
-branching predictor's kept branches change ("branch-change": one pruned, a new one in reach,
-a blinker reordering them; :class:`~covert_sumo.prediction.BranchingPredictor`); otherwise it flies the next slot of the plan in force. Subclasses add triggers of their own
-through :meth:`CovertTracker.extra_replan_reason` (the co-simulation's ``deviation`` and
-``signal-change``, :mod:`covert_sumo.sim.tracking`). :func:`fly_track` runs the
-loop against a known target track (synthetic roads, perfect or imperfect prediction);
-the SUMO co-simulation in ``covert_sumo.sim`` drives the same tracker.
+:class:`CovertTracker` is called once per slot with the measured target state. It replans when
+there is no plan left, when the measured target has left the region predicted for this slot
+("left-prediction"), when the last slot was not a tracking slot (approach/recovery: replan at
+once), every slot in receding-horizon mode, or when a branching predictor's kept branches change
+("branch-change": one pruned, a new one in reach, a blinker reordering them;
+:class:`~covert_sumo.prediction.BranchingPredictor`); otherwise it flies the next slot of the
+plan in force. Subclasses add triggers of their own through
+:meth:`CovertTracker.extra_replan_reason` (the co-simulation's ``deviation`` and
+``signal-change``, :mod:`covert_sumo.sim.tracking`). :func:`fly_track` runs the loop against a
+known target track (synthetic roads, perfect or imperfect prediction); the SUMO co-simulation
+in ``covert_sumo.sim`` drives the same tracker.
 """
 
 from __future__ import annotations
