@@ -26,6 +26,7 @@ import numpy as np
 from scipy import stats
 
 from ..atomic import write_text_atomic
+from ..errors import InputFileError
 from ..serialise import csv_table_text
 from .store import DONE, RunStore
 
@@ -96,8 +97,6 @@ def _csv_value(value: Any) -> str:
 
 def load_manifest(batch_dir: str | Path) -> dict[str, Any]:
     """``batch.json`` of a batch folder."""
-    from ..errors import InputFileError
-
     path = Path(batch_dir) / "batch.json"
     try:
         return json.loads(path.read_text(encoding="utf-8"))

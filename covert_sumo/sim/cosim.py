@@ -69,6 +69,7 @@ mission a few slots longer than N. Without it the target is SUMO's default passe
 from __future__ import annotations
 
 import functools
+import gzip
 import math
 import os
 import time
@@ -148,7 +149,6 @@ def network_is_from_osm(net_path: str | os.PathLike[str]) -> bool:
     except OSError:
         return False
     if head[:2] == b"\x1f\x8b":
-        import gzip
         with gzip.open(net_path, "rb") as stream:
             head = stream.read(8192)
     return b"<osm-files" in head

@@ -41,6 +41,9 @@ from covert_sumo.flags import add_model_flags, given
 from covert_sumo.model import Mission, sumo, with_values
 from covert_sumo.results.table import StepTable
 from covert_sumo.serialise import csv_cell, json_safe
+from covert_sumo.sim.cosim import run_mission
+from covert_sumo.sim.network import default_cache_dir
+from covert_sumo.sim.synthetic import hill_road
 from covert_sumo.studies.plots import pyplot, save_figure
 from covert_sumo.terrain import ALTITUDE_MODES
 
@@ -82,10 +85,6 @@ def run_hill(hill_m: float, mission: Mission | None = None, *, seed: int = 1,
 
     ``mission``: everything but the map, route, seed and altitude mode (default: the default mission).
     """
-    from covert_sumo.sim.cosim import run_mission
-    from covert_sumo.sim.network import default_cache_dir
-    from covert_sumo.sim.synthetic import hill_road
-
     folder = Path(network_dir) if network_dir is not None else default_cache_dir() / "hill"
     net, route = hill_road(folder / f"hill{hill_m:g}m", hill_m)
     series: dict[str, dict[str, np.ndarray]] = {}
