@@ -7,7 +7,8 @@ fine configuration, over the replans of a 90-slot mission on the paper's Road 1,
 default SUMO mission (helsinki-1, seed 1) as it is (``route-aware``) and in the variants of
 :data:`SUMO_CASES`: the route hidden (``road-network``, planning under every kept branch), the
 fixed-wing vehicle model and 5 % planning margins, each with its median's ratio to the default's; and
-the team case: :data:`TEAM_UAVS` UAVs on the default mission, the per-slot wall time of their
+the team case: :data:`TEAM_UAVS` UAVs and :data:`TEAM_TARGETS` targets that part on the default mission
+(its route and a split, :mod:`covert_sumo.sim.split`), the per-slot wall time of their
 decisions (probes, assignment and plans, one after another) and the mission's real-time factor.
 Prints figures only; nothing here asserts a timing.
 """
@@ -77,18 +78,19 @@ SUMO_CASES: dict[str, dict[str, Any]] = {
     "fixed-wing": {"uav.model": "fixed-wing"},
     "margins 5 %": {"planner.speed_margin": 0.05, "planner.turn_margin": 0.05, "planner.bearing_margin": 0.05},
 }
-TEAM_UAVS = 3  # the team case (issue 14): K UAVs after the default mission's one target
+TEAM_UAVS = 3  # the team case (issue 14): K UAVs ...
+TEAM_TARGETS = 2  # ... after M targets that part (the default mission's route and a split)
 
 
-def team_latency(uavs: int = TEAM_UAVS) -> dict[str, float]:
+def team_latency(uavs: int = TEAM_UAVS, targets: int = TEAM_TARGETS) -> dict[str, float]:
     """Per-slot wall time [ms] of a team's decisions (probes, assignment, K plans) on the default SUMO mission."""
-    record = run_mission(sumo({"team.uavs": uavs}))
+    record = run_mission(sumo({"team.uavs": uavs, "team.targets": targets}))
     assert record.team is not None
     step_ms = np.array(record.team.step_ms)
     replanned = np.array([any(d[k].replan_reason for d in (r.decisions for r in record.team.results))
                           for k in range(len(step_ms))])
     summary = record.to_summary()
-    return {"uavs": uavs, "slots": int(len(step_ms)), "median_ms": float(np.median(step_ms)),
+    return {"uavs": uavs, "targets": targets, "slots": int(len(step_ms)), "median_ms": float(np.median(step_ms)),
             "p95_ms": float(np.percentile(step_ms, 95)),
             "replan_slot_median_ms": float(np.median(step_ms[replanned])),
             "real_time_factor": float(summary["real_time_factor"]),  # type: ignore[arg-type]
@@ -139,7 +141,8 @@ def run_bench(as_json: bool = False) -> int:
             print(f"{name} median / default (route-aware) median = "
                   f"{result['sumo'][name]['median_ms'] / base['median_ms']:.2f}")
     t = result["team"]
-    print(f"team of {t['uavs']} UAVs on the default SUMO mission: per slot median {t['median_ms']:.1f} ms, p95 "
+    print(f"team of {t['uavs']} UAVs, {t['targets']} targets on the default SUMO mission: per slot median "
+          f"{t['median_ms']:.1f} ms, p95 "
           f"{t['p95_ms']:.1f} ms over {t['slots']} slots (median {t['replan_slot_median_ms']:.1f} ms over the slots "
           f"some UAV replans); real-time factor {t['real_time_factor']:.1f}, coverage "
           f"{100 * t['coverage_share']:.1f} %")

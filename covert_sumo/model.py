@@ -280,11 +280,14 @@ class Mission(Section):
         (:mod:`covert_sumo.team.separation`).
         """
         team = self.team
-        if team.uavs > 1 and self.planner.name in ZONE_BLIND_PLANNERS:
+        if team.targets > 1 and self.sim is None:
+            raise ConfigError(f"team.targets = {team.targets} on a synthetic road: several targets are SUMO vehicles; "
+                              "accepted is team.targets = 1 here, or a SUMO mission ([sim] section)")
+        if (team.uavs > 1 or team.targets > 1) and self.planner.name in ZONE_BLIND_PLANNERS:
             usable = [n for n in PLANNERS.names() if n not in ZONE_BLIND_PLANNERS]
             raise ConfigError(f"planner = {self.planner.name!r} with team.uavs = {team.uavs}: the baselines fly "
                               "towards points outside the zones they are given, so they keep no separation between "
-                              f"UAVs; accepted are {', '.join(usable)} (or team.uavs = 1)")
+                              f"UAVs; accepted are {', '.join(usable)} (or team.uavs = team.targets = 1)")
         least = team.separation_m + self.uav.v_max * self.uav.slot_s
         if team.uavs > 1 and team.start_spacing_m < least:
             raise ConfigError(f"team.start_spacing_m = {team.start_spacing_m:g} m with team.separation_m = "

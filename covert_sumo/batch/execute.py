@@ -56,8 +56,7 @@ def _mission(config: dict[str, Any]) -> Mission:
 def run_synthetic(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, bytes], dict[str, Any]]:
     """Fly one synthetic mission: (metrics, files, extra summary fields)."""
     from ..mission import fly_synthetic
-    from ..results.schema import TEAM_CSV
-    from ..results.writer import team_csv_text
+    from ..results.writer import team_files
     from ..roads import paper_road
     from ..team.metrics import TEAM_NUMBERS, team_summary
     from ..team.tracker import fly_team_synthetic
@@ -72,7 +71,7 @@ def run_synthetic(config: dict[str, Any]) -> tuple[dict[str, Any], dict[str, byt
     if mission.team.uavs > 1:  # a team: steps.csv is UAV 0's, team.csv every UAV's (as a SUMO run)
         flight = fly_team_synthetic(mission, road)
         result, team = flight.results[0], team_summary(flight, mission)
-        files[TEAM_CSV] = team_csv_text(flight, mission).encode("utf-8")
+        files.update({name: text.encode("utf-8") for name, text in team_files(flight, mission).items()})
         team = {**{key: team[key] for key in TEAM_NUMBERS}, "team": team}
     else:
         result = fly_synthetic(mission, road)

@@ -26,6 +26,7 @@ STEPS_PARQUET = "steps.parquet"  # written too where pyarrow is importable
 RUN_FILES = (STEPS_CSV, SUMMARY_JSON, FCD_XML, TRACKS_PNG)  # every co-simulated run folder, in this order
 BRANCHES_CSV = "branches.csv"  # written where a prediction kept several branches (BRANCH_COLUMNS)
 TEAM_CSV = "team.csv"  # written by a team's run (TEAM_COLUMNS)
+TARGETS_CSV = "targets.csv"  # written beside team.csv (TARGET_COLUMNS)
 GEOJSON_FILE = "tracks.geojson"
 GEOJSON_LAYER_FILES = {"tracks": GEOJSON_FILE, "steps": "steps.geojson", "zones": "zones.geojson"}  # layer -> file
 KML_FILE = "tracks.kml"
@@ -160,6 +161,19 @@ TEAM_COLUMNS: tuple[Column, ...] = (
     _c("energy_j", "float", "J", "propulsion energy of the slot", True),
     _c("phase", "str", "", "approach, track or recovery (against the zones the UAV planned in)", True),
     _c("replan_reason", "str", "", "why the UAV replanned at t_k (team: because the team did; empty: none)", True),
+)
+
+TARGET_COLUMNS: tuple[Column, ...] = (
+    _c("slot", "int", "", "observation index k = 0..K"),
+    _c("target", "int", "", "the target, 0..M-1 (target 0 is the one of steps.csv)"),
+    _c("target_x", "float", "m", "target x (SUMO's front bumper)"),
+    _c("target_y", "float", "m", "target y"),
+    _c("target_heading", "float", "rad", "target heading, counter-clockwise from +x"),
+    _c("assigned_uav", "int", "", "the UAV assigned to the target over the slot (empty: none)", True),
+    _c("covered", "bool", "", "some UAV ends the slot in the target's nominal zone Phi(q[k+1])", True),
+    _c("covered_by", "int", "", "the UAV that covers it: the assigned one if in the zone, else the lowest-numbered "
+                                "one in it (empty: uncovered)", True),
+    _c("exposure", "int", "", "UAVs in the target's nominal zone at the slot's end", True),
 )
 STEP_COLUMNS: tuple[str, ...] = tuple(c.name for c in COLUMNS)  # header of a co-simulated run
 _NOT_SYNTHETIC = frozenset({

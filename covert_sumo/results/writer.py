@@ -22,7 +22,16 @@ from covert_sumo.geometry import relative_angle, relative_distance
 from covert_sumo.metrics import CAUSE_APPROACH
 from covert_sumo.mission import MissionResult, SlotDecision, planning_w_max
 from covert_sumo.model import Mission
-from covert_sumo.results.schema import BRANCH_COLUMNS, COLUMN, STEP_COLUMNS, SYNTHETIC_STEP_COLUMNS, TEAM_COLUMNS
+from covert_sumo.results.schema import (
+    BRANCH_COLUMNS,
+    COLUMN,
+    STEP_COLUMNS,
+    SYNTHETIC_STEP_COLUMNS,
+    TARGET_COLUMNS,
+    TARGETS_CSV,
+    TEAM_COLUMNS,
+    TEAM_CSV,
+)
 from covert_sumo.results.table import StepTable
 from covert_sumo.serialise import csv_table_text
 from covert_sumo.team.metrics import disguise_per_target, flown_tracks, separation_per_uav_slot, target_presence
@@ -204,6 +213,25 @@ def team_rows(flight: TeamFlight, mission: Mission) -> list[Row]:
     return rows
 
 
-def team_csv_text(flight: TeamFlight, mission: Mission) -> str:
-    """``team.csv`` as text (arguments as :func:`team_rows`)."""
-    return csv_table_text(team_rows(flight, mission), [c.name for c in TEAM_COLUMNS])
+def target_rows(flight: TeamFlight, mission: Mission) -> list[Row]:
+    """Rows of ``targets.csv`` (:data:`~covert_sumo.results.schema.TARGET_COLUMNS`): per observation k, per target."""
+    present = target_presence(flight, mission.zone)  # (M, U, K)
+    rows: list[Row] = []
+    for k in range(len(flight.target_pose)):
+        for j, pose in enumerate(flight.target_poses):
+            row: Row = {"slot": k, "target": j, "target_x": pose[k, 0], "target_y": pose[k, 1],
+                        "target_heading": pose[k, 2]}
+            if k < present.shape[2]:
+                assigned = [u for u, roles in enumerate(flight.roles) if roles[k].assigned and roles[k].target == j]
+                inside = [int(u) for u in np.flatnonzero(present[j, :, k])]
+                by = assigned[0] if assigned and assigned[0] in inside else (inside[0] if inside else None)
+                row.update({"assigned_uav": assigned[0] if assigned else None, "covered": bool(inside),
+                            "covered_by": by, "exposure": len(inside)})
+            rows.append(row)
+    return rows
+
+
+def team_files(flight: TeamFlight, mission: Mission) -> dict[str, str]:
+    """A team's tables as text by file name: ``team.csv`` (per UAV) and ``targets.csv`` (per target)."""
+    return {TEAM_CSV: csv_table_text(team_rows(flight, mission), [c.name for c in TEAM_COLUMNS]),
+            TARGETS_CSV: csv_table_text(target_rows(flight, mission), [c.name for c in TARGET_COLUMNS])}

@@ -94,6 +94,7 @@ from covert_sumo.sim.record import MissionRecord, RunFacts
 from covert_sumo.sim.road_network import RoadNetworkPredictor
 from covert_sumo.sim.routes import AUTO_ROUTE_MAX_SPEED_MPS, KNOWN_ROUTE_OSM, KNOWN_ROUTES, auto_route, parse_route
 from covert_sumo.sim.session import END_DETAILS, SlotTracker, SumoSession, default_connection
+from covert_sumo.sim.split import split_routes
 from covert_sumo.sim.tracking import SumoTracker
 from covert_sumo.team.tracker import TeamTracker, finish_team, team_starts
 from covert_sumo.terrain import uav_altitudes, view_metrics, view_summary
@@ -203,6 +204,7 @@ class Prepared:
     route: list[str]  # edge IDs
     route_path: RoutePath  # the route's lanes from the best start lane, with driving distances
     sea_level_m: float | None  # the UAV's constant altitude in sea-level mode [m]
+    other_routes: tuple[list[str], ...] = ()  # targets 1..M-1 (covert_sumo.sim.split)
 
 
 def prepare(mission: Mission) -> Prepared:
@@ -213,7 +215,8 @@ def prepare(mission: Mission) -> Prepared:
     net = cached_network(net_path)
     route = resolve_route(net, sim.route or "auto", mission.seed, mission.uav.v_max)
     sea_level = sea_level_altitude_m(mission, net, route)
-    return Prepared(osm, net_path, net, route, main_route_path(net, route), sea_level)
+    others = split_routes(net, route, mission.team.targets, mission.seed, mission.uav.v_max)[1:]
+    return Prepared(osm, net_path, net, route, main_route_path(net, route), sea_level, tuple(others))
 
 
 def branch_summary(decisions: Sequence[SlotDecision], true_weights: Sequence[float | None],
@@ -235,9 +238,29 @@ def branch_summary(decisions: Sequence[SlotDecision], true_weights: Sequence[flo
     }
 
 
+def split_slots(observed: Sequence[Sequence[TargetObservation]], routes: Sequence[Sequence[str]]
+                ) -> list[int | None]:
+    """Per target, the first slot it drives past the route it shares with the others (None: one target).
+
+    Target j >= 1 parts at the end of its common prefix with route 0 (its first observation on a later
+    edge of its route: ``route_index``); target 0 at the first parting of any other.
+    """
+    if len(routes) < 2:
+        return [None] * len(routes)
+    out: list[int | None] = [None]
+    for seen, route in zip(observed[1:], routes[1:], strict=True):
+        shared = next((i for i, (a, b) in enumerate(zip(routes[0], route, strict=False)) if a != b),
+                      min(len(routes[0]), len(route)))
+        out.append(next((o.slot for o in seen if o.road is not None and (o.road.route_index or 0) >= shared), None))
+    parted = [s for s in out[1:] if s is not None]
+    out[0] = min(parted) if parted else None
+    return out
+
+
 def _session(conn: ModuleType, mission: Mission, world: Prepared, gui: bool) -> SumoSession:
     signal_timing = bool(getattr(mission.prediction.params, "signal_timing", False))
-    return SumoSession(conn, mission, world.net, world.net_path, world.route, world.route_path, gui, signal_timing)
+    return SumoSession(conn, mission, world.net, world.net_path, world.route, world.route_path, gui, signal_timing,
+                       world.other_routes)
 
 
 def record_target(mission: Mission, connection: ModuleType | None = None
@@ -270,9 +293,14 @@ def run_mission(mission: Mission, connection: ModuleType | None = None,
     recorded = None
     if TRUE_TRACK in entry.needs:  # SUMO is deterministic for a seed: record the true track first
         recorded = _session(conn, mission, world, gui=False).run(None)
-    context = SumoPredictionContext(uav, mission.zone, np.array(recorded.poses) if recorded else None,
-                                    net=world.net, route=tuple(world.route))
-    predictor: Predictor = entry.factory(mission.prediction.options, context)
+    tracks = [recorded.poses, *([(o.x, o.y, o.heading) for o in seen] for seen in recorded.others)] if recorded \
+        else []
+    predictors: list[Predictor] = [
+        entry.factory(mission.prediction.options,
+                      SumoPredictionContext(uav, mission.zone, np.array(tracks[j]) if tracks else None, net=world.net,
+                                            route=tuple(edges)))
+        for j, edges in enumerate([world.route, *world.other_routes])]
+    predictor = predictors[0]
     replanning, team = mission.replanning, mission.team
 
     def make_tracker(start: UavState, i: int = 0) -> CovertTracker:  # UAV i of a team: its own seed, mission.seed + i
@@ -285,9 +313,10 @@ def run_mission(mission: Mission, connection: ModuleType | None = None,
 
     def make_team(start: UavState) -> SlotTracker:
         members = [make_tracker(s, i) for i, s in enumerate(team_starts(start, team.uavs, team.start_spacing_m))]
-        return TeamTracker(members, team, uav, mission.wind.velocity_mps)
+        return TeamTracker(members, team, uav, mission.wind.velocity_mps, predictors if team.targets > 1 else ())
 
-    drive = _session(conn, mission, world, gui=sim.gui).run(make_tracker if team.uavs == 1 else make_team)
+    alone = team.uavs == 1 and team.targets == 1
+    drive = _session(conn, mission, world, gui=sim.gui).run(make_tracker if alone else make_team)
     if (len(drive.poses) < 2 or drive.tracker is None or drive.start is None) and drive.end_reason == "sumo-died":
         raise SimulationError(f"{drive.end_detail} before the mission had two observations of the target; "
                               "nothing to keep (expected SUMO to keep running)")
@@ -360,8 +389,12 @@ def run_mission(mission: Mission, connection: ModuleType | None = None,
         altitude_asl_m=sea_level,
         view=view_summary(view, approach, slot_s, vehicle(uav.model).weight_n),
         branches=branch_summary(drive.decisions, true_weights, predictor),
+        other_routes=tuple(tuple(r) for r in world.other_routes),
     )
-    team_flight = finish_team(target_pose, drive.tracker, uav, mission.disguise, mission.zone,
-                              mission.wind.velocity_mps) if isinstance(drive.tracker, TeamTracker) else None
+    target_poses = [target_pose, *(np.array([(o.x, o.y, o.heading) for o in seen]) for seen in drive.others)]
+    team_flight = finish_team(target_poses, drive.tracker, uav, mission.disguise, mission.zone,
+                              mission.wind.velocity_mps, split_slots([drive.observations, *drive.others],
+                                                                     [world.route, *world.other_routes]))\
+        if isinstance(drive.tracker, TeamTracker) else None
     return MissionRecord(mission, result, columns, facts, team_flight)
 

@@ -87,6 +87,7 @@ from covert_sumo.results.schema import (
     STEPS_CSV,
     STEPS_PARQUET,
     SUMMARY_JSON,
+    TARGETS_CSV,
     TEAM_CSV,
     TRACKS_PNG,
 )
@@ -94,7 +95,7 @@ from covert_sumo.results.writer import (
     SumoColumns,
     branches_csv_text,
     steps_csv_text,
-    team_csv_text,
+    team_files,
     write_steps_parquet,
 )
 from covert_sumo.serialise import json_safe
@@ -107,7 +108,8 @@ __all__ = ["FILES", "NONDETERMINISTIC_COLUMNS", "PARQUET_FILE", "STEP_COLUMNS", 
 UAV_TYPE = "uav"
 FILES = RUN_FILES  # steps.csv, summary.json, uav_fcd.xml, tracks.png
 PARQUET_FILE = STEPS_PARQUET  # written too where pyarrow is importable
-OWN_FILES = frozenset({*RUN_FILES, PARQUET_FILE, BRANCHES_CSV, TEAM_CSV, *EXPORT_FILE_NAMES})  # ours, exports'
+# ours and the exports'
+OWN_FILES = frozenset({*RUN_FILES, PARQUET_FILE, BRANCHES_CSV, TEAM_CSV, TARGETS_CSV, *EXPORT_FILE_NAMES})
 _OWN_FOLDERS = ("figures",)  # covert-sumo plot RUN_DIR draws into RUN_DIR/figures
 _ACCEPTED_OUT = ("accepted is a new or empty folder, or the folder of an earlier covert-sumo run (replaced as a "
                  "whole)")
@@ -200,8 +202,9 @@ def write_results(out_dir: str | os.PathLike[str], record: MissionRecord, *, net
             (stage / BRANCHES_CSV).write_text(branches, encoding="utf-8")
             files.append(BRANCHES_CSV)
         if record.team is not None:
-            (stage / TEAM_CSV).write_text(team_csv_text(record.team, record.mission), encoding="utf-8")
-            files.append(TEAM_CSV)
+            for name, text in team_files(record.team, record.mission).items():
+                (stage / name).write_text(text, encoding="utf-8")
+                files.append(name)
         if write_steps_parquet(stage / PARQUET_FILE, record.steps()):
             files.append(PARQUET_FILE)
         summary = summary_dict(record, files)

@@ -57,6 +57,7 @@ class RunFacts:
     altitude_asl_m: float | None  # [m] above sea level (sea-level mode)
     view: Mapping[str, float]  # the 3-D view aggregates (covert_sumo.terrain.view_summary)
     branches: Mapping[str, float | int | None]  # branch statistics (covert_sumo.sim.cosim.branch_summary)
+    other_routes: tuple[tuple[str, ...], ...] = ()  # edge IDs of targets 1..M-1 (covert_sumo.sim.split)
 
     def to_summary(self) -> dict[str, object]:
         """The facts as ``summary.json`` keys (``lambda`` for ``lam``, the view and branch aggregates flat)."""
@@ -65,6 +66,7 @@ class RunFacts:
         branches = data.pop("branches")
         data["lambda"] = data.pop("lam")
         data["route"] = list(self.route)
+        data["other_routes"] = [list(r) for r in self.other_routes]
         order = [k for k in data if k != "lambda"]
         order.insert(order.index("seed") + 1, "lambda")
         return {**{k: data[k] for k in order}, **view, **branches}

@@ -25,7 +25,7 @@ import contextlib
 import io
 import math
 import random
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
@@ -83,14 +83,15 @@ def uav_start(q0: tuple[float, float, float]) -> UavState:
 class SlotTracker(Protocol):
     """What flies the UAV(s) one slot per observation: a :class:`~covert_sumo.mission.CovertTracker` or a team's.
 
-    A :class:`~covert_sumo.team.tracker.TeamTracker` returns its UAV 0's decision (the one drawn and recorded here).
+    A :class:`~covert_sumo.team.tracker.TeamTracker` returns its UAV 0's decision (the one drawn and recorded here);
+    with several targets it is given one observation per target (a list), else the one target's.
     """
 
     @property
     def recovery_replans(self) -> int:  # noqa: D102 (the tracker's)
         ...
 
-    def step(self, observation: TargetObservation) -> SlotDecision:  # noqa: D102
+    def step(self, observation: Any) -> SlotDecision:  # noqa: D102 (a TargetObservation, or a list of them)
         ...
 
 
@@ -103,6 +104,7 @@ class Drive:
     columns: dict[str, list[Any]] = field(default_factory=dict)
     decisions: list[SlotDecision] = field(default_factory=list)
     uav_lonlat: list[tuple[float, float]] = field(default_factory=list)
+    others: list[list[TargetObservation]] = field(default_factory=list)  # targets 1..M-1: observations per target
     end_reason: str = ""
     start: UavState | None = None
     tracker: SlotTracker | None = None
@@ -119,21 +121,27 @@ class SumoSession:
     """One SUMO run over the target's route, optionally flying the UAV.
 
     ``route_path``: the route's lane polyline (its length sets a ``slots_to_finish`` target's
-    speed); ``signal_timing``: also observe the lights' switching times.
+    speed); ``signal_timing``: also observe the lights' switching times; ``other_routes``: the
+    routes of targets 1..M-1 (vehicles ``target_1``, ...; :mod:`covert_sumo.sim.split`), which
+    depart with the first target. The first observation is the first step in which every target
+    is on the road; the run ends when the first of them leaves it.
     """
 
     def __init__(self, conn: ModuleType, mission: Mission, net: sumolib.net.Net, net_path: str,
-                 route: list[str], route_path: RoutePath, gui: bool, signal_timing: bool = False) -> None:
+                 route: list[str], route_path: RoutePath, gui: bool, signal_timing: bool = False,
+                 other_routes: Sequence[list[str]] = ()) -> None:
         assert mission.sim is not None
         self.conn, self.mission, self.sim, self.net, self.net_path = conn, mission, mission.sim, net, net_path
         self.route, self.route_path, self.gui, self.signal_timing = route, route_path, gui, signal_timing
+        self.routes = [route, *other_routes]
+        self.target_ids = [target_id(j) for j in range(len(self.routes))]
         self.geo = net.hasGeoProj()
         self.error = getattr(conn, "TraCIException", RuntimeError)
         self.max_accel: float | None = None
         self.max_decel: float | None = None
         self.length: float | None = None
-        self._speeds: list[float] = []
-        self._lanes: list[str] = []
+        self._speeds: dict[str, list[float]] = {c: [] for c in self.target_ids}  # per target vehicle
+        self._lanes: dict[str, list[str]] = {c: [] for c in self.target_ids}
         self._logics: dict[str, Any] = {}
         self._predicted_zones = 0  # predicted-zone polygons drawn in sumo-gui
 
@@ -177,9 +185,10 @@ class SumoSession:
             conn.vehicletype.setSpeedDeviation(TARGET_TYPE, 0.0)
             conn.vehicletype.setImperfection(TARGET_TYPE, 0.0)
             drive.nominal_speed_mps = speed
-        conn.route.add(TARGET_ROUTE_ID, self.route)
-        conn.vehicle.add(TARGET_ID, TARGET_ROUTE_ID, typeID=TARGET_TYPE, depart="now", departLane="best",
-                         departSpeed="0")
+        for j, (vid, edges) in enumerate(zip(self.target_ids, self.routes, strict=True)):
+            route_id = TARGET_ROUTE_ID if j == 0 else f"{TARGET_ROUTE_ID}_{j}"
+            conn.route.add(route_id, edges)
+            conn.vehicle.add(vid, route_id, typeID=TARGET_TYPE, depart="now", departLane="best", departSpeed="0")
         drive.background = self._add_background()
         self.max_accel = float(conn.vehicletype.getAccel(TARGET_TYPE))
         self.max_decel = float(conn.vehicletype.getDecel(TARGET_TYPE))
@@ -210,24 +219,25 @@ class SumoSession:
             added += 1
         return added
 
-    def observe(self, k: int) -> TargetObservation:
-        """The target at observation ``k``: pose, speed and what a tracker knows of it on the road."""
-        v, c = self.conn.vehicle, TARGET_ID
+    def observe(self, k: int, c: str = TARGET_ID) -> TargetObservation:
+        """Target vehicle ``c`` at observation ``k``: pose, speed and what a tracker knows of it on the road."""
+        v = self.conn.vehicle
         x, y = v.getPosition(c)
         heading = float(sumo_angle_to_heading(v.getAngle(c)))
         speed = float(v.getSpeed(c))
         lane = str(v.getLaneID(c))
-        self._speeds.append(speed)
-        self._lanes.append(lane)
-        del self._speeds[:-HISTORY_SLOTS], self._lanes[:-HISTORY_SLOTS]
+        speeds, lanes = self._speeds[c], self._lanes[c]
+        speeds.append(speed)
+        lanes.append(lane)
+        del speeds[:-HISTORY_SLOTS], lanes[:-HISTORY_SLOTS]
         signals = tuple(
             SignalAhead(float(d), str(state), self._signal_changes(tls, link) if self.signal_timing else None)
             for tls, link, d, state in v.getNextTLS(c))
         road = RoadObservation(
             edge_id=str(v.getRoadID(c)), lane_id=lane, lane_pos_m=float(v.getLanePosition(c)),
             route_index=int(v.getRouteIndex(c)), z_m=float(v.getPosition3D(c)[2]),
-            pitch_rad=math.radians(float(v.getSlope(c))), signals_ahead=signals, speed_history_mps=tuple(self._speeds),
-            lane_history=tuple(self._lanes), vehicle_class=str(v.getVehicleClass(c)), vehicle_length_m=self.length,
+            pitch_rad=math.radians(float(v.getSlope(c))), signals_ahead=signals, speed_history_mps=tuple(speeds),
+            lane_history=tuple(lanes), vehicle_class=str(v.getVehicleClass(c)), vehicle_length_m=self.length,
             max_accel_mps2=self.max_accel, max_decel_mps2=self.max_decel, accel_mps2=float(v.getAcceleration(c)),
             allowed_speed_mps=float(v.getAllowedSpeed(c)), vehicle_signals=int(v.getSignals(c)),
             lane_signals=self._lane_signals(lane))
@@ -340,26 +350,33 @@ class SumoSession:
             while True:
                 try:
                     conn.simulationStep()
-                    present = TARGET_ID in conn.vehicle.getIDList()
+                    on_road = set(conn.vehicle.getIDList())
+                    gone = [c for c in self.target_ids if c not in on_road]
                 except (fatal, self.error) as exc:  # sumo-gui closed, SUMO crashed or the TraCI connection died
                     drive.end_reason = "sumo-died"
                     drive.end_detail = _stopped(len(drive.poses), exc)
                     break
-                if not present:
+                if gone:
                     if not drive.poses:
                         waited += 1
                         if waited > MAX_INSERTION_WAIT_SLOTS:
                             raise RouteError(f"the target could not enter route edge {self.route[0]!r} within "
                                              f"{MAX_INSERTION_WAIT_SLOTS} slots; expected a free first edge")
                         continue
-                    drive.end_reason = "arrived" if TARGET_ID in conn.simulation.getArrivedIDList() else "removed"
+                    drive.end_reason = "arrived" if gone[0] in conn.simulation.getArrivedIDList() else "removed"
+                    drive.end_detail = _which(gone[0], drive.end_reason)
                     break
-                if TARGET_ID in conn.simulation.getStartingTeleportIDList():
+                teleported = set(conn.simulation.getStartingTeleportIDList())
+                if any(c in teleported for c in self.target_ids):
                     drive.end_reason = "teleported"
+                    drive.end_detail = _which(next(c for c in self.target_ids if c in teleported), "teleported")
                     break
                 k = len(drive.poses)
                 obs = self.observe(k)
                 self._record(drive, obs)
+                seen = [obs, *(self.observe(k, c) for c in self.target_ids[1:])]
+                drive.others = [[*past, o] for past, o in zip(drive.others or [[] for _ in seen[1:]], seen[1:],
+                                                              strict=True)]
                 if k >= sim.max_slots:
                     drive.end_reason = "max-slots"
                     break
@@ -371,7 +388,7 @@ class SumoSession:
                     drive.uav_lonlat.append(self.lonlat(drive.start.x, drive.start.y))
                     if self.gui:
                         self._gui_init(drive.start, feasible_zone((obs.x, obs.y), obs.heading, shape))
-                decision = drive.tracker.step(obs)
+                decision = drive.tracker.step(obs if len(seen) == 1 else seen)
                 drive.decisions.append(decision)
                 drive.uav_lonlat.append(self.lonlat(decision.uav_next.x, decision.uav_next.y))
                 if self.gui:
@@ -402,6 +419,16 @@ def _ring(x: float, y: float, radius_m: float, points: int = 16) -> list[tuple[f
     """A closed circle of ``radius_m`` [m] around (x, y) [m]."""
     return [(x + radius_m * math.cos(2.0 * math.pi * i / points), y + radius_m * math.sin(2.0 * math.pi * i / points))
             for i in range(points + 1)]
+
+
+def target_id(j: int) -> str:
+    """SUMO vehicle ID of target ``j`` (0: ``target``; j >= 1: ``target_j``)."""
+    return TARGET_ID if j == 0 else f"{TARGET_ID}_{j}"
+
+
+def _which(vehicle_id: str, reason: str) -> str:
+    """``end_detail`` of a run that ended because target vehicle ``vehicle_id`` did (``reason``, an END_DETAILS key)."""
+    return "" if vehicle_id == TARGET_ID else f"{vehicle_id}: {END_DETAILS[reason]}"
 
 
 def _stopped(observations: int, exc: BaseException) -> str:

@@ -7,7 +7,9 @@ first covered slot on (the approach before is not counted, as for one UAV). Per 
 ``coverage`` (share of tracked slots covered), ``longest_gap_slots`` (longest stretch of tracked
 slots uncovered), ``hand_offs`` (changes of its assigned UAV after the first assignment),
 ``exposure_mean`` / ``exposure_max`` (UAVs in its zone per tracked slot: more than one watch
-it). ``coverage_share`` pools the targets: covered over tracked slots, summed over targets. Per
+it), and with targets that part (SUMO splits, :mod:`covert_sumo.sim.split`) ``coverage_after_split``:
+the share of its tracked slots from the slot its route parted on (target 0: the first split of any
+other) that are covered. ``coverage_share`` pools the targets: covered over tracked slots, summed over targets. Per
 UAV: ``mean_disguise`` (kappa over the slots it was assigned, against the target it was assigned
 to in each; NaN if never), ``energy_j`` and ``length_m`` over the mission, ``slots_assigned``,
 ``in_zone_share`` (its own, against target 0, as a single UAV's) and the least sub-slot distance to
@@ -63,6 +65,7 @@ class TargetCoverage:
     hand_offs: int
     exposure_mean: float  # UAVs in its zone per tracked slot
     exposure_max: int
+    coverage_after_split: float | None = None  # share of its tracked slots from its split on (None: no split)
 
 
 @dataclass(frozen=True)
@@ -78,16 +81,18 @@ class UavTeamMetrics:
     min_separation_m: float  # [m] least sub-slot distance to another UAV (inf alone)
 
 
-def target_coverage(target: int, present: BoolArray, hand_offs: int) -> TargetCoverage:
-    """Coverage of ``target`` from the (U, K) presence of every UAV in its zone."""
+def target_coverage(target: int, present: BoolArray, hand_offs: int, split_slot: int | None = None) -> TargetCoverage:
+    """Coverage of ``target`` from the (U, K) presence of every UAV in its zone (``split_slot``: where it parted)."""
     covered: BoolArray = np.asarray(present.any(axis=0), dtype=bool)
     first = int(np.argmax(covered)) if covered.any() else len(covered)
     tracked = covered[first:]
     exposure = present[:, first:].sum(axis=0)
+    after = covered[max(first, split_slot):] if split_slot is not None else None
     return TargetCoverage(target, len(tracked), int(tracked.sum()),
                           float(tracked.mean()) if len(tracked) else math.nan, longest_run(~tracked), hand_offs,
                           float(exposure.mean()) if len(tracked) else math.nan,
-                          int(exposure.max()) if len(tracked) else 0)
+                          int(exposure.max()) if len(tracked) else 0,
+                          None if after is None else float(after.mean()) if len(after) else math.nan)
 
 
 def flown_tracks(flight: TeamFlight, w_max: float, slot_s: float) -> list[tuple[FloatArray, FloatArray]]:
@@ -126,7 +131,8 @@ def target_presence(flight: TeamFlight, shape: ZoneShape) -> BoolArray:
 def team_metrics(flight: TeamFlight, mission: Mission) -> tuple[list[TargetCoverage], list[UavTeamMetrics]]:
     """Per target and per UAV metrics of a flown team."""
     present = target_presence(flight, mission.zone)
-    targets = [target_coverage(j, present[j], flight.hand_offs[j]) for j in range(len(flight.target_poses))]
+    splits = flight.split_slots or (None,) * len(flight.target_poses)
+    targets = [target_coverage(j, present[j], flight.hand_offs[j], splits[j]) for j in range(len(flight.target_poses))]
     separation = separation_per_uav_slot(flown_tracks(flight, planning_w_max(mission), mission.uav.slot_s)).min(
         axis=1, initial=math.inf).tolist()
     kappa = disguise_per_target(flight, mission)
@@ -146,20 +152,28 @@ def coverage_share(targets: Sequence[TargetCoverage]) -> float:
     return sum(t.covered_slots for t in targets) / tracked if tracked else math.nan
 
 
-TEAM_NUMBERS = ("coverage_share", "longest_gap_slots", "hand_offs", "team_energy_j", "min_separation_m",
-                "slots_below_separation")  # the team summary's numbers that a run's flat metrics also carry
+# the team summary's numbers that a run's flat metrics also carry
+TEAM_NUMBERS = ("coverage_share", "coverage_after_split_min", "exposure_mean", "longest_gap_slots", "hand_offs",
+                "team_energy_j", "min_separation_m", "slots_below_separation")
 
 
 def team_summary(flight: TeamFlight, mission: Mission) -> dict[str, object]:
     """``summary.json``'s team part: ``coverage_share``, the separation flown and the per-target and per-UAV lists.
 
     ``slots_below_separation``: slots in which two UAVs came closer than ``team.separation_m`` (sub-slot
-    samples of the manoeuvres, flown with the planning Wmax).
+    samples of the manoeuvres, flown with the planning Wmax); ``exposure_mean``: UAVs in a target's
+    zone per tracked slot, pooled over the targets; ``coverage_after_split_min``: the least
+    ``coverage_after_split`` of the targets (None without splits).
     """
     w_max, slot_s = planning_w_max(mission), mission.uav.slot_s
     targets, uavs = team_metrics(flight, mission)
     slots_below = int(np.sum(min_distance_per_slot(flown_tracks(flight, w_max, slot_s)) < mission.team.separation_m))
-    return {"uavs": len(uavs), "coverage_share": coverage_share(targets),
+    tracked = sum(t.tracked_slots for t in targets)
+    after = [t.coverage_after_split for t in targets if t.coverage_after_split is not None]
+    return {"uavs": len(uavs), "targets_followed": len(targets), "coverage_share": coverage_share(targets),
+            "coverage_after_split_min": min(after) if after else None,
+            "exposure_mean": sum(t.exposure_mean * t.tracked_slots for t in targets if t.tracked_slots) / tracked
+            if tracked else math.nan,
             "min_separation_m": min((u.min_separation_m for u in uavs), default=math.inf),
             "slots_below_separation": slots_below,
             "longest_gap_slots": max((t.longest_gap_slots for t in targets), default=0),

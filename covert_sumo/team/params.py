@@ -1,13 +1,14 @@
 """The ``[team]`` section of a mission: how many UAVs, their separation, the hysteresis, the starts, the relays.
 
-With ``uavs = 1`` (the default) a mission is today's single-UAV mission and nothing of the team
-runs. The cap :data:`MAX_UAVS` bounds a team replan's planning (a probe per UAV and target and a plan
-per UAV, :mod:`covert_sumo.team.tracker`): about 2 K plans of 45-75 ms each with the default planner
-(measured on helsinki-1, K = 2: a team run took 4-6 times the single UAV's wall time).
+With ``uavs = 1`` and ``targets = 1`` (the defaults) a mission is today's single-UAV mission and
+nothing of the team runs. The caps bound a team replan's planning (:mod:`covert_sumo.team.tracker`):
+at worst a probe per UAV and target and a plan per UAV, of 45-75 ms each with the default planner;
+:data:`MAX_TARGETS` also bounds the splits one route offers (:mod:`covert_sumo.sim.split`).
 
 The switch penalty's default, 5000 m, was chosen over 100 m on the six known routes, seeds 1-3, both
 predictors, two UAVs (README, "A team of UAVs"): fewer hand-offs per run at equal or better pooled
-coverage.
+coverage. The relay defaults (``relay_offset_m`` 0, ``relay_turn_rad`` pi/4) are compared with an
+offset behind the target and no turn rule in ``scenarios/team-relay.toml`` (REPORT, "A team of UAVs").
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from dataclasses import dataclass
 from ..params import Section, param
 
 MAX_UAVS = 8  # [UAVs] per mission
+MAX_TARGETS = 4  # [targets] per mission: each needs its own split off the first target's route
 MAX_TEAM_DISTANCE_M = 1000.0  # [m] largest separation, start spacing or relay offset (beyond, no zone is shared)
 MAX_SWITCH_PENALTY_M = 1.0e6  # [m] of objective
 # The baselines step towards a point whether or not it lies in the zone they were given, so they keep no separation:
@@ -31,6 +33,9 @@ class Team(Section):
 
     uavs: int = param(1, ge=1, le=MAX_UAVS, unit="UAVs", flag="--uavs",
                       help="K, the UAVs of the team (1: the single-UAV mission; up to 8, what a replan plans in time)")
+    targets: int = param(1, ge=1, le=MAX_TARGETS, unit="targets", flag="--targets",
+                         help="M, the targets followed (SUMO missions; targets 1..M-1 leave with the first on its "
+                              "route and part from it at intersections, seeded: covert_sumo.sim.split)")
     separation_m: float = param(10.0, unit="m", ge=0.0, le=MAX_TEAM_DISTANCE_M,
                                 help="least horizontal distance between two UAVs at any time (a hard constraint of "
                                      "the plans: waypoints keep separation_m + v_max * slot_s)")
@@ -44,6 +49,6 @@ class Team(Section):
     relay_offset_m: float = param(0.0, unit="m", ge=-MAX_TEAM_DISTANCE_M, le=MAX_TEAM_DISTANCE_M,
                                   help="a relay without a branch to cover flies the zones of a virtual target this far "
                                        "along the target's heading (negative: behind; 0: the target's own zones)")
-    relay_turn_rad: float = param(math.pi, unit="rad", ge=0.0, le=math.pi,
+    relay_turn_rad: float = param(math.pi / 4.0, unit="rad", ge=0.0, le=math.pi,
                                   help="a relay without a branch to cover waits behind the road after a coming turn "
                                        "sharper than this (the predicted heading change over the horizon; pi: never)")

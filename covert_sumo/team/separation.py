@@ -170,6 +170,22 @@ def planned_points(plan: Plan, planned_at: int, now: int, stages: int, wind_mps:
     return px - wind_mps[0] * t_s, py - wind_mps[1] * t_s
 
 
+def clear_of(points: tuple[FloatArray, FloatArray], others: Sequence[tuple[FloatArray, FloatArray]],
+             radius_m: float) -> bool:
+    """True when every point k of ``points`` is at least ``radius_m`` [m] from every other UAV's point k (NaN: none).
+
+    All as :func:`planned_points` gives them (one frame, stages 1..N): what a plan in zones
+    :func:`separated` by ``others`` keeps.
+    """
+    px, py = points
+    for ox, oy in others:
+        n = min(len(px), len(ox))
+        d = np.hypot(px[:n] - ox[:n], py[:n] - oy[:n])
+        if np.any(d[np.isfinite(d)] < radius_m):
+            return False
+    return True
+
+
 def separated(zones: Sequence[FlightZone], others: Sequence[tuple[FloatArray, FloatArray]],
               radius_m: float) -> list[FlightZone]:
     """``zones`` with zone k (k >= 1) less the discs around each other UAV's point k (``planned_points``)."""
@@ -219,5 +235,5 @@ def nearest_other_m(positions: FloatArray) -> FloatArray:
     return d.min(axis=1)
 
 
-__all__ = ["DISC_PENALTY_WEIGHT", "SeparatedZone", "flown_samples", "min_distance_per_slot", "nearest_other_m",
-           "planned_points", "planning_radius_m", "separated"]
+__all__ = ["DISC_PENALTY_WEIGHT", "SeparatedZone", "clear_of", "flown_samples", "min_distance_per_slot",
+           "nearest_other_m", "planned_points", "planning_radius_m", "separated"]

@@ -5,19 +5,23 @@ target, with one predictor per target), like the single tracker.
 
 - **Replans.** Every member keeps its own replan rules (:meth:`~covert_sumo.mission.CovertTracker.replan_due`)
   on the target it serves. When a UAV assigned to a target has a reason (or at the first slot) it is a *team replan*:
-  the assignment is decided again and every member replans this slot (``team`` when it has no
-  reason of its own). A relay with a reason of its own replans alone.
-- **Assignment** (:mod:`covert_sumo.team.assignment`): at a team replan each member probes the plan
-  it would make in each target's zones (:meth:`~covert_sumo.mission.CovertTracker.probe`); the cost
-  C[uav, target] is that plan's objective plus the off-zone penalty, and the optimal assignment with
-  the switching penalty ``team.switch_penalty_m`` picks a UAV per target. A change is a hand-off:
-  the UAV whose plan leaves the target's zones hands over to one whose plan does not.
+  the assignment is decided again; a member whose role changed, or that was probed for the
+  target it is now assigned to, replans this slot (``team`` when it has no reason of its own).
+- **Assignment** (:mod:`covert_sumo.team.assignment`): at a team replan each incumbent probes the
+  plan it would make in its target's zones (:meth:`~covert_sumo.mission.CovertTracker.probe`);
+  while every such plan stays in its zones the assignment stands (hysteresis). Otherwise every
+  member probes every target, the cost C[uav, target] is that plan's objective plus the off-zone
+  penalty, and the optimal assignment with the switching penalty ``team.switch_penalty_m`` picks
+  a UAV per target. A change is a hand-off: the UAV whose plan leaves the target's zones hands over
+  to one whose plan does not. A member assigned to a target it probed flies that probe (it is
+  the plan it would make), unless the probe comes within the separation of a plan made before it.
 - **Roles** (:mod:`covert_sumo.team.relay`): an assigned UAV plans in its target's zones (predicted
   by that target's predictor, which the member then holds), the others are relays.
-- **Separation** (:mod:`covert_sumo.team.separation`): members plan one after another, the
-  assigned UAV first, then the relays in UAV order; a member that replans plans in zones less the
-  discs around every other member's plan in force (those that replanned earlier this slot, and
-  those that do not replan), so the plans in force always keep the separation.
+- **Separation** (:mod:`covert_sumo.team.separation`): members plan in priority order, the
+  assigned ones first (by target), then the relays in UAV order. A member that replans plans in
+  zones less the discs around the plans in force of the members before it; a member that does
+  not replan but whose plan in force comes within the disc radius of theirs replans (``team``).
+  So the plans in force always keep the separation, and a plan never yields to a later member's.
 
 With one UAV there is no probe and no constraint, and the member's decisions are exactly those of a
 lone :class:`~covert_sumo.mission.CovertTracker` (tested). :meth:`TeamTracker.step` returns UAV 0's
@@ -44,10 +48,10 @@ from ..planners.plan import Plan, Planner, UavState, WarmStart
 from ..prediction import PREDICTORS, Prediction, PredictionContext, Predictor, TargetObservation
 from ..roads import Polyline, constant_speed_track
 from ..zones import FlightZone, ZoneShape
-from .assignment import Assignment, assign, hand_offs, plan_cost
+from .assignment import OFF_ZONE_PENALTY_M, Assignment, assign, hand_offs, plan_cost
 from .params import Team
 from .relay import relay_target, relay_zones
-from .separation import planned_points, planning_radius_m, separated
+from .separation import clear_of, planned_points, planning_radius_m, separated
 
 FloatArray = npt.NDArray[np.float64]
 TEAM_REPLAN = "team"  # replan reason of a member that replans because the team does
@@ -78,8 +82,8 @@ class Seat:
 class _Probed:
     """A member's planner that answers its next call with a plan probed for the same inputs (one shot).
 
-    At a team replan the UAV that plans first is the assigned one, with no disc to keep (every
-    other member replans after it) and the warm start and zones of its probe: its plan is the probe's.
+    At a team replan a UAV assigned to the target it probed plans in that probe's zones with its
+    warm start: its plan is the probe's, when the probe keeps clear of the discs it plans against.
     """
 
     def __init__(self, inner: Planner) -> None:
@@ -173,16 +177,8 @@ class TeamTracker:
         return self.predictors[target] if self.predictors else self.members[0].predictor
 
     def _assign(self, observations: Sequence[TargetObservation]) -> None:
-        """Decide the assignment and every seat's role (and predictor)."""
-        if len(self.members) == 1 and self.targets == 1:
-            new: Assignment = (0,)
-        else:
-            probes = [[m.probe(obs, self._predictor(j)) for j, obs in enumerate(observations)] for m in self.members]
-            cost = np.array([[plan_cost(p) for p in row] for row in probes])
-            new = assign(cost, self.assignment, self.team.switch_penalty_m)
-            first = new[0]
-            if first is not None and self.seats[first].target == 0:  # it plans first, from the observation it probed
-                self._probed[first].ready = probes[first][0]  # with, in the probe's zones: its plan is the probe's
+        """Decide the assignment and every seat's role (and predictor); mark the probes a member may fly."""
+        new = (0,) if len(self.members) == 1 and self.targets == 1 else self._decide(observations)
         for target in hand_offs(self.assignment, new):
             self.hand_offs_per_target[target] += 1
         self.assignment = new
@@ -196,6 +192,33 @@ class TeamTracker:
             for member, seat in zip(self.members, self.seats, strict=True):
                 member.predictor = self.predictors[seat.target]
 
+    def _decide(self, observations: Sequence[TargetObservation]) -> Assignment:
+        """The new assignment: the incumbents' while their probes stay in their targets' zones, else the optimum.
+
+        Each incumbent probes its own target first; only when one of those plans leaves its zones
+        (or at the first replan) does every member probe every target for the optimal assignment
+        with the switching penalty. A probe of the UAV a target is then assigned to is kept as
+        that UAV's plan, if it stays clear of the plans made before it this slot (:meth:`step`).
+        """
+        probes: dict[tuple[int, int], Plan] = {}
+
+        def probe(uav: int, target: int) -> Plan:
+            if (uav, target) not in probes:
+                probes[uav, target] = self.members[uav].probe(observations[target], self._predictor(target))
+            return probes[uav, target]
+
+        current = self.assignment
+        if current is not None and all(u is None or plan_cost(probe(u, j)) < OFF_ZONE_PENALTY_M
+                                       for j, u in enumerate(current)):
+            new = current
+        else:
+            cost = np.array([[plan_cost(probe(u, j)) for j in range(self.targets)] for u in range(len(self.members))])
+            new = assign(cost, current, self.team.switch_penalty_m)
+        for target, uav in enumerate(new):
+            if uav is not None:
+                self._probed[uav].ready = probes.get((uav, target))
+        return new
+
     def order(self) -> list[int]:
         """Members in planning priority: the assigned ones by target, then the relays in UAV order."""
         assigned = [u for u in (self.assignment or ()) if u is not None]
@@ -208,38 +231,49 @@ class TeamTracker:
         if len(seen) != self.targets:
             raise ValueError(f"TeamTracker.step: {len(seen)} observations for {self.targets} targets")
         reasons = [m.replan_due(seen[seat.target]) for m, seat in zip(self.members, self.seats, strict=True)]
-        team_replan = self.assignment is None or any(reasons[u] for u in self.assignment if u is not None)
-        if team_replan:
+        if self.assignment is None or any(reasons[u] for u in self.assignment if u is not None):
+            roles = [(seat.target, seat.rank) for seat in self.seats]
             self._assign(seen)
-            for member, reason in zip(self.members, reasons, strict=True):
-                if not reason:
-                    member.force_replan(TEAM_REPLAN)
-        replanning = [team_replan or bool(r) for r in reasons]
-        stepped: set[int] = set()
+            for i, (member, seat) in enumerate(zip(self.members, self.seats, strict=True)):
+                if not reasons[i] and (roles[i] != (seat.target, seat.rank) or self._probed[i].ready is not None):
+                    member.force_replan(TEAM_REPLAN)  # a new role, or a fresh plan already made
+                    reasons[i] = TEAM_REPLAN
+        now = seen[0].slot
+        earlier: list[int] = []  # members stepped before this one this slot (higher priority)
         for i in self.order():
-            seat = self.seats[i]
-            if replanning[i]:
-                seat.others = self._others(i, seen[0].slot, replanning, stepped)
-            decision = self.members[i].step(seen[seat.target])
+            seat, member = self.seats[i], self.members[i]
+            seat.others = self._points(i, earlier, now)
+            if not reasons[i] and self.decisions[i] and not clear_of(self._in_force(i, now, i), seat.others,
+                                                                     seat.radius_m):
+                member.force_replan(TEAM_REPLAN)  # its plan in force comes too close to a new one
+            ready = self._probed[i].ready
+            if ready is not None and not clear_of(_own_points(ready, member.planner.zones_per_replan), seat.others,
+                                                  seat.radius_m):
+                self._probed[i].ready = None
+            decision = member.step(seen[seat.target])
+            self._probed[i].ready = None
             self.decisions[i].append(decision)
             self.roles[i].append(SlotRole(seat.target, seat.rank))
-            stepped.add(i)
+            earlier.append(i)
         self.step_ms.append((time.perf_counter() - t0) * 1e3)
         return self.decisions[0][-1]
 
-    def _others(self, i: int, now: int, replanning: Sequence[bool], stepped: set[int]) -> list[tuple[FloatArray,
-                                                                                                      FloatArray]]:
-        """The planned points of every other member's plan in force (not of those that replan after ``i``)."""
+    def _points(self, i: int, members: Sequence[int], now: int) -> list[tuple[FloatArray, FloatArray]]:
+        """The planned points of ``members``' plans in force, in the air-mass frame member ``i`` plans in."""
+        return [self._in_force(j, now, i) for j in members]
+
+    def _in_force(self, j: int, now: int, i: int) -> tuple[FloatArray, FloatArray]:
+        """Member ``j``'s plan in force at ``now``: its points at slots now+1.. in member ``i``'s planning frame."""
         stages = self.members[i].planner.zones_per_replan
         flight = self.members[i].flight  # i plans in the air mass of its wind estimate (the steady wind without one)
         wind = flight.planning_wind_mps if flight is not None else self.wind_mps
-        out = []
-        for j in range(len(self.members)):
-            if j == i or (replanning[j] and j not in stepped) or not self.decisions[j]:
-                continue
-            last = self.decisions[j][-1]
-            out.append(planned_points(last.plan, last.prediction_slot, now, stages, wind, self.limits.slot_s))
-        return out
+        last = self.decisions[j][-1]
+        return planned_points(last.plan, last.prediction_slot, now, stages, wind, self.limits.slot_s)
+
+
+def _own_points(plan: Plan, stages: int) -> tuple[FloatArray, FloatArray]:
+    """A plan just made (in its own air-mass frame): its points at the ends of slots 1..stages (NaN past its end)."""
+    return planned_points(plan, 0, 0, stages, (0.0, 0.0), 1.0)
 
 
 @dataclass(frozen=True)
@@ -255,6 +289,7 @@ class TeamFlight:
     roles: list[list[SlotRole]]  # per UAV, per slot
     hand_offs: list[int]  # per target
     step_ms: list[float]  # per slot: wall time of the team's decisions (probes, assignment, plans) [ms]
+    split_slots: tuple[int | None, ...] = ()  # per target: the slot its route parts from the others' (SUMO splits)
 
     @property
     def target_pose(self) -> FloatArray:
@@ -263,15 +298,19 @@ class TeamFlight:
 
 
 def finish_team(target_poses: FloatArray | Sequence[FloatArray], tracker: TeamTracker, limits: UavLimits,
-                disguise: Disguise, shape: ZoneShape, wind_mps: tuple[float, float] = (0.0, 0.0)) -> TeamFlight:
-    """Every member's :func:`~covert_sumo.mission.finish_mission` (against target 0) over the K slots of K+1 poses."""
+                disguise: Disguise, shape: ZoneShape, wind_mps: tuple[float, float] = (0.0, 0.0),
+                split_slots: Sequence[int | None] = ()) -> TeamFlight:
+    """Every member's :func:`~covert_sumo.mission.finish_mission` (against target 0) over the K slots of K+1 poses.
+
+    ``split_slots``: per target, the first slot after its route parted from the others' (None: never).
+    """
     poses = [target_poses] if isinstance(target_poses, np.ndarray) else list(target_poses)
     k_slots = len(poses[0]) - 1
     results = [finish_mission(poses[0], start, decisions[:k_slots], limits, disguise, shape,
                               member.recovery_replans, wind_mps=wind_mps)
                for start, decisions, member in zip(tracker.starts, tracker.decisions, tracker.members, strict=True)]
     return TeamFlight(poses, results, [r[:k_slots] for r in tracker.roles], list(tracker.hand_offs_per_target),
-                      tracker.step_ms[:k_slots])
+                      tracker.step_ms[:k_slots], tuple(split_slots))
 
 
 def fly_team_track(tracks: FloatArray | Sequence[FloatArray], members: Sequence[CovertTracker], team: Team,

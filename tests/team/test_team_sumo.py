@@ -16,7 +16,7 @@ from covert_sumo.model import Mission, sumo
 from covert_sumo.planners import UavState, make_planner
 from covert_sumo.prediction import PREDICTORS
 from covert_sumo.results.reader import read_run
-from covert_sumo.results.schema import TEAM_COLUMNS, TEAM_CSV
+from covert_sumo.results.schema import TARGET_COLUMNS, TARGETS_CSV, TEAM_COLUMNS, TEAM_CSV
 from covert_sumo.sim import synthetic
 from covert_sumo.sim.cosim import _session, prepare, run_mission
 from covert_sumo.sim.output import write_run
@@ -86,14 +86,21 @@ def test_two_uavs_at_a_junction_keep_apart_cover_the_other_branch_and_write_team
     assert len(rows) == 2 * (record.result.metrics.speed.size + 1)
     assert {r["role"] for r in rows if r["role"]} <= {"assigned", "relay"}
     written = json.loads((out / "summary.json").read_text(encoding="utf-8"))
-    assert TEAM_CSV in written["files"]
+    assert TEAM_CSV in written["files"] and TARGETS_CSV in written["files"]
     team = written["metrics"]["team"]
     assert 0.0 <= team["coverage_share"] <= 1.0 and len(team["targets"]) == 1 and len(team["uav_metrics"]) == 2
+    with (out / TARGETS_CSV).open(encoding="utf-8") as stream:
+        targets = list(csv.DictReader(stream))
+    assert len(targets) == record.result.metrics.speed.size + 1 and {r["target"] for r in targets} == {"0"}
+    covered = [r["covered"] == "True" for r in targets if r["covered"]]
+    assert sum(covered) == team["targets"][0]["covered_slots"]  # no slot before the first covered one counts
+    assert all((r["covered_by"] != "") == (r["covered"] == "True") for r in targets if r["covered"])
     # the data package describes team.csv too, and Frictionless validates both tables against it
     frictionless = pytest.importorskip("frictionless")
     package = write_datapackage(read_run(out), out / "datapackage.json")
     resources = json.loads(package.read_text(encoding="utf-8"))["resources"]
-    assert [r["path"] for r in resources] == ["steps.csv", TEAM_CSV]
+    assert [r["path"] for r in resources] == ["steps.csv", TEAM_CSV, TARGETS_CSV]
     assert [f["name"] for f in resources[1]["schema"]["fields"]] == [c.name for c in TEAM_COLUMNS]
+    assert [f["name"] for f in resources[2]["schema"]["fields"]] == [c.name for c in TARGET_COLUMNS]
     report = frictionless.validate(package)
     assert report.valid, report.flatten(["rowNumber", "fieldName", "type", "note"])[:5]
