@@ -3,7 +3,8 @@
 Private module: ``kinematics.solve_slots`` and ``planners.dp`` call these. The maths is
 the one in ``kinematics`` (module docstring there); ``kinematics.solve_slot_reference``
 (brentq on (25)) and ``planners.dp.cone_pairs_reference`` (dense numpy) are the slow
-references they are tested against.
+references they are tested against. They release the GIL (``nogil``), so a team's planners
+can run in threads at once (:mod:`covert_sumo.team.tracker`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numba
 import numpy as np
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def solve_local(ahead: float, left: float, tan_half: float, v_min: float, v_max: float, w_max: float, v_step: float,
                 tau_grid: np.ndarray, inv_c_grid: np.ndarray) -> tuple[float, float, float]:
     """(speed [m/s], turn sign, arc angle [rad]) to a point ``ahead`` [m] and ``left`` [m] of the heading.
@@ -43,7 +44,7 @@ def solve_local(ahead: float, left: float, tan_half: float, v_min: float, v_max:
     return speed, sign, tau
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def solve_one(x: float, y: float, heading: float, x_next: float, y_next: float, tan_half: float,
               v_min: float, v_max: float, w_max: float, v_step: float, tau_grid: np.ndarray,
               inv_c_grid: np.ndarray) -> tuple[float, float, float]:
@@ -54,7 +55,7 @@ def solve_one(x: float, y: float, heading: float, x_next: float, y_next: float, 
                        tau_grid, inv_c_grid)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def solve_many(x: np.ndarray, y: np.ndarray, heading: np.ndarray, x_next: np.ndarray, y_next: np.ndarray,
                tan_half: float, v_min: float, v_max: float, w_max: float, v_step: float, tau_grid: np.ndarray,
                inv_c_grid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -67,7 +68,7 @@ def solve_many(x: np.ndarray, y: np.ndarray, heading: np.ndarray, x_next: np.nda
     return speed, sign, tau
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def cone_pairs(px: np.ndarray, py: np.ndarray, ph: np.ndarray, cx: np.ndarray, cy: np.ndarray,
                tan_cut: float, reach: float, tan_half: float, v_min: float, v_max: float, w_max: float,
                v_step: float, tau_grid: np.ndarray, inv_c_grid: np.ndarray
@@ -145,7 +146,7 @@ def cone_pairs(px: np.ndarray, py: np.ndarray, ph: np.ndarray, cx: np.ndarray, c
     return li[:n], mj[:n], sp[:n], fh[:n]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _grow(a: np.ndarray, cap: int) -> np.ndarray:
     out = np.empty(cap, dtype=a.dtype)
     out[: len(a)] = a

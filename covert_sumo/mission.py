@@ -263,16 +263,24 @@ class CovertTracker:
         of ``predictor`` (default the tracker's own) for ``observation`` (as :meth:`replan_due` saw
         it), the zones of :meth:`zones_for`, the plan in force's unflown waypoints as the warm start.
         """
+        return self.probe_plan(*self.probe_inputs(observation, predictor))
+
+    def probe_inputs(self, observation: TargetObservation, predictor: Predictor | None = None
+                     ) -> tuple[list[FlightZone], WarmStart | None]:
+        """:meth:`probe`'s zones and warm start (the prediction is made here, on the caller's thread)."""
         seen = self._pending[1] if self._pending is not None and self._pending[0] is observation else observation
         prediction = (predictor or self.predictor).predict(seen, self.planner.zones_per_replan)
         kept = self._plan_wind
         if self.flight is not None:  # in the air mass a replan now plans in, so the probe can become the plan
             self._plan_wind = self.flight.planning_wind_mps
         try:
-            zones = self.zones_for(seen, self._in_air_frame(prediction))
-            return self.planner.plan(self.state, zones, warm_start=self._unflown_waypoints())
+            return self.zones_for(seen, self._in_air_frame(prediction)), self._unflown_waypoints()
         finally:
             self._plan_wind = kept
+
+    def probe_plan(self, zones: list[FlightZone], warm_start: WarmStart | None) -> Plan:
+        """:meth:`probe`'s plan for its inputs: only this tracker's planner runs (one thread per tracker is safe)."""
+        return self.planner.plan(self.state, zones, warm_start=warm_start)
 
     def force_replan(self, reason: str) -> None:
         """Replan at the next :meth:`step` with ``reason`` if none of the tracker's own rules does."""

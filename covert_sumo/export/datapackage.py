@@ -1,6 +1,7 @@
-"""``datapackage.json``: the table schemas of ``steps.csv`` (and a team's ``team.csv``) as a Frictionless package.
+"""``datapackage.json``: the schemas of ``steps.csv`` (a team's ``team.csv``, ``targets.csv``), a Frictionless package.
 
-Generated from the column schemas (:data:`covert_sumo.results.schema.COLUMNS`, ``TEAM_COLUMNS``), in the order
+Generated from the column schemas (:data:`covert_sumo.results.schema.COLUMNS`, ``TEAM_COLUMNS``,
+``TARGET_COLUMNS``), in the order
 of the file's own header: each field's name, type (``number``, ``integer``, ``boolean`` with
 ``True``/``False`` cells, ``string``), ``description`` and ``unit`` (a custom property:
 ``m``, ``m/s``, ``rad``, ...; absent when dimensionless or text). Empty cells are missing
@@ -18,9 +19,19 @@ from typing import Any
 
 from covert_sumo.atomic import write_text_atomic
 from covert_sumo.results.reader import RunData
-from covert_sumo.results.schema import COLUMN, OSM_ATTRIBUTION, STEPS_CSV, TEAM_COLUMNS, TEAM_CSV, Column
+from covert_sumo.results.schema import (
+    COLUMN,
+    OSM_ATTRIBUTION,
+    STEPS_CSV,
+    TARGET_COLUMNS,
+    TARGETS_CSV,
+    TEAM_COLUMNS,
+    TEAM_CSV,
+    Column,
+)
 
 TEAM_COLUMN = {c.name: c for c in TEAM_COLUMNS}
+TARGET_COLUMN = {c.name: c for c in TARGET_COLUMNS}
 FIELD_TYPES = {"float": "number", "int": "integer", "bool": "boolean", "str": "string"}  # column dtype -> Table Schema
 
 
@@ -49,16 +60,19 @@ def _resource(name: str, path: str, description: str, fields: list[dict[str, Any
 
 
 def datapackage_dict(run: RunData) -> dict[str, Any]:
-    """The data package of a run folder's ``steps.csv`` and, for a team, ``team.csv`` (the module docstring)."""
+    """The data package of a run folder's ``steps.csv`` and, for a team, ``team.csv`` and ``targets.csv``."""
     resources = [_resource("steps", STEPS_CSV, "one row per observation k = 0..K: the state at t_k and the slot "
                            "[t_k, t_k+1] flown from it", _fields(list(run.steps.names), COLUMN), ["slot"])]
-    team = run.folder / TEAM_CSV
-    if team.is_file():
-        with team.open(encoding="utf-8", newline="") as stream:
-            header = next(csv.reader(stream), [])
-        resources.append(_resource("team", TEAM_CSV, "one row per observation k = 0..K and UAV of the team: its "
-                                   "state at t_k and the slot flown from it", _fields(header, TEAM_COLUMN),
-                                   ["slot", "uav"]))
+    tables = ((TEAM_CSV, "team", "one row per observation k = 0..K and UAV of the team: its state at t_k and the "
+               "slot flown from it", TEAM_COLUMN, ["slot", "uav"]),
+              (TARGETS_CSV, "targets", "one row per observation k = 0..K and target: its pose at t_k and who "
+               "covers it over the slot from there", TARGET_COLUMN, ["slot", "target"]))
+    for file_name, name, description, columns, key in tables:
+        path = run.folder / file_name
+        if path.is_file():
+            with path.open(encoding="utf-8", newline="") as stream:
+                header = next(csv.reader(stream), [])
+            resources.append(_resource(name, file_name, description, _fields(header, columns), key))
     package: dict[str, Any] = {
         "profile": "tabular-data-package",
         "name": re.sub(r"[^a-z0-9._-]+", "-", run.folder.name.lower()).strip("-") or "run",

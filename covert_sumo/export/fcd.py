@@ -5,10 +5,16 @@
 is a second file whose x and y are the longitude and latitude (``--fcd-output.geo``); that is
 what SUMO's ``tools/traceExporter.py`` reads for its GPX/KML output. The lon/lat come from
 ``steps.csv`` (SUMO's own conversion, ``simulation.convertGeo``), one timestep per row.
+
+A team's run (``team.csv``, ``targets.csv``) adds its other UAVs and targets to every timestep
+as vehicles of their own (ids ``uav1``, ``target1``, ...; :func:`covert_sumo.export.source.vehicles`)
+with their lon/lat, SUMO ``angle`` [deg clockwise from north], the ``type`` of UAV 0 or target 0,
+and where known ``z`` [m] and ``speed`` [m/s].
 """
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import cast
@@ -16,18 +22,41 @@ from xml.sax.saxutils import quoteattr
 
 from covert_sumo.atomic import write_text_atomic
 from covert_sumo.errors import InputFileError
+from covert_sumo.export.georef import NetGeo
+from covert_sumo.export.source import vehicles
 from covert_sumo.export.style import COORD_DECIMALS, is_finite
 from covert_sumo.results.reader import RunData
 from covert_sumo.results.schema import FCD_XML
+from covert_sumo.results.table import StepRow
 
 FCD_ROLES = {"uav": "uav", "target": "target"}  # FCD vehicle id -> steps.csv column prefix
 XSD_LOCATION = "http://sumo.dlr.de/xsd/fcd_file.xsd"
 
 
-def geo_fcd_text(run: RunData) -> str:
-    """The geo FCD of a run (see the module docstring); :class:`InputFileError` if it does not match ``steps.csv``."""
+def _member(vehicle_id: str, role: str, row: StepRow, vehicle_type: str | None) -> str:
+    """The ``<vehicle>`` of a team's other UAV or target at one timestep (x = lon, y = lat)."""
+    lon, lat, heading = (cast(float, row[f"{role}_{n}"]) for n in ("lon", "lat", "heading"))
+    attrs = {"id": vehicle_id, "x": f"{lon:.{COORD_DECIMALS}f}", "y": f"{lat:.{COORD_DECIMALS}f}"}
+    z, speed = row.get(f"{role}_z"), row.get(f"{role}_speed")
+    if is_finite(z):
+        attrs["z"] = f"{z:.4f}"
+    attrs["angle"] = f"{(90.0 - math.degrees(heading)) % 360.0:.4f}"  # SUMO: clockwise from north
+    if vehicle_type is not None:
+        attrs["type"] = vehicle_type
+    if is_finite(speed):
+        attrs["speed"] = f"{speed:.4f}"
+    return "        <vehicle " + " ".join(f"{a}={quoteattr(v)}" for a, v in attrs.items()) + "/>"
+
+
+def geo_fcd_text(run: RunData, geo: NetGeo | None = None) -> str:
+    """The geo FCD of a run (see the module docstring); :class:`InputFileError` if it does not match ``steps.csv``.
+
+    ``geo`` (the network's projection) gives a team's other members their lon/lat; without it they are left out.
+    """
     fcd_path = run.folder / FCD_XML
     rows = run.rows
+    members = [(v.id, v.role, {r["slot"]: r for r in v.located()}) for v in vehicles(run, geo) if v.index > 0]
+    types: dict[str, str] = {}  # role -> the FCD type of its vehicle of index 0
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
            '<fcd-export xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
            f'xsi:noNamespaceSchemaLocation="{XSD_LOCATION}">']
@@ -40,6 +69,8 @@ def geo_fcd_text(run: RunData) -> str:
                     raise InputFileError(f"{fcd_path}: more timesteps than the {len(rows)} rows of steps.csv")
                 out.append(f'    <timestep time={quoteattr(element.get("time", "0"))}>')
             elif event == "end" and element.tag == "timestep":
+                out += [_member(vid, role, located[rows[k]["slot"]], types.get(role))
+                        for vid, role, located in members if rows[k]["slot"] in located]
                 out.append("    </timestep>")
                 element.clear()
             elif event == "end" and element.tag == "vehicle":
@@ -50,6 +81,8 @@ def geo_fcd_text(run: RunData) -> str:
                     raise InputFileError(f"{fcd_path}: vehicle {attrs.get('id')!r} at timestep {k} has no lon/lat in "
                                          "steps.csv; expected a run on a geo-referenced network")
                 lon, lat = cast(tuple[float, float], lonlat)
+                if role is not None and "type" in attrs:
+                    types[role] = attrs["type"]
                 for legacy in ("lon", "lat"):  # run folders of earlier versions have them; SUMO's schema has not
                     attrs.pop(legacy, None)
                 attrs["x"], attrs["y"] = f"{lon:.{COORD_DECIMALS}f}", f"{lat:.{COORD_DECIMALS}f}"
@@ -63,6 +96,6 @@ def geo_fcd_text(run: RunData) -> str:
     return "\n".join(out) + "\n"
 
 
-def write_geo_fcd(run: RunData, path: Path) -> Path:
+def write_geo_fcd(run: RunData, path: Path, geo: NetGeo | None = None) -> Path:
     """Write :func:`geo_fcd_text` to ``path`` atomically; returns ``path``."""
-    return write_text_atomic(path, geo_fcd_text(run))
+    return write_text_atomic(path, geo_fcd_text(run, geo))

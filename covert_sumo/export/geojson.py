@@ -5,18 +5,25 @@ and cannot convert it to a Shapefile), so a run gives three FeatureCollections:
 
 - ``tracks.geojson`` — LineStrings: the target's and the UAV's track, with ``begin``/``end``
   (ISO 8601 UTC, :mod:`covert_sumo.export.clock`) and ``begin_s``/``end_s`` [s of SUMO time];
-- ``steps.geojson`` — Points: both vehicles at each observation k, each with its ``role``, ``time``
+  a team's run has one per target j and UAV i (:func:`covert_sumo.export.source.vehicles`), each
+  also with its ``vehicle`` id (``target``, ``uav``, ``target1``, ``uav1``, ...) and ``index`` (j or i)
+  and its own ``stroke`` colour (:func:`~covert_sumo.export.style.uav_colour`, ``target_colour``);
+- ``steps.geojson`` — Points: every vehicle at each observation k, each with its ``role``, ``time``
   (ISO 8601, for a GIS time slider) and that ``steps.csv`` row's typed columns (numbers, booleans,
   strings, null where empty: d, α, |Δα|, |Δd|, κ, ν, in-zone flag, phase, replan reason, ...;
   units in :mod:`covert_sumo.results.schema`), every feature with the same properties; the wall
-  clock columns (``planner_ms``) are left out, so the same inputs give the same bytes;
+  clock columns (``planner_ms``) are left out, so the same inputs give the same bytes. In a team's
+  run a point also has ``vehicle``, ``index`` and the columns of its ``team.csv``/``targets.csv`` row
+  (``team.csv``'s ``role`` as ``team_role``); the members' ``steps.csv`` columns are null but for
+  those their own table has (``uav_x``, ``disguise``, ``phase``, ...) and their lon/lat;
 - ``zones.geojson`` — Polygons: the nominal zone Φ(q[k]) at each replan
   (:mod:`covert_sumo.export.zone_rings`) with ``begin``/``end`` (until the next replan).
 
 Positions are lon/lat [deg] (WGS 84) from the ``*_lon``/``*_lat`` columns of ``steps.csv``
-(SUMO's conversion); on networks with elevation the tracks and points carry z [m] above sea
-level as their third value. Styling follows the simplestyle convention (``stroke``, ``fill``,
-``marker-color``) with the colours of :mod:`covert_sumo.export.style`.
+(SUMO's conversion; a team's other members: their x/y through the network's projection); on
+networks with elevation the tracks and points carry z [m] above sea level as their third value
+(not the team's other targets: ``targets.csv`` has no z). Styling follows the simplestyle
+convention (``stroke``, ``fill``, ``marker-color``) with the colours of :mod:`covert_sumo.export.style`.
 """
 
 from __future__ import annotations
@@ -28,23 +35,22 @@ from typing import Any, cast
 from covert_sumo.atomic import write_text_atomic
 from covert_sumo.export.clock import iso_time, start_time
 from covert_sumo.export.georef import NetGeo
-from covert_sumo.export.source import ROLES, track_altitudes
-from covert_sumo.export.style import TARGET_COLOUR, UAV_COLOUR, ZONE_COLOUR, is_finite, round_coord
+from covert_sumo.export.source import track_altitudes, vehicles
+from covert_sumo.export.style import ZONE_COLOUR, is_finite, round_coord
 from covert_sumo.export.zone_rings import zone_rings
 from covert_sumo.results.reader import RunData
 from covert_sumo.results.schema import GEOJSON_LAYER_FILES, NONDETERMINISTIC_COLUMNS, OSM_ATTRIBUTION
 from covert_sumo.results.table import StepRow
 
 Feature = dict[str, Any]  # a GeoJSON Feature object, as json.dumps writes it
-ROLE_COLOURS = {"target": TARGET_COLOUR, "uav": UAV_COLOUR}
-ROLE_NAMES = {"target": "target (SUMO vehicle)", "uav": "UAV"}
 
 
 def _position(row: StepRow, role: str, with_z: bool) -> list[float]:
     """[lon, lat] [deg] of the target or the UAV in a ``steps.csv`` row, and z [m] above sea level if ``with_z``."""
     # lon, lat and z are float columns of the run-folder schema (a row's type is the union of every column's)
     position = [round_coord(cast(float, row[f"{role}_lon"])), round_coord(cast(float, row[f"{role}_lat"]))]
-    return position + [round(cast(float, row[f"{role}_z"]), 3)] if with_z else position
+    z = row.get(f"{role}_z")
+    return position + [round(cast(float, z), 3)] if with_z and is_finite(z) else position
 
 
 def _collection(run: RunData, geo: NetGeo, layer: str, features: list[Feature]) -> dict[str, Any]:
@@ -68,22 +74,27 @@ def geojson_layers(run: RunData, geo: NetGeo) -> dict[str, dict[str, Any]]:
     altitudes = track_altitudes(run)
     with_z = altitudes is not None and altitudes[1]  # RFC 7946 z is above sea level: only known with elevation
     begin_s, end_s = cast(float, rows[0]["time_s"]), cast(float, rows[-1]["time_s"])
+    fleet = vehicles(run, geo)
+    team = fleet[0].team
+    names = [n for n in dict.fromkeys(n for v in fleet for r in v.rows for n in r) if n not in NONDETERMINISTIC_COLUMNS]
     tracks: list[Feature] = []
     steps: list[Feature] = []
-    for role in ROLES:
-        located = [r for r in rows if is_finite(r.get(f"{role}_lon"), r.get(f"{role}_lat"))]
-        tracks.append({"type": "Feature", "id": f"{role}-track",
+    for vehicle in fleet:
+        role = vehicle.role
+        located = vehicle.located()
+        which = {"vehicle": vehicle.id, "index": vehicle.index} if team else {}
+        tracks.append({"type": "Feature", "id": f"{vehicle.id}-track",
                        "geometry": {"type": "LineString", "coordinates": [_position(r, role, with_z) for r in located]},
-                       "properties": {"kind": "track", "role": role, "name": f"{ROLE_NAMES[role]} track",
+                       "properties": {"kind": "track", "role": role, **which, "name": f"{vehicle.name} track",
                                       "begin": iso_time(start, begin_s), "end": iso_time(start, end_s),
                                       "begin_s": begin_s, "end_s": end_s,
-                                      "points": len(located), "stroke": ROLE_COLOURS[role],
+                                      "points": len(located), "stroke": vehicle.colour,
                                       "stroke-width": 3 if role == "target" else 2}})
         for r in located:
             props: dict[str, Any] = {"kind": "step", "role": role, "time": iso_time(start, cast(float, r["time_s"]))}
-            props.update((name, value) for name, value in r.items() if name not in NONDETERMINISTIC_COLUMNS)
-            props.update({"marker-color": ROLE_COLOURS[role], "marker-size": "small"})
-            steps.append({"type": "Feature", "id": f"{role}-{r['slot']}",
+            props.update((name, r.get(name)) for name in names)
+            props.update({"marker-color": vehicle.colour, "marker-size": "small"})
+            steps.append({"type": "Feature", "id": f"{vehicle.id}-{r['slot']}",
                           "geometry": {"type": "Point", "coordinates": _position(r, role, with_z)},
                           "properties": props})
     r1, r2, mu = run.shape

@@ -1,15 +1,18 @@
-"""KML 2.2 of a run for Google Earth: both tracks as time-stamped ``gx:Track``, and the zone at each replan.
+"""KML 2.2 of a run for Google Earth: every vehicle's track as a time-stamped ``gx:Track``, and the zone at each replan.
 
 Valid against the OGC KML 2.2 schema with Google's ``gx`` extension (``kml22gx.xsd``). The
-Document opens looking down on both tracks (a ``LookAt``), has one shared style per role
+Document opens looking down on the tracks (a ``LookAt``), has one shared style per vehicle
 (:mod:`covert_sumo.export.style`: the target, the UAV and the zone have the colours of every other
-output) and two named folders:
+output; a team's targets j and UAVs i each their own, styles ``target``, ``uav``, ``target1``,
+``uav1``, ...) and two named folders:
 
-- ``Tracks``: one Placemark per role with a ``gx:Track``, a ``<when>`` (ISO 8601, see
-  :mod:`covert_sumo.export.clock`) and a ``gx:coord`` ``lon lat z`` per observation, so Google
-  Earth's time slider moves both. z [m] is the height above the ground (``relativeToGround``)
+- ``Tracks``: one Placemark per vehicle (the target and the UAV; a team's every target, then
+  every UAV, :func:`covert_sumo.export.source.vehicles`) with a ``gx:Track``, a ``<when>`` (ISO
+  8601, see :mod:`covert_sumo.export.clock`) and a ``gx:coord`` ``lon lat z`` per observation, so
+  Google Earth's time slider moves them all. z [m] is the height above the ground (``relativeToGround``)
   on networks without elevation (the UAV flies at h) and above sea level (``absolute``) on
-  networks built with a DEM; without a z the tracks are clamped to the ground. Each track also
+  networks built with a DEM; a track without a z (a team's other targets on a network with
+  elevation) is clamped to the ground. Each track also
   carries per-point data (``gx:SimpleArrayData`` of the Document's ``Schema``, which Google
   Earth's elevation profile plots): the speed [m/s] of both, d [m] and κ for the UAV.
 - ``Zones``: the nominal zone Φ(q[k]) of each replan (:mod:`covert_sumo.export.zone_rings`) as a
@@ -26,8 +29,8 @@ from typing import cast
 from covert_sumo.atomic import write_text_atomic
 from covert_sumo.export.clock import iso_time, start_time
 from covert_sumo.export.georef import NetGeo
-from covert_sumo.export.source import ROLES, track_altitudes
-from covert_sumo.export.style import TARGET_COLOUR, UAV_COLOUR, ZONE_COLOUR, is_finite, kml_colour
+from covert_sumo.export.source import Vehicle, track_altitudes, vehicles
+from covert_sumo.export.style import ZONE_COLOUR, is_finite, kml_colour
 from covert_sumo.export.zone_rings import zone_rings
 from covert_sumo.results.reader import RunData
 from covert_sumo.results.schema import OSM_ATTRIBUTION
@@ -35,8 +38,6 @@ from covert_sumo.results.table import StepRow
 
 KML_NS = "http://www.opengis.net/kml/2.2"
 KML_GX_NS = "http://www.google.com/kml/ext/2.2"
-ROLE_NAMES = {"target": "target (SUMO vehicle)", "uav": "UAV"}
-ROLE_COLOURS = {"target": TARGET_COLOUR, "uav": UAV_COLOUR}
 LINE_WIDTHS_PX = {"target": 3.0, "uav": 2.0}
 ZONE_FILL_OPACITY = 0.25
 METRES_PER_DEG = 111_320.0  # of latitude; of longitude times cos(latitude): enough to frame the view
@@ -64,16 +65,16 @@ def _sub(parent: ET.Element, tag: str, text: str | None = None) -> ET.Element:
     return node
 
 
-def _shared(doc: ET.Element) -> None:
-    """The Document's styles (one per role and the zone's) and the schema of the tracks' per-point data."""
-    for role, colour in ROLE_COLOURS.items():
+def _shared(doc: ET.Element, fleet: list[Vehicle]) -> None:
+    """The Document's styles (one per vehicle and the zone's) and the schema of the tracks' per-point data."""
+    for vehicle in fleet:
         style = _sub(doc, _k("Style"))
-        style.set("id", role)
+        style.set("id", vehicle.id)
         icon = _sub(style, _k("IconStyle"))
-        _sub(icon, _k("color"), kml_colour(colour))
+        _sub(icon, _k("color"), kml_colour(vehicle.colour))
         line = _sub(style, _k("LineStyle"))
-        _sub(line, _k("color"), kml_colour(colour))
-        _sub(line, _k("width"), f"{LINE_WIDTHS_PX[role]:g}")
+        _sub(line, _k("color"), kml_colour(vehicle.colour))
+        _sub(line, _k("width"), f"{LINE_WIDTHS_PX[vehicle.role]:g}")
     style = _sub(doc, _k("Style"))
     style.set("id", "zone")
     line = _sub(style, _k("LineStyle"))
@@ -104,10 +105,9 @@ def _track_data(track: ET.Element, role: str, rows: list[StepRow]) -> None:
             _sub(array, _gx("value"), f"{value:.6g}" if is_finite(value) else "")
 
 
-def _look_at(doc: ET.Element, rows: list[StepRow]) -> None:
-    """A ``LookAt`` straight down on the middle of both tracks, from far enough to see them whole."""
-    points = [(cast(float, r[f"{role}_lon"]), cast(float, r[f"{role}_lat"])) for r in rows for role in ROLES
-              if is_finite(r.get(f"{role}_lon"), r.get(f"{role}_lat"))]
+def _look_at(doc: ET.Element, fleet: list[Vehicle]) -> None:
+    """A ``LookAt`` straight down on the middle of the tracks, from far enough to see them whole."""
+    points = [(cast(float, r[f"{v.role}_lon"]), cast(float, r[f"{v.role}_lat"])) for v in fleet for r in v.located()]
     if not points:
         return
     lons, lats = [p[0] for p in points], [p[1] for p in points]
@@ -122,7 +122,7 @@ def _look_at(doc: ET.Element, rows: list[StepRow]) -> None:
 def kml_element(run: RunData, geo: NetGeo) -> ET.Element:
     """The ``<kml>`` element of a run (see the module docstring)."""
     start = start_time(run)
-    rows = run.rows
+    fleet = vehicles(run, geo)
     altitudes = track_altitudes(run)
     mode = None if altitudes is None else ("absolute" if altitudes[1] else "relativeToGround")
     root = ET.Element(_k("kml"))
@@ -131,26 +131,27 @@ def kml_element(run: RunData, geo: NetGeo) -> ET.Element:
     _sub(doc, _k("open"), "1")
     notes = [run.title, f"SUMO time 0 = {iso_time(start, 0.0)}"]
     _sub(doc, _k("description"), "\n".join(notes + ([OSM_ATTRIBUTION] if run.from_osm else [])))
-    _look_at(doc, rows)
-    _shared(doc)
+    _look_at(doc, fleet)
+    _shared(doc, fleet)
     tracks = _sub(doc, _k("Folder"))
     _sub(tracks, _k("name"), "Tracks")
     _sub(tracks, _k("open"), "1")
-    for role in ROLES:
+    for vehicle in fleet:
+        role, kept = vehicle.role, vehicle.located()
         mark = _sub(tracks, _k("Placemark"))
-        mark.set("id", f"{role}-track")
-        _sub(mark, _k("name"), ROLE_NAMES[role])
-        _sub(mark, _k("styleUrl"), f"#{role}")
+        mark.set("id", f"{vehicle.id}-track")
+        _sub(mark, _k("name"), vehicle.name)
+        _sub(mark, _k("styleUrl"), f"#{vehicle.id}")
         track = _sub(mark, _gx("Track"))
-        if mode is not None:
+        with_z = mode is not None and all(is_finite(r.get(f"{role}_z")) for r in kept)
+        if with_z:
             _sub(track, _k("altitudeMode"), mode)
-        kept = [(k, r) for k, r in enumerate(rows) if is_finite(r.get(f"{role}_lon"), r.get(f"{role}_lat"))]
-        for _, r in kept:
+        for r in kept:
             _sub(track, _k("when"), iso_time(start, cast(float, r["time_s"])))
-        for k, r in kept:
-            z = altitudes[0][role][k] if altitudes is not None else 0.0
+        for r in kept:
+            z = cast(float, r[f"{role}_z"]) if with_z else 0.0
             _sub(track, _gx("coord"), f"{r[f'{role}_lon']!r} {r[f'{role}_lat']!r} {z:.3f}")
-        _track_data(track, role, [r for _, r in kept])
+        _track_data(track, role, kept)
     zones = _sub(doc, _k("Folder"))
     _sub(zones, _k("name"), "Zones")
     _sub(zones, _k("description"), "nominal zone Phi(q[k]) behind the measured target at each replan "

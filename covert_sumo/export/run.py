@@ -81,7 +81,7 @@ def export_report(run_dir: str | os.PathLike[str], net_path: str | os.PathLike[s
     if "datapackage" in formats:
         report.written.append(write_datapackage(run, out / FILE_NAMES["datapackage"]))
     if "fcd" in geo_formats:
-        report.written.append(write_geo_fcd(run, out / FILE_NAMES["fcd"]))
+        report.written.append(write_geo_fcd(run, out / FILE_NAMES["fcd"], geo))
     if "geojson" in geo_formats and geo is not None:
         report.written += write_geojson(run, geo, out)
     if "kml" in geo_formats and geo is not None:
@@ -90,7 +90,7 @@ def export_report(run_dir: str | os.PathLike[str], net_path: str | os.PathLike[s
         if trace_exporter_path() is None:
             report.skipped["gpx"] = "SUMO tools/traceExporter.py not found"
         else:
-            report.written.append(write_gpx(run, out / FILE_NAMES["gpx"]))
+            report.written.append(write_gpx(run, out / FILE_NAMES["gpx"], geo))
     if "html" in formats:
         path = out / FILE_NAMES["html"]
         write_text_atomic(path, replay_html(run, net))

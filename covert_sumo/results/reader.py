@@ -1,7 +1,9 @@
 """The one reader of a run folder: typed ``steps.csv`` and a checked ``summary.json``, as a :class:`RunData`.
 
 ``steps.csv`` becomes a :class:`~covert_sumo.results.table.StepTable` (numpy columns typed by the
-schema) and ``summary.json`` is checked to be a JSON object.
+schema) and ``summary.json`` is checked to be a JSON object. A team's ``team.csv`` and
+``targets.csv`` (:meth:`RunData.team`, :meth:`RunData.targets`) are tables of the same kind, typed
+by their own schemas (:data:`~covert_sumo.results.schema.TEAM_COLUMNS`, ``TARGET_COLUMNS``).
 
 Used by the export, the plots, the report and the terrain study, for the folders of
 ``covert-sumo run`` and the run folders of a batch (``runs/<key>``, synthetic or SUMO). A missing,
@@ -21,9 +23,23 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+import numpy.typing as npt
+
 from covert_sumo.errors import InputFileError
-from covert_sumo.results.schema import BRANCH_COLUMNS, BRANCHES_CSV, STEPS_CSV, SUMMARY_JSON
-from covert_sumo.results.table import CellError, StepRow, StepTable
+from covert_sumo.results.schema import (
+    BRANCH_COLUMNS,
+    BRANCHES_CSV,
+    STEPS_CSV,
+    SUMMARY_JSON,
+    TARGET_COLUMNS,
+    TARGETS_CSV,
+    TEAM_COLUMNS,
+    TEAM_CSV,
+    Column,
+    DType,
+)
+from covert_sumo.results.table import CellError, StepRow, StepTable, dtype_of
 
 RUN_EXPECTED = "a folder written by `covert-sumo run`"
 _OBJECT_KEYS = ("config", "metrics", "labels", "run")  # summary.json keys that hold an object (or null) if present
@@ -75,6 +91,65 @@ def read_steps(path: str | os.PathLike[str], required: Sequence[str] = (), *,
         return StepTable.from_text(header, rows)
     except CellError as exc:
         raise InputFileError(f"{path}: {exc}; expected {expected}") from None
+
+
+def _as_dtype(dtype: DType, values: npt.NDArray[Any], missing: npt.NDArray[np.bool_]) -> npt.NDArray[Any]:
+    """A column read outside the ``steps.csv`` schema (float or str, :mod:`~covert_sumo.results.table`) as ``dtype``.
+
+    Raises ValueError for a present cell that is not of ``dtype``.
+    """
+    if dtype == "str":
+        out = np.empty(len(values), dtype=object)
+        out[:] = ["" if m else (f"{v:g}" if isinstance(v, float) else str(v)) for v, m in zip(values, missing,
+                                                                                                strict=True)]
+        return out
+    if dtype == "bool":
+        texts = np.where(missing, "False", values.astype(str))
+        if not np.isin(texts, ("True", "False")).all():
+            raise ValueError("a cell that is not True or False")
+        return texts == "True"
+    numbers = np.where(missing, 0.0, values).astype(np.float64)  # ValueError for a cell that is not a number
+    if dtype == "int":
+        if not np.all(np.mod(numbers, 1.0) == 0.0):
+            raise ValueError("a cell that is not an integer")
+        return numbers.astype(np.int64)
+    return np.where(missing, np.nan, numbers)
+
+
+def read_table(path: str | os.PathLike[str], columns: Sequence[Column], *, expected: str) -> StepTable:
+    """A table of a run folder with a schema of its own (``team.csv``, ``targets.csv``), typed by ``columns``.
+
+    Parameters
+    ----------
+    path : path-like
+        The CSV file.
+    columns : sequence of Column
+        Its schema (e.g. :data:`~covert_sumo.results.schema.TEAM_COLUMNS`): every column must be in the
+        header, each typed by its own dtype (other columns as :func:`read_steps` types them).
+    expected : str
+        What the file should have been, for the error messages.
+
+    Returns
+    -------
+    StepTable
+        One row per line of the file.
+
+    Raises
+    ------
+    InputFileError
+        As :func:`read_steps`, and for a cell that is not of its column's type.
+    """
+    table = read_steps(path, [c.name for c in columns], expected=expected)
+    values = dict(table.values)
+    for column in columns:
+        if dtype_of(column.name) == column.dtype:  # typed by the steps.csv schema already
+            continue
+        try:
+            values[column.name] = _as_dtype(column.dtype, table[column.name], table.missing(column.name))
+        except ValueError as exc:
+            raise InputFileError(f"{path}: column {column.name}: {exc} (a {column.dtype} column); expected "
+                                 f"{expected}") from None
+    return StepTable(table.names, values, table.missing_cells)
 
 
 def read_summary(path: str | os.PathLike[str]) -> dict[str, Any]:
@@ -133,6 +208,16 @@ class RunData:
         if not path.is_file():
             return None
         return read_steps(path, [c.name for c in BRANCH_COLUMNS], expected="the branches.csv of a run")
+
+    def team(self) -> StepTable | None:
+        """``team.csv`` (a row per observation k and UAV, :data:`TEAM_COLUMNS`), None if the run is no team's."""
+        path = self.folder / TEAM_CSV
+        return read_table(path, TEAM_COLUMNS, expected="the team.csv of a team's run") if path.is_file() else None
+
+    def targets(self) -> StepTable | None:
+        """``targets.csv`` (a row per observation k and target, :data:`TARGET_COLUMNS`), None if there is none."""
+        path = self.folder / TARGETS_CSV
+        return read_table(path, TARGET_COLUMNS, expected="the targets.csv of a team's run") if path.is_file() else None
 
     @property
     def metrics(self) -> dict[str, Any]:

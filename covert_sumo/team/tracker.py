@@ -32,8 +32,11 @@ The SUMO co-simulation drives one target so far; several targets are flown again
 
 from __future__ import annotations
 
+import functools
+import os
 import time
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -55,6 +58,12 @@ from .separation import clear_of, planned_points, planning_radius_m, separated
 
 FloatArray = npt.NDArray[np.float64]
 TEAM_REPLAN = "team"  # replan reason of a member that replans because the team does
+PROBE_WORKERS = os.cpu_count() or 1  # threads that plan a team's probes (one pool per process, made on first use)
+
+
+@functools.cache
+def _probe_pool() -> ThreadPoolExecutor:
+    return ThreadPoolExecutor(PROBE_WORKERS, thread_name_prefix="team-probe")
 
 
 @dataclass
@@ -200,24 +209,42 @@ class TeamTracker:
         with the switching penalty. A probe of the UAV a target is then assigned to is kept as
         that UAV's plan, if it stays clear of the plans made before it this slot (:meth:`step`).
         """
-        probes: dict[tuple[int, int], Plan] = {}
-
-        def probe(uav: int, target: int) -> Plan:
-            if (uav, target) not in probes:
-                probes[uav, target] = self.members[uav].probe(observations[target], self._predictor(target))
-            return probes[uav, target]
-
         current = self.assignment
-        if current is not None and all(u is None or plan_cost(probe(u, j)) < OFF_ZONE_PENALTY_M
-                                       for j, u in enumerate(current)):
-            new = current
-        else:
-            cost = np.array([[plan_cost(probe(u, j)) for j in range(self.targets)] for u in range(len(self.members))])
+        incumbents = [(u, j) for j, u in enumerate(current or ()) if u is not None]
+        probes = self._probes(incumbents, observations)
+        if current is None or any(plan_cost(probes[pair]) >= OFF_ZONE_PENALTY_M for pair in incumbents):
+            probes |= self._probes([(u, j) for u in range(len(self.members)) for j in range(self.targets)
+                                    if (u, j) not in probes], observations)
+            cost = np.array([[plan_cost(probes[u, j]) for j in range(self.targets)] for u in range(len(self.members))])
             new = assign(cost, current, self.team.switch_penalty_m)
+        else:
+            new = current
         for target, uav in enumerate(new):
             if uav is not None:
                 self._probed[uav].ready = probes.get((uav, target))
         return new
+
+    def _probes(self, pairs: Sequence[tuple[int, int]], observations: Sequence[TargetObservation]
+                ) -> dict[tuple[int, int], Plan]:
+        """The probe of each (uav, target) pair: predictions here, then the plans of different UAVs in parallel.
+
+        The predictors are shared (and keep state), so every prediction is made on this thread; each
+        UAV's plans then run on a worker of their own (the planners are the UAVs' own; the compiled
+        kernels release the GIL), on the process's :data:`PROBE_WORKERS` threads.
+        """
+        inputs = {(u, j): self.members[u].probe_inputs(observations[j], self._predictor(j)) for u, j in pairs}
+        by_uav: dict[int, list[tuple[int, int]]] = {}
+        for u, j in pairs:
+            by_uav.setdefault(u, []).append((u, j))
+
+        def plan_all(uav_pairs: list[tuple[int, int]]) -> list[Plan]:
+            return [self.members[u].probe_plan(*inputs[u, j]) for u, j in uav_pairs]
+
+        if len(by_uav) < 2 or PROBE_WORKERS < 2:
+            return {pair: plan for group in by_uav.values() for pair, plan in zip(group, plan_all(group), strict=True)}
+        futures = {u: _probe_pool().submit(plan_all, group) for u, group in by_uav.items()}
+        return {pair: plan for u, group in by_uav.items()
+                for pair, plan in zip(group, futures[u].result(), strict=True)}
 
     def order(self) -> list[int]:
         """Members in planning priority: the assigned ones by target, then the relays in UAV order."""

@@ -7,6 +7,13 @@ wheel zooms about the pointer, a drag pans and a double-click shows the whole ru
 ``viewBox``; lines and markers keep their size on screen), a scale bar gives a round length
 (1, 2 or 5 x 10^n m), and while it plays (or the slider moves) the URL hash follows the slot
 (``#t=K``), so the address opens the slot shown.
+
+Every vehicle (:func:`covert_sumo.export.source.vehicles`: the target and the UAV; a team's every
+target and UAV) is drawn in its own colour, its whole track faint, its trail up to the slot shown
+and a marker with its heading, named in the legend; the data's ``vehicles`` list holds each one's
+``id``, ``name``, ``colour`` and ``pose`` [x m, y m, heading rad] per observation (null where its
+table has no row). The zone, the sight line and the curves are UAV 0's against target 0
+(``steps.csv``).
 """
 
 from __future__ import annotations
@@ -19,9 +26,11 @@ from typing import Any, cast
 
 import sumolib
 
+from covert_sumo.export.source import Vehicle, vehicles
 from covert_sumo.export.style import TARGET_COLOUR, UAV_COLOUR, ZONE_COLOUR, is_finite
 from covert_sumo.results.reader import RunData
 from covert_sumo.results.schema import OSM_ATTRIBUTION
+from covert_sumo.results.table import StepRow
 
 VIEW_MARGIN_M = 250.0  # network drawn this far around the tracks in the replay [m]
 ZONE_PAD_M = 20.0  # view padding beyond R2 around the tracks [m]
@@ -74,12 +83,22 @@ def _branches_per_slot(run: RunData, n_rows: int) -> list[list[list[float | None
     return out
 
 
+def _poses(vehicle: Vehicle, rows: list[StepRow]) -> list[list[float | None]]:
+    """[x m, y m, heading rad] of ``vehicle`` at each ``steps.csv`` row's observation ([null] * 3 where it has none)."""
+    by_slot = {r["slot"]: r for r in vehicle.rows}
+    poses = [by_slot.get(r["slot"]) for r in rows]
+    return [[None, None, None] if p is None else
+            [_num(p[f"{vehicle.role}_{n}"], digits) for n, digits in (("x", 2), ("y", 2), ("heading", 4))]
+            for p in poses]
+
+
 def replay_data(run: RunData, net_path: Path | None) -> dict[str, Any]:
     """Return the JSON embedded in ``replay.html``."""
     rows = run.rows
+    fleet = vehicles(run)
     # x, y are float columns of the run-folder schema (a row's type is the union of every column's)
-    pts = cast(list[tuple[float, float]],
-               [(r["target_x"], r["target_y"]) for r in rows] + [(r["uav_x"], r["uav_y"]) for r in rows])
+    pts = [cast(tuple[float, float], (r[f"{v.role}_x"], r[f"{v.role}_y"])) for v in fleet for r in v.rows
+           if is_finite(r.get(f"{v.role}_x"), r.get(f"{v.role}_y"))]
     r1, r2, mu = run.shape
     pad = r2 + ZONE_PAD_M
     xmin, xmax = min(p[0] for p in pts) - pad, max(p[0] for p in pts) + pad
@@ -96,6 +115,8 @@ def replay_data(run: RunData, net_path: Path | None) -> dict[str, Any]:
         "time": [r["time_s"] for r in rows],
         "target": [[_num(r["target_x"], 2), _num(r["target_y"], 2), _num(r["target_heading"], 4)] for r in rows],
         "uav": [[_num(r["uav_x"], 2), _num(r["uav_y"], 2), _num(r["uav_heading"], 4)] for r in rows],
+        "vehicles": [{"id": v.id, "name": v.name, "colour": v.colour, "role": v.role, "pose": _poses(v, rows)}
+                     for v in fleet],
         "in_zone": [bool(r.get("in_zone")) for r in rows],
         "out_cause": [r.get("out_cause") or "" for r in rows],
         "phase": [r.get("phase") or "" for r in rows],

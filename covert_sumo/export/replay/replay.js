@@ -17,27 +17,42 @@
   D.lanes.forEach(function (flat) {
     var pts = [];
     for (var i = 0; i + 1 < flat.length; i += 2) pts.push(flat[i] + "," + flat[i + 1]);
-    var pl = document.createElementNS(SVGNS, "polyline");
-    pl.setAttribute("points", pts.join(" "));
-    pl.setAttribute("class", "lane");
-    lanes.appendChild(pl);
+    el("polyline", {points: pts.join(" "), "class": "lane"}, lanes);
   });
   function ptsOf(track, upto) {
     var out = [];
     for (var i = 0; i <= upto && i < track.length; i++) if (track[i][0] !== null) out.push(track[i][0] + "," + track[i][1]);
     return out.join(" ");
   }
-  $("target-track").setAttribute("points", ptsOf(D.target, K));
-  $("uav-track").setAttribute("points", ptsOf(D.uav, K));
+  function el(tag, attrs, parent) {
+    var e = document.createElementNS(SVGNS, tag);
+    for (var a in attrs) e.setAttribute(a, attrs[a]);
+    parent.appendChild(e);
+    return e;
+  }
+  // every vehicle (targets, then UAVs) in its own colour: its whole track, its trail, its marker, a legend entry
+  D.vehicles.forEach(function (v) {
+    el("polyline", {id: v.id + "-track", "class": "track", stroke: v.colour, points: ptsOf(v.pose, K)}, $("tracks"));
+    el("polyline", {id: v.id + "-trail", "class": "trail", stroke: v.colour}, $("trails"));
+    var marker = el("g", {id: v.id + "-marker"}, $("markers"));
+    el("circle", {id: v.id + "-dot", "class": "dot", fill: v.colour, stroke: "#fff"}, marker);
+    el("line", {id: v.id + "-head", "class": "head", stroke: v.colour}, marker);
+    var sw = document.createElement("span");
+    sw.className = "sw";
+    sw.style.background = v.colour;
+    $("legend-vehicles").appendChild(sw);
+    $("legend-vehicles").appendChild(document.createTextNode(v.name));
+  });
   function widths() {  // line widths and marker sizes in screen pixels, whatever the zoom
     var px = function (n) { return (n * scale).toFixed(3); };
-    Array.prototype.forEach.call(lanes.childNodes, function (pl) { pl.setAttribute("stroke-width", px(2.2)); });
-    ["target-track", "uav-track"].forEach(function (id) { $(id).setAttribute("stroke-width", px(2)); });
-    ["target-trail", "uav-trail"].forEach(function (id) { $(id).setAttribute("stroke-width", px(3.5)); });
+    var each = function (sel, f) { Array.prototype.forEach.call(map.querySelectorAll(sel), f); };
+    each(".lane", function (e) { e.setAttribute("stroke-width", px(2.2)); });
+    each(".track", function (e) { e.setAttribute("stroke-width", px(2)); });
+    each(".trail", function (e) { e.setAttribute("stroke-width", px(3.5)); });
     $("zone").setAttribute("stroke-width", px(1));
     $("sight").setAttribute("stroke-width", px(1));
-    ["target-dot", "uav-dot"].forEach(function (id) { $(id).setAttribute("r", px(7)); $(id).setAttribute("stroke-width", px(1.5)); });
-    ["target-head", "uav-head"].forEach(function (id) { $(id).setAttribute("stroke-width", px(2.5)); });
+    each(".dot", function (e) { e.setAttribute("r", px(7)); e.setAttribute("stroke-width", px(1.5)); });
+    each(".head", function (e) { e.setAttribute("stroke-width", px(2.5)); });
   }
 
   // the scale bar: a round length (1, 2 or 5 x 10^n m) about SCALE_PX pixels long
@@ -91,7 +106,9 @@
       d.push("L" + (q[0] + r1 * Math.cos(b)).toFixed(2) + "," + (q[1] + r1 * Math.sin(b)).toFixed(2)); }
     return d.join(" ") + " Z";
   }
-  function place(prefix, p) {
+  function place(prefix, p) {  // a vehicle's marker at pose p (hidden where it has none)
+    $(prefix + "-marker").setAttribute("visibility", p[0] === null ? "hidden" : "visible");
+    if (p[0] === null) return;
     var dot = $(prefix + "-dot"), head = $(prefix + "-head"), len = 16 * scale;
     dot.setAttribute("cx", p[0]); dot.setAttribute("cy", p[1]);
     head.setAttribute("x1", p[0]); head.setAttribute("y1", p[1]);
@@ -113,8 +130,7 @@
     var pts = [];
     vals.forEach(function (v, k) { if (v !== null) pts.push(x(k).toFixed(1) + "," + y(v).toFixed(1)); });
     svg.innerHTML = "";
-    var add = function (tag, attrs, text) { var e = document.createElementNS(SVGNS, tag);
-      for (var a in attrs) e.setAttribute(a, attrs[a]); if (text !== undefined) e.textContent = text; svg.appendChild(e); return e; };
+    var add = function (tag, attrs, text) { var e = el(tag, attrs, svg); if (text !== undefined) e.textContent = text; return e; };
     add("line", {x1: PAD, y1: CH - 16, x2: CW - 6, y2: CH - 16, stroke: "#999"});
     add("line", {x1: PAD, y1: 10, x2: PAD, y2: CH - 16, stroke: "#999"});
     add("text", {x: 2, y: 14, "font-size": 10, fill: "#555"}, hi.toFixed(1));
@@ -136,9 +152,10 @@
     k = Math.max(0, Math.min(K, Math.round(k)));
     slider.value = String(k);
     var q = D.target[k], u = D.uav[k];
-    place("target", q); place("uav", u);
-    $("target-trail").setAttribute("points", ptsOf(D.target, k));
-    $("uav-trail").setAttribute("points", ptsOf(D.uav, k));
+    D.vehicles.forEach(function (v) {
+      place(v.id, v.pose[k]);
+      $(v.id + "-trail").setAttribute("points", ptsOf(v.pose, k));
+    });
     var branches = $("branches"), kept = D.branches[k] || [];
     branches.innerHTML = "";
     kept.forEach(function (b) {  // the zones the prediction in force expected for now, one per kept branch
@@ -164,6 +181,7 @@
     status.dataset.branches = String(kept.length);
     status.dataset.target = q[0] + "," + q[1];
     status.dataset.uav = u[0] + "," + u[1];
+    status.dataset.vehicles = D.vehicles.map(function (v) { return v.id + ":" + v.pose[k][0] + "," + v.pose[k][1]; }).join(" ");
   }
   var timer = null;
   function stop() { if (timer !== null) { clearInterval(timer); timer = null; } $("play").textContent = "Play"; }
