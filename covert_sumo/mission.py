@@ -282,6 +282,11 @@ class CovertTracker:
         """:meth:`probe`'s plan for its inputs: only this tracker's planner runs (one thread per tracker is safe)."""
         return self.planner.plan(self.state, zones, warm_start=warm_start)
 
+    @property
+    def uav_states(self) -> list[UavState]:
+        """The UAV's state now, as a one-UAV list (a team's has every member's)."""
+        return [self.state]
+
     def force_replan(self, reason: str) -> None:
         """Replan at the next :meth:`step` with ``reason`` if none of the tracker's own rules does."""
         self._forced = reason

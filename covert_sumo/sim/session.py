@@ -13,6 +13,9 @@ In sumo-gui (``[sim] gui``) the view follows the target at a zoom that shows its
 (:data:`VIEW_HALF_WIDTH_R2` times R2 on each side), the UAV is an arrow of its own colour
 pointing where it flies (and a POI), the zone it is measured against is drawn in green, the
 planned path from the UAV on and the predicted zones of the plan in force in lighter shades.
+A team's UAV i and target j (vehicle and ring) each have the colour of every other output
+(:func:`~covert_sumo.results.colours.uav_colour`, ``target_colour``); the zone, path and predicted
+zones are UAV 0's against target 0.
 Each step waits ``gui_delay_ms`` so the mission can be watched, and at the end the window stays
 open (the run carries on without waiting for it) unless ``gui_quit``. The colours are those of
 every other output (:mod:`covert_sumo.export.style`, matplotlib's ``tab:red``, ``tab:blue`` and
@@ -40,6 +43,7 @@ from covert_sumo.model import Mission
 from covert_sumo.outline import zone_outline
 from covert_sumo.planners import UavState
 from covert_sumo.prediction import RoadObservation, SignalAhead, TargetObservation
+from covert_sumo.results.colours import TARGET_COLOUR, UAV_COLOUR, ZONE_COLOUR, target_colour, uav_colour
 from covert_sumo.sim.lanes import RoutePath
 from covert_sumo.sim.network import SUMO_HOME
 from covert_sumo.zones import Zone, feasible_zone
@@ -55,11 +59,18 @@ PLAN_POLYGON_ID = "uav_plan"
 PREDICTED_ZONE_PREFIX = "uav_zone_predicted_"  # + index along the plan in force
 GUI_VIEW = "View #0"
 GUI_WINDOW_SIZE_PX = "1200,900"  # sumo-gui's window (its default under a new user is a small one)
-TARGET_RGBA = (214, 39, 40, 255)  # tab:red, as TARGET_COLOUR of covert_sumo.export.style
-UAV_RGBA = (31, 119, 180, 255)  # tab:blue, as UAV_COLOUR
-ZONE_RGBA = (44, 160, 44, 255)  # tab:green, as ZONE_COLOUR
-PLAN_RGBA = (31, 119, 180, 140)  # the UAV's colour, lighter: where it will fly
-PREDICTED_ZONE_RGBA = (44, 160, 44, 110)  # the zone's colour, lighter: where the target is predicted to take it
+
+
+def rgba(colour: str, alpha: int = 255) -> tuple[int, int, int, int]:
+    """sumo-gui's (r, g, b, a) of a ``#rrggbb`` colour (:mod:`covert_sumo.results.colours`)."""
+    return int(colour[1:3], 16), int(colour[3:5], 16), int(colour[5:7], 16), alpha
+
+
+TARGET_RGBA = rgba(TARGET_COLOUR)  # tab:red
+UAV_RGBA = rgba(UAV_COLOUR)  # tab:blue
+ZONE_RGBA = rgba(ZONE_COLOUR)  # tab:green
+PLAN_RGBA = rgba(UAV_COLOUR, 140)  # the UAV's colour, lighter: where it will fly
+PREDICTED_ZONE_RGBA = rgba(ZONE_COLOUR, 110)  # the zone's colour, lighter: where the target is predicted to take it
 VIEW_HALF_WIDTH_R2 = 2.0  # the view shows the target +- this many R2 [m] on each side
 UAV_ICON_R2 = 0.15  # the UAV arrow's length [m] per m of R2 (12 m for the paper's R2 = 80 m)
 TARGET_MARKER_R2 = 0.1  # radius [m] per m of R2 of the red ring around the target (a car is small at this zoom)
@@ -89,6 +100,10 @@ class SlotTracker(Protocol):
 
     @property
     def recovery_replans(self) -> int:  # noqa: D102 (the tracker's)
+        ...
+
+    @property
+    def uav_states(self) -> list[UavState]:  # noqa: D102 (every UAV's state now, UAV 0 first)
         ...
 
     def step(self, observation: Any) -> SlotDecision:  # noqa: D102 (a TargetObservation, or a list of them)
@@ -189,6 +204,8 @@ class SumoSession:
             route_id = TARGET_ROUTE_ID if j == 0 else f"{TARGET_ROUTE_ID}_{j}"
             conn.route.add(route_id, edges)
             conn.vehicle.add(vid, route_id, typeID=TARGET_TYPE, depart="now", departLane="best", departSpeed="0")
+            if j:
+                conn.vehicle.setColor(vid, rgba(target_colour(j)))
         drive.background = self._add_background()
         self.max_accel = float(conn.vehicletype.getAccel(TARGET_TYPE))
         self.max_decel = float(conn.vehicletype.getDecel(TARGET_TYPE))
@@ -292,14 +309,21 @@ class SumoSession:
         drive.poses.append((obs.x, obs.y, obs.heading))
         drive.observations.append(obs)
 
-    def _gui_init(self, state: UavState, zone: Zone) -> None:
-        """Draw the UAV and its zone, and make the view follow the target at a zoom that shows the zone."""
+    def _gui_init(self, states: Sequence[UavState], targets: Sequence[tuple[float, float]], zone: Zone) -> None:
+        """Draw the UAVs, the targets' rings and the zone; make the view follow the target at a zoom that shows it."""
+        r2 = zone.shape.r2_m
         try:
-            self.conn.poi.add(UAV_POI_ID, state.x, state.y, UAV_RGBA, poiType="uav", layer=120, width=4.0, height=4.0)
-            self.conn.polygon.add(UAV_ICON_ID, _arrow(state, UAV_ICON_R2 * zone.shape.r2_m), UAV_RGBA, fill=True,
-                                  polygonType="uav", layer=115)
-            self.conn.polygon.add(TARGET_MARKER_ID, _ring(zone.qx, zone.qy, TARGET_MARKER_R2 * zone.shape.r2_m),
-                                  TARGET_RGBA, fill=False, polygonType="target", layer=110, lineWidth=ZONE_LINE_WIDTH_M)
+            for i, state in enumerate(states):
+                colour = rgba(uav_colour(i))
+                self.conn.poi.add(_numbered(UAV_POI_ID, i), state.x, state.y, colour, poiType="uav", layer=120,
+                                  width=4.0, height=4.0)
+                self.conn.polygon.add(_numbered(UAV_ICON_ID, i), _arrow(state, UAV_ICON_R2 * r2), colour, fill=True,
+                                      polygonType="uav", layer=115)
+            for j, (x, y) in enumerate(targets):
+                self.conn.polygon.add(_numbered(TARGET_MARKER_ID, j), _ring(x, y, TARGET_MARKER_R2 * r2),
+                                      rgba(target_colour(j)), fill=False, polygonType="target", layer=110,
+                                      lineWidth=ZONE_LINE_WIDTH_M)
+            state = states[0]
             self.conn.polygon.add(ZONE_POLYGON_ID, zone_outline(zone), ZONE_RGBA, fill=False,
                                   polygonType="zone", layer=100, lineWidth=ZONE_LINE_WIDTH_M)
             self.conn.polygon.add(PLAN_POLYGON_ID, [(state.x, state.y), (state.x, state.y)], PLAN_RGBA, fill=False,
@@ -310,13 +334,16 @@ class SumoSession:
         except self.error:
             pass
 
-    def _gui_update(self, decision: SlotDecision, zone: Zone, k: int) -> None:
-        """Move the UAV, its zone, the rest of the plan in force and its predicted zones (observation ``k``)."""
-        state, plan, prediction = decision.uav_next, decision.plan, decision.prediction
-        self.conn.poi.setPosition(UAV_POI_ID, state.x, state.y)
-        self.conn.polygon.setShape(UAV_ICON_ID, _arrow(state, UAV_ICON_R2 * zone.shape.r2_m))
+    def _gui_update(self, decision: SlotDecision, states: Sequence[UavState], targets: Sequence[tuple[float, float]],
+                    zone: Zone, k: int) -> None:
+        """Move the UAVs, the targets' rings, UAV 0's zone, plan in force and predicted zones (observation ``k``)."""
+        plan, prediction, r2 = decision.plan, decision.prediction, zone.shape.r2_m
+        for i, state in enumerate(states):
+            self.conn.poi.setPosition(_numbered(UAV_POI_ID, i), state.x, state.y)
+            self.conn.polygon.setShape(_numbered(UAV_ICON_ID, i), _arrow(state, UAV_ICON_R2 * r2))
+        for j, (x, y) in enumerate(targets):
+            self.conn.polygon.setShape(_numbered(TARGET_MARKER_ID, j), _ring(x, y, TARGET_MARKER_R2 * r2))
         self.conn.polygon.setShape(ZONE_POLYGON_ID, zone_outline(zone))
-        self.conn.polygon.setShape(TARGET_MARKER_ID, _ring(zone.qx, zone.qy, TARGET_MARKER_R2 * zone.shape.r2_m))
         done = min(max(k + 1 - decision.prediction_slot, 0), len(plan.x) - 1)  # plan waypoints already flown
         path = [(float(x), float(y)) for x, y in zip(plan.x[done:], plan.y[done:], strict=True)]
         path += [(float(x), float(y)) for x, y in zip(plan.lookahead_x, plan.lookahead_y, strict=True)]
@@ -387,12 +414,14 @@ class SumoSession:
                     drive.tracker = make_tracker(drive.start)
                     drive.uav_lonlat.append(self.lonlat(drive.start.x, drive.start.y))
                     if self.gui:
-                        self._gui_init(drive.start, feasible_zone((obs.x, obs.y), obs.heading, shape))
+                        self._gui_init(drive.tracker.uav_states, [(o.x, o.y) for o in seen],
+                                       feasible_zone((obs.x, obs.y), obs.heading, shape))
                 decision = drive.tracker.step(obs if len(seen) == 1 else seen)
                 drive.decisions.append(decision)
                 drive.uav_lonlat.append(self.lonlat(decision.uav_next.x, decision.uav_next.y))
                 if self.gui:
-                    self._gui_update(decision, feasible_zone((obs.x, obs.y), obs.heading, shape), k)
+                    self._gui_update(decision, drive.tracker.uav_states, [(o.x, o.y) for o in seen],
+                                     feasible_zone((obs.x, obs.y), obs.heading, shape), k)
         except fatal as exc:  # the connection died while the target was observed or the UAV flown
             drive.end_reason = "sumo-died"
             drive.end_detail = _stopped(len(drive.poses), exc)
@@ -419,6 +448,11 @@ def _ring(x: float, y: float, radius_m: float, points: int = 16) -> list[tuple[f
     """A closed circle of ``radius_m`` [m] around (x, y) [m]."""
     return [(x + radius_m * math.cos(2.0 * math.pi * i / points), y + radius_m * math.sin(2.0 * math.pi * i / points))
             for i in range(points + 1)]
+
+
+def _numbered(name: str, i: int) -> str:
+    """sumo-gui object ID ``name`` of UAV or target ``i`` (0: ``name`` itself, as a single UAV's)."""
+    return name if i == 0 else f"{name}_{i}"
 
 
 def target_id(j: int) -> str:

@@ -178,6 +178,11 @@ class TeamTracker:
         return sum(self.hand_offs_per_target)
 
     @property
+    def uav_states(self) -> list[UavState]:
+        """Every member's state now (UAV 0 first)."""
+        return [m.state for m in self.members]
+
+    @property
     def recovery_replans(self) -> int:
         """UAV 0's recovery replans (what a single-UAV run reports)."""
         return self.members[0].recovery_replans

@@ -165,3 +165,27 @@ def test_ci_installs_xvfb() -> None:
     assert os.access(script, os.X_OK)
     assert "xvfb" in script.read_text(encoding="utf-8").split("PACKAGES=(")[1].split(")")[0].split()
     assert "bash .ci/install-debian-tools" in (ci / "run").read_text(encoding="utf-8")
+
+
+@needs_xvfb
+def test_sumo_gui_draws_every_uav_and_target(display, tmp_path) -> None:
+    from PIL import Image
+
+    from covert_sumo.results.colours import target_colour, uav_colour
+
+    shot = tmp_path / "team.png"
+    spy = _Screenshot(shot, SHOT_STEP)
+    mission = sumo({"route": "helsinki-1", "team.uavs": 3, "team.targets": 2, "planner_config": SMALL,
+                    "sim.gui": True, "sim.gui_delay_ms": 0, "sim.gui_quit": True, "sim.max_slots": SHOT_STEP + 3})
+    record = run_mission(mission, connection=spy)
+    assert record.team is not None and len(record.team.target_poses) == 2
+    icons = [session.UAV_ICON_ID, f"{session.UAV_ICON_ID}_1", f"{session.UAV_ICON_ID}_2"]
+    rings = [session.TARGET_MARKER_ID, f"{session.TARGET_MARKER_ID}_1"]
+    assert set(icons + rings) <= set(spy.polygons)
+    # each UAV's arrow is drawn on that UAV's flown track (its centre is 3/16 of the 12 m arrow behind the UAV)
+    for i, icon in enumerate(icons):
+        centre = np.mean(np.array(spy.polygons[icon]), axis=0)
+        assert np.hypot(*(centre - record.team.results[i].uav_pose[:, :2]).T).min() < 5.0
+    image = np.asarray(Image.open(shot).convert("RGB"), dtype=int)
+    assert _pixels_near(image, uav_colour(1), tol=20) > 20  # UAV 1's arrow in its own colour
+    assert _pixels_near(image, target_colour(1), tol=20) > 20  # target 1's ring (and vehicle) in its own
