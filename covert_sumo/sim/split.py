@@ -10,8 +10,9 @@ drives on along a seeded random walk:
   into from route edge i (a connection open to passenger cars), that is not the way back (a
   U-turn to the junction it came from) and has no lane faster than the UAV's Vmax;
 - **where it drives on**: at every junction a seeded choice among the edges it can drive into
-  that keep those conditions, that it has not driven and that are not the first route's after
-  the parting (the two do not meet again by route), until it has driven as far after the
+  that keep those conditions, that it has not driven and that are neither the first route's nor
+  their opposite directions (it neither meets the first target again by route nor drives back past
+  it), until it has driven as far after the
   parting as the first target has left to drive, so the first target's arrival ends the mission
   (:mod:`covert_sumo.sim.session`), or up to :data:`WALK_TRIES` walks per parting, keeping the
   longest one; a parting whose longest walk is shorter than :data:`MIN_AFTER_SPLIT_M` [m] is
@@ -80,6 +81,8 @@ def split_routes(net: Net, route: list[str], count: int, seed: int, max_speed_mp
     RouteError
         Fewer usable partings than ``count - 1`` on this route and network.
     """
+    if count <= 1:
+        return [list(route)]
     edges = [net.getEdge(e) for e in route]
     lengths = [e.getLength() for e in edges]
     total = sum(lengths)
@@ -89,13 +92,15 @@ def split_routes(net: Net, route: list[str], count: int, seed: int, max_speed_mp
         driven += lengths[i]
         if driven >= MIN_LEAD_M and total - driven >= MIN_REST_M:
             partings += [(i, nxt) for nxt in _next_edges(edge, {route[i + 1]}, max_speed_mps)]
+    banned = set(route) | {back.getID() for edge in edges for back in edge.getToNode().getOutgoing()
+                           if back.getToNode() is edge.getFromNode()}  # route 0's edges, and the way back along them
     rng = random.Random(seed)
     rng.shuffle(partings)
     reach: list[list[str]] = []  # routes whose walk drives on as far as the first target (used first)
     short: list[list[str]] = []  # and the others
     for i, nxt in partings:
         rest = sum(lengths[i + 1:])
-        walk = _walk(nxt, set(route[i + 1:]), rest, rng, max_speed_mps)
+        walk = _walk(nxt, banned, rest, rng, max_speed_mps)
         walked = sum(e.getLength() for e in walk)
         if walked >= MIN_AFTER_SPLIT_M:
             (reach if walked >= rest else short).append(route[:i + 1] + [e.getID() for e in walk])

@@ -11,9 +11,10 @@ in UAV order; relay r serves target r mod M (M targets) with rank ``r // M + 1``
    coming junction the assigned UAV does not cover (where the two branches' zones still overlap,
    both UAVs are in them);
 2. **otherwise, the far side of a coming turn**, when the target's predicted heading (of the
-   heaviest branch) turns by more than ``turn_rad`` (``[team] relay_turn_rad``) between now and
-   the last predicted slot: the zones of the predicted positions with the heading of the last
-   predicted pose, i.e. behind the target on the road after the turn, where its zone swings to;
+   heaviest branch) differs from its heading now by more than ``turn_rad`` (``[team]
+   relay_turn_rad``) at some predicted slot t: up to t the zone of the predicted pose at t (a
+   fixed zone on the road after the turn, where the turn swings the target's zone to, faster than
+   a UAV can follow it), from t on the predicted zones: the relay waits there and then follows;
 3. **otherwise, a zone offset along the target's track**: the zones of a virtual target ``offset_m``
    [m] along the target's predicted heading from each predicted pose (and from the measured pose
    now), negative behind it (the ``[team] relay_offset_m`` parameter). At 0 the relay flies in
@@ -48,16 +49,23 @@ def offset_prediction(prediction: Prediction, offset_m: float) -> Prediction:
     return Prediction(poses, prediction.uncertainty_m, prediction.heading_uncertainty_rad)
 
 
-def coming_turn_rad(observation: TargetObservation, prediction: Prediction) -> float:
-    """|heading of the last predicted pose - heading now| [rad] (wrapped; the heaviest branch)."""
-    return abs(float(wrap_angle(prediction.poses[-1, 2] - observation.heading)))
+def turn_slot(observation: TargetObservation, prediction: Prediction, turn_rad: float) -> int | None:
+    """The first predicted slot whose heading differs from the heading now by more than ``turn_rad`` (None: none)."""
+    turned = np.abs(wrap_angle(prediction.poses[:, 2] - observation.heading)) > turn_rad
+    return int(np.argmax(turned)) if turned.any() else None
 
 
-def after_turn(observation: TargetObservation, prediction: Prediction) -> tuple[TargetObservation, Prediction]:
-    """The observation and prediction with every heading that of the last predicted pose (the road after a turn)."""
-    heading = float(prediction.poses[-1, 2])
-    poses = np.column_stack([prediction.poses[:, :2], np.full(len(prediction.poses), heading)])
-    return (dataclasses.replace(observation, heading=heading),
+def after_turn(observation: TargetObservation, prediction: Prediction, turn: int) -> tuple[TargetObservation,
+                                                                                             Prediction]:
+    """The observation and prediction held at the pose of predicted slot ``turn`` until then, as predicted after.
+
+    A relay planning in these zones waits in the zone the target turns into (on the road after
+    the turn, where a sharp turn swings the zone faster than Vmax) and then follows the target.
+    """
+    poses = prediction.poses.copy()
+    poses[:turn] = poses[turn]
+    x, y, heading = (float(v) for v in poses[turn])
+    return (dataclasses.replace(observation, x=x, y=y, heading=heading),
             Prediction(poses, prediction.uncertainty_m, prediction.heading_uncertainty_rad))
 
 
@@ -70,8 +78,9 @@ def relay_zones(tracker: CovertTracker, observation: TargetObservation, predicti
     if len(prediction.branches) > rank:
         b = prediction.branches[rank]
         return tracker.zones_for(observation, Prediction(b.poses, b.uncertainty_m, b.heading_uncertainty_rad))
-    if coming_turn_rad(observation, prediction) > turn_rad:
-        return tracker.zones_for(*after_turn(observation, prediction))
+    turn = turn_slot(observation, prediction, turn_rad) if turn_rad < math.pi else None
+    if turn is not None:
+        return tracker.zones_for(*after_turn(observation, prediction, turn))
     virtual = dataclasses.replace(observation, x=observation.x + offset_m * math.cos(observation.heading),
                                   y=observation.y + offset_m * math.sin(observation.heading))
     return tracker.zones_for(virtual, offset_prediction(prediction, offset_m))

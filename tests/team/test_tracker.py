@@ -138,10 +138,12 @@ def test_relay_rule_takes_the_next_branch_else_the_offset_track() -> None:
     assert zones[0].qx == pytest.approx(-30.0) and [z.qx for z in zones[1:]] == pytest.approx([-25.0, -20.0, -15.0])
     assert zones[1] == feasible_zone((-25.0, 0.0), 0.0, mission.zone)
     assert relay_target(0, 1) == (0, 1) and relay_target(1, 1) == (0, 2) and relay_target(3, 2) == (1, 2)
-    turning = Prediction(np.vstack([straight[:2], left[2:]]), e, e)  # turns left by pi/2 within the horizon
+    after = np.array([[5.0, 20.0, np.pi / 2]])
+    turning = Prediction(np.vstack([straight[:2], left[2:], after]), np.zeros(h + 1), np.zeros(h + 1))  # turns left
     zones = relay_zones(tracker, obs, turning, rank=1, offset_m=0.0, turn_rad=np.pi / 4)
     assert all(z.heading == pytest.approx(np.pi / 2) for z in zones)  # behind the target on the road after the turn
-    assert [(z.qx, z.qy) for z in zones[1:]] == [tuple(p[:2]) for p in turning.poses.tolist()]
+    # it waits in the zone of the first pose past the turn (slot 2, (5, 15)), then follows the prediction
+    assert [(z.qx, z.qy) for z in zones] == [(5.0, 15.0)] * 4 + [(5.0, 20.0)]
     zones = relay_zones(tracker, obs, turning, rank=1, offset_m=0.0, turn_rad=np.pi / 2)  # not sharper: own zones
     assert [z.heading for z in zones[1:]] == turning.poses[:, 2].tolist()
 

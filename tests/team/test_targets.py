@@ -1,0 +1,202 @@
+"""Several targets in SUMO (``[team] targets``, ``--targets M``): two targets part, a team follows both.
+
+One two-target mission on the shipped West-Oakland extract (route west-oakland-2, seed 1: target 1
+parts after the route's fifth edge) is run twice with two UAVs and once with one UAV, once per
+module. Checked against the written files: targets.csv's coverage and exposure recomputed from
+team.csv and the nominal zones, the summary's per-target numbers, the parting itself, that the
+runs repeat exactly, and the data package; bad ``--targets`` input is refused in one line.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import subprocess
+import sys
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from cli_helpers import refused_run
+from sumolib.geomhelper import distancePointToPolygon
+
+from covert_sumo.export.datapackage import write_datapackage
+from covert_sumo.model import Mission, sumo
+from covert_sumo.results.reader import read_run
+from covert_sumo.results.schema import TARGET_COLUMNS, TARGETS_CSV, TEAM_COLUMNS, TEAM_CSV
+from covert_sumo.sim.cosim import prepare, run_mission
+from covert_sumo.sim.output import write_run
+from covert_sumo.sim.record import MissionRecord
+from covert_sumo.sim.routes import KNOWN_ROUTES
+from covert_sumo.zones import feasible_zone
+
+SMALL = {"planner.grid_radial": 6, "planner.grid_angular": 7, "planner.heading_bins": 8, "planner.beam": 150,
+         "planner.lookahead_slots": 3}
+ROUTE = "west-oakland-2"
+
+Rows = list[dict[str, str]]
+
+
+def _mission(uavs: int) -> Mission:
+    return sumo({"route": ROUTE, "seed": 1, "team.targets": 2, "team.uavs": uavs, "sim.max_slots": 200, **SMALL})
+
+
+def _rows(path: Path) -> Rows:
+    with path.open(encoding="utf-8", newline="") as stream:
+        return list(csv.DictReader(stream))
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[MissionRecord, Path]]:
+    """The two-UAV mission twice ("two", "again") and the one-UAV mission ("one"): (record, run folder)."""
+    base = tmp_path_factory.mktemp("targets")
+    out = {}
+    for key, uavs in (("two", 2), ("again", 2), ("one", 1)):
+        record = run_mission(_mission(uavs))
+        out[key] = (record, write_run(record, base / key))
+    return out
+
+
+def _by_slot(rows: Rows, key: str) -> dict[int, dict[int, dict[str, str]]]:
+    out: dict[int, dict[int, dict[str, str]]] = {}
+    for r in rows:
+        out.setdefault(int(r["slot"]), {})[int(r[key])] = r
+    return out
+
+
+def _check_targets_csv(record: MissionRecord, out: Path) -> tuple[Rows, dict[str, Any]]:
+    """targets.csv against team.csv, the nominal zones and summary.json (any UAV count): (rows, summary)."""
+    mission = record.mission
+    targets, team = _rows(out / TARGETS_CSV), _rows(out / TEAM_CSV)
+    assert list(targets[0]) == [c.name for c in TARGET_COLUMNS] and list(team[0]) == [c.name for c in TEAM_COLUMNS]
+    slots = record.result.metrics.speed.size  # K
+    assert len(targets) == 2 * (slots + 1)
+    by_target, by_uav = _by_slot(targets, "target"), _by_slot(team, "uav")
+    assert sorted(by_target) == list(range(slots + 1)) and all(set(v) == {0, 1} for v in by_target.values())
+    assert all(set(v) == set(range(mission.team.uavs)) for v in by_uav.values())
+    for k in range(slots + 1):
+        for j in (0, 1):
+            row = by_target[k][j]
+            if k == slots:  # the last observation closes no slot
+                assert row["covered"] == row["covered_by"] == row["exposure"] == ""
+                continue
+            nxt = by_target[k + 1][j]
+            zone = feasible_zone((float(nxt["target_x"]), float(nxt["target_y"])), float(nxt["target_heading"]),
+                                 mission.zone)
+            inside = [u for u, r in sorted(by_uav[k + 1].items())
+                      if zone.contains(float(r["uav_x"]), float(r["uav_y"]))]
+            assert int(row["exposure"]) == len(inside), (k, j)
+            assert (row["covered"] == "True") == bool(inside), (k, j)
+            assert (row["covered_by"] != "") == (row["covered"] == "True"), (k, j)
+            if inside:
+                assigned = int(row["assigned_uav"]) if row["assigned_uav"] else None
+                assert int(row["covered_by"]) == (assigned if assigned in inside else inside[0]), (k, j)
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    part = summary["metrics"]["team"]
+    assert part["targets_followed"] == 2 and len(part["targets"]) == 2
+    splits = record.team.split_slots if record.team is not None else ()
+    assert len(splits) == 2 and splits[1] is not None and splits[0] == splits[1]  # target 0 parts when target 1 does
+    for j, split in enumerate(splits):
+        covered = np.array([by_target[k][j]["covered"] == "True" for k in range(slots)])
+        stats = part["targets"][j]
+        assert int(covered.sum()) == stats["covered_slots"]
+        first = int(np.argmax(covered)) if covered.any() else slots
+        assert stats["tracked_slots"] == slots - first
+        after = stats["coverage_after_split"]
+        assert 0.0 <= after <= 1.0
+        assert after == pytest.approx(float(covered[max(first, split):].mean()))  # from the split on only
+    assert part["coverage_after_split_min"] == min(t["coverage_after_split"] for t in part["targets"])
+    return targets, summary
+
+
+def _dist(rows: Mapping[int, dict[str, str]]) -> float:
+    return math.hypot(float(rows[0]["target_x"]) - float(rows[1]["target_x"]),
+                      float(rows[0]["target_y"]) - float(rows[1]["target_y"]))
+
+
+def test_two_uavs_follow_two_targets_that_part(runs: dict[str, tuple[MissionRecord, Path]]) -> None:
+    record, out = runs["two"]
+    targets, summary = _check_targets_csv(record, out)
+    part = summary["metrics"]["team"]
+    assert part["slots_below_separation"] == 0
+    assert 0.0 <= part["exposure_mean"] <= 2.0
+    assert part["coverage_after_split_min"] > 0.5  # two UAVs, two targets: both followed after the parting
+    route = summary["metrics"]["route"]
+    others = summary["metrics"]["other_routes"]
+    assert route == list(KNOWN_ROUTES[ROUTE]) and len(others) == 1 and others[0] != route
+    assert others[0] == list(prepare(record.mission).other_routes[0])
+    # the second target really parts: close while on the shared edges, far apart at the end
+    by_target = _by_slot(targets, "target")
+    split = record.team.split_slots[1] if record.team is not None else None
+    assert split is not None
+    shared = max(_dist(by_target[k]) for k in range(split - 5))  # one follows the other on the shared edges
+    assert shared < 100.0
+    assert _dist(by_target[max(by_target)]) > max(100.0, 3 * shared)
+    # at the split slot target 1 drives on the first edge of its own that is not route 0's
+    net = prepare(record.mission).net
+    p = next(i for i, (a, b) in enumerate(zip(route, others[0], strict=False)) if a != b)
+    lanes = [lane.getShape() for lane in net.getEdge(others[0][p]).getLanes()]
+
+    def off_edge_m(j: int) -> float:  # target j's distance [m] at the split slot to that edge's lanes
+        xy = (float(by_target[split][j]["target_x"]), float(by_target[split][j]["target_y"]))
+        return min(distancePointToPolygon(xy, shape) for shape in lanes)
+
+    assert off_edge_m(1) < 1.0 and off_edge_m(0) > 10.0
+    # the data package describes targets.csv, and Frictionless validates it
+    frictionless = pytest.importorskip("frictionless")
+    package = write_datapackage(read_run(out), out / "datapackage.json")
+    resources = json.loads(package.read_text(encoding="utf-8"))["resources"]
+    assert [r["path"] for r in resources] == ["steps.csv", TEAM_CSV, TARGETS_CSV]
+    assert [f["name"] for f in resources[2]["schema"]["fields"]] == [c.name for c in TARGET_COLUMNS]
+    report = frictionless.validate(package)
+    assert report.valid, report.flatten(["rowNumber", "fieldName", "type", "note"])[:5]
+
+
+def test_one_uav_for_two_targets_leaves_one_uncovered_after_the_parting(
+        runs: dict[str, tuple[MissionRecord, Path]]) -> None:
+    record, out = runs["one"]
+    targets, summary = _check_targets_csv(record, out)
+    assert all(r["exposure"] in ("", "0", "1") for r in targets)
+    by_target = _by_slot(targets, "target")
+    far = [k for k in range(max(by_target)) if _dist(by_target[k + 1]) > 200.0]
+    assert far  # the targets end far apart: one UAV cannot be in both zones
+    assert all(sum(by_target[k][j]["covered"] == "True" for j in (0, 1)) <= 1 for k in far)
+    assert summary["metrics"]["team"]["coverage_after_split_min"] < 1.0
+    assert summary["metrics"]["team"]["slots_below_separation"] == 0
+
+
+def test_the_two_target_mission_repeats_exactly(runs: dict[str, tuple[MissionRecord, Path]]) -> None:
+    (_, first), (_, again) = runs["two"], runs["again"]
+    assert _rows(first / TARGETS_CSV) == _rows(again / TARGETS_CSV)
+    numeric = [c.name for c in TEAM_COLUMNS if c.dtype in ("int", "float")]
+    assert len(numeric) > 5
+    assert [[r[c] for c in numeric] for r in _rows(first / TEAM_CSV)] == \
+        [[r[c] for c in numeric] for r in _rows(again / TEAM_CSV)]
+    assert [r["role"] for r in _rows(first / TEAM_CSV)] == [r["role"] for r in _rows(again / TEAM_CSV)]
+
+
+@pytest.mark.parametrize(("flags", "needles"), [
+    (["--targets", "0"], ["[team]", "targets = 0", "<= 4"]),
+    (["--targets", "5"], ["[team]", "targets = 5", "<= 4"]),
+    ([f"--route={KNOWN_ROUTES['helsinki-1'][0]},{KNOWN_ROUTES['helsinki-1'][1]}", "--targets", "2"],
+     ["team.targets = 2", "0 usable partings", "accepted is team.targets <= 1"]),
+])
+def test_bad_targets_are_refused_in_one_line_writing_nothing(flags: list[str], needles: list[str],
+                                                             tmp_path: Path) -> None:
+    line = refused_run(tmp_path, *flags)
+    for needle in needles:
+        assert needle in line, (needle, line)
+
+
+def test_several_targets_on_a_synthetic_road_are_refused(tmp_path: Path) -> None:
+    """``sweep`` flies synthetic roads: --targets 2 is refused in one line before anything is flown or written."""
+    proc = subprocess.run([sys.executable, "-m", "covert_sumo.cli", "sweep", "--road", "road1", "--slots", "5",
+                           "--targets", "2"], capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, proc.stderr
+    assert "team.targets = 2 on a synthetic road" in lines[0] and "accepted is team.targets = 1" in lines[0]
+    assert proc.stdout == "" and not list(tmp_path.iterdir())
