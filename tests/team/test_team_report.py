@@ -1,11 +1,11 @@
-"""The report's team section reads a team batch: one row per prediction and team size, separation kept."""
+"""The report's team sections read team batches: one row per prediction and team size, separation kept."""
 
 from __future__ import annotations
 
 from cli_helpers import t_junction_batch
 
 from covert_sumo.studies.report.analysis import load_batch
-from covert_sumo.studies.report.sections import section_team
+from covert_sumo.studies.report.team import section_team, section_team_relay, section_team_split
 
 
 def test_the_team_section_pools_a_team_batch(tmp_path) -> None:
@@ -21,7 +21,34 @@ def test_the_team_section_pools_a_team_batch(tmp_path) -> None:
         coverage = float(row[4].rstrip(" %"))
         assert 0.0 < coverage <= 100.0
         if row[2] == "2":
-            assert row[8] in ("0 of 1", "1 of 1") and row[9].endswith(" m") and row[10].startswith("0 ")
+            assert 0.0 < float(row[8]) <= 2.0  # exposure: UAVs in the zone per tracked slot
+            assert row[9] in ("0 of 1", "1 of 1") and row[10].endswith(" m") and row[11].startswith("0 ")
         else:
-            assert row[5] == "–" and row[8] == "–"
+            assert row[5] == "–" and row[8] == "–" and row[9] == "–"
+    verdict = next(line for line in lines if line.startswith("The issue's target"))
+    two = [float(row[4].rstrip(" %")) for row in rows if row[2] == "2"]
+    for label, value in zip(("route known", "route hidden"), two, strict=True):
+        assert f"{label}: {value:.2f} % ({'met' if value >= 99.5 else 'not met'})" in verdict
     assert section_team(None)[0][2].startswith("Not measured")
+
+
+def test_the_split_and_relay_sections_read_their_batches(tmp_path) -> None:
+    results = t_junction_batch(tmp_path / "split", "team-split", ["route", "team.uavs"],
+                               'seed = [1]\n"team.uavs" = [2]\n"team.targets" = [2]', max_slots=40)
+    lines, _ = section_team_split(load_batch(results, "team-split"))
+    row = next(line.split(" | ") for line in lines if line.startswith("| all routes |"))
+    assert row[1] == "2" and row[2] == "1"
+    lesser, least = (float(v.rstrip(" %")) for v in row[3].split(", "))
+    assert lesser == least and 0.0 <= lesser <= 100.0  # one run: its mean is its least
+    assert row[4] == ("1 of 1" if lesser >= 95.0 else "0 of 1") and row[9].startswith("0")
+    assert any(line.startswith("The issue's target, each target ≥ 95 %") for line in lines)
+    results = t_junction_batch(tmp_path / "relay", "team-relay", ["team.relay_offset_m", "team.relay_turn_rad"],
+                               'seed = [1]\n"team.uavs" = [2]\n"team.relay_offset_m" = [0.0, -60.0]\n'
+                               '"team.relay_turn_rad" = [0.7853981633974483, 3.141592653589793]', max_slots=20)
+    lines, _ = section_team_relay(load_batch(results, "team-relay"))
+    rows = [line.split(" | ") for line in lines if line.startswith("| 0 m |") or line.startswith("| -60 m |")]
+    assert [(row[0], row[1], row[2]) for row in rows] == [("| 0 m", "45°", "1"), ("| 0 m", "never (π)", "1"),
+                                                          ("| -60 m", "45°", "1"), ("| -60 m", "never (π)", "1")]
+    assert all(0.0 <= float(row[3].rstrip(" %")) <= 100.0 and float(row[6].rstrip(" |")) > 0.0 for row in rows)
+    assert section_team_split(None)[0][2].startswith("Not measured")
+    assert section_team_relay(None)[0][2].startswith("Not measured")

@@ -1,7 +1,7 @@
 """``covert-sumo report``: ``results/REPORT.md`` from the batch outputs, next to the paper's numbers (SPEC §7).
 
 Reads the batch folders ``<results>/batch/{paper-fig6, paper-fig8, turns, real-roads, planners,
-co-sim-seeds, junctions, city-sample}``
+co-sim-seeds, junctions, city-sample, vehicles, team, team-split, team-relay}``
 (whichever exist), recomputes their group tables from the run folders
 (:mod:`covert_sumo.batch.aggregate`), draws their figures (:mod:`covert_sumo.studies.plots`) into each
 batch's ``figures/`` and writes one Markdown file: our Table II and Fig. 8 numbers beside the
@@ -15,7 +15,8 @@ claim (Figs. 13-14) is read from ``<results>/terrain/terrain.json`` (``covert-su
 tables from ``<results>/wind/wind.md`` (``python -m covert_sumo.studies.wind_study``).
 
 The data and numbers live in :mod:`~covert_sumo.studies.report.analysis`, the Markdown of each
-section in :mod:`~covert_sumo.studies.report.sections`; this module assembles the document.
+section in :mod:`~covert_sumo.studies.report.sections` (the team's in
+:mod:`~covert_sumo.studies.report.team`); this module assembles the document.
 """
 
 from __future__ import annotations
@@ -37,12 +38,12 @@ from covert_sumo.studies.report.sections import (
     section_junctions,
     section_planners,
     section_seeds,
-    section_team,
     section_terrain,
     section_turns,
     section_vehicles,
     section_wind,
 )
+from covert_sumo.studies.report.team import section_team, section_team_relay, section_team_split
 
 __all__ = ["Batch", "planning_before_swing", "write_report"]
 LEFT_OUT_SHOWN = 5  # runs named in a note on an incomplete batch (the rest are counted)
@@ -64,14 +65,14 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
     report_dir = path.resolve().parent
     batches = {name: load_batch(results, name)
                for name in ("paper-fig6", "paper-fig8", "turns", "real-roads", "planners", "co-sim-seeds", "junctions",
-                            "city-sample", "vehicles", "team")}
+                            "city-sample", "vehicles", "team", "team-split", "team-relay")}
     if not any(batches.values()) and not (results / "terrain" / "terrain.json").is_file():
         raise InputFileError(f"{results / 'batch'}: no batch folders (nor {results / 'terrain' / 'terrain.json'}); run "
                              "e.g. `covert-sumo batch scenarios/paper-fig8.toml` or `covert-sumo terrain` first")
     sections: list[list[str]] = []
     claims: list[Claim] = []
     uses = (("paper-fig6",), ("paper-fig8", "planners"), ("turns",), ("real-roads",), ("planners",), ("co-sim-seeds",),
-            ("junctions",), ("city-sample",), ("vehicles",), ("team",))
+            ("junctions",), ("city-sample",), ("vehicles",), ("team",), ("team-split",), ("team-relay",))
     for names, part in zip(uses, (section_fig6(batches["paper-fig6"], report_dir),
                  section_fig8(batches["paper-fig8"], report_dir, batches["planners"]),
                  section_turns(batches["turns"], report_dir, "## Figs. 9–10: hand-made roads with large turns "
@@ -84,7 +85,8 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                  section_planners(batches["planners"], report_dir),
                  section_seeds(batches["co-sim-seeds"]), section_junctions(batches["junctions"]),
                  section_city_sample(batches["city-sample"]), section_vehicles(batches["vehicles"]),
-                 section_team(batches["team"])), strict=True):
+                 section_team(batches["team"]), section_team_split(batches["team-split"]),
+                 section_team_relay(batches["team-relay"])), strict=True):
         incomplete = [batch for batch in (batches[name] for name in names) if batch is not None and not batch.complete]
         if not incomplete:
             sections.append(part[0])

@@ -1,0 +1,174 @@
+"""The REPORT's team sections (issue 14): one target and 1-3 UAVs, two targets that part, where relays wait.
+
+From the batches of ``scenarios/team.toml``, ``team-split.toml`` and ``team-relay.toml``; each
+table is recomputed from the runs' ``summary.json`` (``metrics.team``, :mod:`covert_sumo.team.metrics`),
+and the issue's targets are stated beside the numbers with a verdict computed from them.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from covert_sumo.studies.report.analysis import Batch, tracked_slots
+from covert_sumo.studies.report.sections import OUTRUN_ROUTE, Claim
+
+TEAM_PREDICTORS = (("route-aware", "route known"), ("road-network", "route hidden"))
+COVERAGE_TARGET = 0.995  # issue 14: two UAVs, one target, the five routes other than west-oakland-3, pooled
+SPLIT_TARGET = 0.95  # issue 14: two targets that part, each target's coverage after the split
+
+
+def _covered(m: dict[str, Any]) -> tuple[int, int]:
+    """(covered, tracked) slots of a run: its team's target 0, or a single UAV's slots in zone."""
+    team = m.get("team")
+    if team:
+        target = team["targets"][0]
+        return int(target["covered_slots"]), int(target["tracked_slots"])
+    return round(float(m["in_zone_share"]) * tracked_slots(m)), tracked_slots(m)
+
+
+def _share(covered_tracked: tuple[int, int]) -> float:
+    covered, tracked = covered_tracked
+    return covered / tracked if tracked else math.nan
+
+
+def _pooled(ms: list[dict[str, Any]]) -> float:
+    """Covered over tracked slots of target 0, pooled over runs."""
+    covered, tracked = (sum(c) for c in zip(*(_covered(m) for m in ms), strict=True))
+    return covered / tracked if tracked else math.nan
+
+
+def _separation(ms: list[dict[str, Any]]) -> tuple[str, int]:
+    """('least distance m' or '–', slots below the separation) over runs."""
+    least = [float(m["min_separation_m"]) for m in ms if m.get("min_separation_m") is not None]
+    return (f"{min(least):.1f} m" if least else "–"), sum(int(m.get("slots_below_separation", 0)) for m in ms)
+
+
+def _route_groups(routes: list[str]) -> list[tuple[str, list[str]]]:
+    """'five routes' (all but west-oakland-3), west-oakland-3, then each route."""
+    return [("five routes", [r for r in routes if r != OUTRUN_ROUTE]),
+            *([(OUTRUN_ROUTE, [OUTRUN_ROUTE])] if OUTRUN_ROUTE in routes else []),
+            *((r, [r]) for r in routes if r != OUTRUN_ROUTE)]
+
+
+def _exposure(ms: list[dict[str, Any]]) -> str:
+    values = [float(m["exposure_mean"]) for m in ms if isinstance(m.get("exposure_mean"), (int, float))]
+    return f"{np.mean(values):.2f}" if len(values) == len(ms) and values else "–"
+
+
+def section_team(b: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return one target followed by 1, 2 and 3 UAVs: coverage, longest gap, hand-offs, energy, separation."""
+    out = ["## A team of UAVs: one target, 1 vs 2 vs 3 UAVs", ""]
+    if b is None:
+        return out + ["Not measured: run `covert-sumo batch scenarios/team.toml`.", ""], []
+    out += [b.status_line(), "",
+            "The six known routes × the scenario's seeds, SUMO's default car, the `[team]` defaults "
+            "(`covert_sumo.team`; separation 10 m). Coverage: share of the tracked slots in which some UAV is in "
+            "the target's zone, pooled; 'five routes' leaves out west-oakland-3, whose target outruns Vmax. "
+            "Longest gap: the longest uncovered stretch of any run [slots]; hand-offs and team energy per run; "
+            "exposure: UAVs in the target's zone per tracked slot (mean of runs); "
+            "'≥ one UAV': runs whose coverage is at least that of the one-UAV run of the same route, seed and "
+            "predictor; least distance: between any two UAVs at 21 samples per slot, and slots below the "
+            "separation, over all runs.", "",
+            "| routes | prediction | UAVs | runs | coverage | longest gap | hand-offs / run | team energy / run | "
+            "exposure | ≥ one UAV | least distance | slots below separation |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    verdicts = []
+    for name, members in _route_groups([str(r) for r in b.values("route")]):
+        for predictor, label in TEAM_PREDICTORS:
+            single = {(r["labels"]["route"], r["labels"]["seed"]): _covered(r["metrics"])
+                      for r in b.finished_rows(predictor=predictor, **{"team.uavs": 1})
+                      if r["labels"]["route"] in members}
+            for uavs in b.values("team.uavs"):
+                runs = [r for r in b.finished_rows(predictor=predictor, **{"team.uavs": uavs})
+                        if r["labels"]["route"] in members]
+                if not runs:
+                    continue
+                ms = [r["metrics"] for r in runs]
+                coverage = _pooled(ms)
+                paired = [(r, single[key]) for r in runs if (key := (r["labels"]["route"], r["labels"]["seed"]))
+                          in single]  # runs whose one-UAV run has finished
+                at_least = sum(_share(_covered(r["metrics"])) >= _share(one) for r, one in paired)
+                gaps = [int(m["longest_gap_slots"]) for m in ms if "longest_gap_slots" in m]
+                gap = str(max(gaps)) if len(gaps) == len(ms) else "–"  # a one-UAV run has no team metrics
+                hand_offs = float(np.mean([float(m.get("hand_offs", 0)) for m in ms]))
+                energy = float(np.mean([float(m.get("team_energy_j", m["energy_j"])) for m in ms])) / 1e3
+                least, below = _separation(ms)
+                out.append(f"| {name} | {label} | {uavs} | {len(runs)} | {100 * coverage:.2f} % | "
+                           f"{gap} | {hand_offs:.1f} | {energy:.1f} kJ | {_exposure(ms) if int(uavs) > 1 else '–'} | "
+                           f"{'–' if int(uavs) == 1 else f'{at_least} of {len(paired)}'} | {least} | {below} |")
+                if name == "five routes" and int(uavs) == 2:
+                    met = "met" if coverage >= COVERAGE_TARGET else "not met"
+                    verdicts.append(f"{label}: {100 * coverage:.2f} % ({met})")
+    if verdicts:
+        out += ["", f"The issue's target, two UAVs ≥ {100 * COVERAGE_TARGET:.1f} % pooled over the five routes: "
+                + "; ".join(verdicts) + "."]
+    return out + [""], []
+
+
+def section_team_split(b: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return two targets that part at an intersection, followed by 2 and 3 UAVs: coverage after the split."""
+    out = ["## A team of UAVs: two targets that part at an intersection", ""]
+    if b is None:
+        return out + ["Not measured: run `covert-sumo batch scenarios/team-split.toml`.", ""], []
+    out += [b.status_line(), "",
+            "Target 1 leaves with target 0 on the known route and parts from it at a seeded junction "
+            "(`covert_sumo.sim.split`); both routes known to the team (route-aware). After the split: from the "
+            "slot the two part on. 'Lesser target': per run the lower of the two targets' coverage after the split "
+            "(mean and least over runs); 'both ≥ 95 %': runs in which each target is covered in at least 95 % "
+            "of its tracked slots after the split; coverage: both targets' tracked slots, pooled over runs.", "",
+            "| routes | UAVs | runs | lesser target after the split (mean, least) | both ≥ 95 % | coverage | "
+            "hand-offs / run | exposure | least distance | slots below separation |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    met = []
+    for name, members in [("all routes", [str(r) for r in b.values("route")]),
+                          *_route_groups([str(r) for r in b.values("route")])]:
+        for uavs in b.values("team.uavs"):
+            ms = [r["metrics"] for r in b.finished_rows(**{"team.uavs": uavs}) if r["labels"]["route"] in members]
+            lesser = [float(m["coverage_after_split_min"]) for m in ms
+                      if isinstance(m.get("coverage_after_split_min"), (int, float))]
+            if not ms:
+                continue
+            covered = sum(t["covered_slots"] for m in ms for t in m["team"]["targets"])
+            tracked = sum(t["tracked_slots"] for m in ms for t in m["team"]["targets"])
+            both = sum(v >= SPLIT_TARGET for v in lesser)
+            least, below = _separation(ms)
+            cell = f"{100 * np.mean(lesser):.1f} %, {100 * min(lesser):.1f} %" if lesser else "–"
+            out.append(f"| {name} | {uavs} | {len(ms)} | {cell} | {both} of {len(ms)} | "
+                       f"{100 * covered / max(tracked, 1):.2f} % | "
+                       f"{np.mean([float(m.get('hand_offs', 0)) for m in ms]):.1f} | {_exposure(ms)} | {least} | "
+                       f"{below} |")
+            if name == "all routes":
+                met.append(f"{uavs} UAVs: {both} of {len(ms)} runs")
+    if met:
+        out += ["", f"The issue's target, each target ≥ {100 * SPLIT_TARGET:.0f} % after the split: "
+                + "; ".join(met) + "."]
+    return out + [""], []
+
+
+def section_team_relay(b: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return where a relay waits (``[team] relay_offset_m``, ``relay_turn_rad``): coverage, exposure, speed."""
+    out = ["## A team of UAVs: where the relay waits", ""]
+    if b is None:
+        return out + ["Not measured: run `covert-sumo batch scenarios/team-relay.toml`.", ""], []
+    out += [b.status_line(), "",
+            "Two UAVs, one target, the route known; the five routes other than west-oakland-3 × the scenario's "
+            "seeds. Offset: the relay flies the zones of a virtual target that far along the target's heading "
+            "(0: the target's own zone, beside the assigned UAV); turn rule: before a coming turn sharper than "
+            "this the relay waits in the zone the turn swings to (π: never). Coverage pooled; exposure and "
+            "hand-offs per run (mean); real-time factor: median over runs.", "",
+            "| relay offset | turn rule | runs | coverage | exposure | hand-offs / run | real-time factor |",
+            "|---|---|---|---|---|---|---|"]
+    for offset in b.values("team.relay_offset_m"):
+        for turn in b.values("team.relay_turn_rad"):
+            ms = [r["metrics"] for r in b.finished_rows(**{"team.relay_offset_m": offset,
+                                                            "team.relay_turn_rad": turn})]
+            if not ms:
+                continue
+            rule = "never (π)" if float(turn) >= math.pi - 1e-9 else f"{math.degrees(float(turn)):.0f}°"
+            out.append(f"| {float(offset):g} m | {rule} | {len(ms)} | {100 * _pooled(ms):.2f} % | {_exposure(ms)} | "
+                       f"{np.mean([float(m.get('hand_offs', 0)) for m in ms]):.1f} | "
+                       f"{np.median([float(m['real_time_factor']) for m in ms]):.1f} |")
+    return out + [""], []
