@@ -288,8 +288,13 @@ class Mission(Section):
             raise ConfigError(f"planner = {self.planner.name!r} with team.uavs = {team.uavs}: the baselines fly "
                               "towards points outside the zones they are given, so they keep no separation between "
                               f"UAVs; accepted are {', '.join(usable)} (or team.uavs = team.targets = 1)")
+        if team.layered and team.layer_spacing_m < team.separation_m:
+            raise ConfigError(f"team.layer_spacing_m = {team.layer_spacing_m:g} m with team.separation_m = "
+                              f"{team.separation_m:g} m: layers closer than the separation do not separate the UAVs; "
+                              "accepted is layer_spacing_m = 0 (one altitude, horizontal separation) or "
+                              f"layer_spacing_m >= {team.separation_m:g}")
         least = team.separation_m + self.uav.v_max * self.uav.slot_s
-        if team.uavs > 1 and team.start_spacing_m < least:
+        if team.uavs > 1 and not team.layered and team.start_spacing_m < least:
             raise ConfigError(f"team.start_spacing_m = {team.start_spacing_m:g} m with team.separation_m = "
                               f"{team.separation_m:g} m: the UAVs would start closer than the separation their plans "
                               f"keep; accepted is start_spacing_m >= separation_m + uav.v_max * uav.slot_s = "

@@ -6,8 +6,8 @@ single UAV's run has two, target 0 and UAV 0, whose rows are those of ``steps.cs
 target 0 keep their ``steps.csv`` rows, with the columns of their ``team.csv``/``targets.csv``
 row that ``steps.csv`` has not; the others have their ``team.csv``/``targets.csv`` row with the
 observation's ``time_s``, their ``*_lon``/``*_lat`` [deg] from their network x/y [m] through the
-network's projection (:mod:`covert_sumo.export.georef`) and, for a UAV, UAV 0's ``uav_z`` [m] (the
-team flies at one altitude; ``team.csv`` has no z). ``team.csv``'s ``role`` (assigned or relay)
+network's projection (:mod:`covert_sumo.export.georef`) and, for a UAV, UAV 0's ``uav_z`` [m] plus
+its altitude layer (``team.csv``'s ``uav_layer_m``, 0 without layers). ``team.csv``'s ``role`` (assigned or relay)
 is ``team_role`` there, since the exports' ``role`` is the vehicle's kind (target or UAV).
 """
 
@@ -83,8 +83,15 @@ def _member_rows(role: str, own: dict[int, StepRow], steps: list[StepRow], geo: 
     lons, lats = geo.lonlat(xs, ys) if geo is not None and pairs else ([None] * len(pairs), [None] * len(pairs))
     return [{"time_s": step["time_s"], **r, f"{role}_lon": None if lon is None else float(lon),
              f"{role}_lat": None if lat is None else float(lat),
-             f"{role}_z": step.get("uav_z") if role == "uav" else None}
+             f"{role}_z": _layer_z(step.get("uav_z"), r.get("uav_layer_m")) if role == "uav" else None}
             for (step, r), lon, lat in zip(pairs, lons, lats, strict=True)]
+
+
+def _layer_z(base: object, layer: object) -> float | None:
+    """UAV 0's z [m] plus a member's altitude layer [m] (``uav_layer_m``; absent in older team.csv: 0)."""
+    if not isinstance(base, (int, float)):
+        return None
+    return float(base) + (float(layer) if isinstance(layer, (int, float)) else 0.0)
 
 
 def vehicles(run: RunData, geo: NetGeo | None = None) -> list[Vehicle]:

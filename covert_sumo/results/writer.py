@@ -194,14 +194,17 @@ def team_rows(flight: TeamFlight, mission: Mission) -> list[Row]:
     starts = [feasible_zone(t[0, :2], float(t[0, 2]), mission.zone) for t in flight.target_poses]
     at_start = np.array([[bool(z.contains(*poses[u, 0, :2])) for z in starts] for u in range(len(poses))])
     in_zone = np.concatenate([at_start.T[:, :, None], target_presence(flight, mission.zone)], axis=2)  # (M, U, K+1)
-    separation = separation_per_uav_slot(flown_tracks(flight, planning_w_max(mission), mission.uav.slot_s))
+    separation = separation_per_uav_slot(flown_tracks(flight, planning_w_max(mission), mission.uav.slot_s),
+                                         mission.team.layer_heights_m())
+    layers = mission.team.layer_heights_m()
     kappa = disguise_per_target(flight, mission)
     rows: list[Row] = []
     for k in range(len(flight.target_pose)):
         nearest = nearest_other_m(poses[:, k, :2])
         for u, result in enumerate(flight.results):
             row: Row = {"slot": k, "uav": u, "uav_x": poses[u, k, 0], "uav_y": poses[u, k, 1],
-                        "uav_heading": poses[u, k, 2], "in_zone": bool(in_zone[:, u, k].any()),
+                        "uav_layer_m": layers[u], "uav_heading": poses[u, k, 2],
+                        "in_zone": bool(in_zone[:, u, k].any()),
                         "nearest_uav_m": nearest[u] if np.isfinite(nearest[u]) else None}
             if k < len(result.decisions):
                 d, role, m = result.decisions[k], flight.roles[u][k], result.metrics

@@ -100,11 +100,13 @@ def flown_tracks(flight: TeamFlight, w_max: float, slot_s: float) -> list[tuple[
     return [flown_samples(UavState(*r.uav_pose[0]), r.decisions, w_max, slot_s) for r in flight.results]
 
 
-def separation_per_uav_slot(tracks: Sequence[tuple[FloatArray, FloatArray]]) -> FloatArray:
-    """(U, K): per UAV and slot, the least sub-slot distance [m] to any other UAV (inf alone)."""
+def separation_per_uav_slot(tracks: Sequence[tuple[FloatArray, FloatArray]],
+                            heights_m: Sequence[float] | None = None) -> FloatArray:
+    """(U, K): per UAV and slot, the least sub-slot distance [m] to any other UAV (inf alone; ``heights_m``: layers)."""
     out = np.full((len(tracks), len(tracks[0][0]) if tracks else 0), np.inf)
+    heights = list(heights_m) if heights_m is not None else [0.0] * len(tracks)
     for u, v in itertools.combinations(range(len(tracks)), 2):
-        d = min_distance_per_slot([tracks[u], tracks[v]])
+        d = min_distance_per_slot([tracks[u], tracks[v]], [heights[u], heights[v]])
         out[u] = np.minimum(out[u], d)
         out[v] = np.minimum(out[v], d)
     return out
@@ -133,8 +135,8 @@ def team_metrics(flight: TeamFlight, mission: Mission) -> tuple[list[TargetCover
     present = target_presence(flight, mission.zone)
     splits = flight.split_slots or (None,) * len(flight.target_poses)
     targets = [target_coverage(j, present[j], flight.hand_offs[j], splits[j]) for j in range(len(flight.target_poses))]
-    separation = separation_per_uav_slot(flown_tracks(flight, planning_w_max(mission), mission.uav.slot_s)).min(
-        axis=1, initial=math.inf).tolist()
+    separation = separation_per_uav_slot(flown_tracks(flight, planning_w_max(mission), mission.uav.slot_s),
+                                         mission.team.layer_heights_m()).min(axis=1, initial=math.inf).tolist()
     kappa = disguise_per_target(flight, mission)
     uavs = []
     for u, (result, roles) in enumerate(zip(flight.results, flight.roles, strict=True)):
@@ -167,7 +169,8 @@ def team_summary(flight: TeamFlight, mission: Mission) -> dict[str, object]:
     """
     w_max, slot_s = planning_w_max(mission), mission.uav.slot_s
     targets, uavs = team_metrics(flight, mission)
-    slots_below = int(np.sum(min_distance_per_slot(flown_tracks(flight, w_max, slot_s)) < mission.team.separation_m))
+    slots_below = int(np.sum(min_distance_per_slot(flown_tracks(flight, w_max, slot_s), mission.team.layer_heights_m())
+                             < mission.team.separation_m))
     tracked = sum(t.tracked_slots for t in targets)
     after = [t.coverage_after_split for t in targets if t.coverage_after_split is not None]
     return {"uavs": len(uavs), "targets_followed": len(targets), "coverage_share": coverage_share(targets),

@@ -44,11 +44,24 @@ class Team(Section):
                                          "target is handed over (below 1e4 m, a plan leaving the zones hands off)")
     start_spacing_m: float = param(40.0, unit="m", ge=0.0, le=MAX_TEAM_DISTANCE_M,
                                    help="UAV i starts i * start_spacing_m to the left of UAV 0's start (the paper's, "
-                                        "60 m ahead of the target), same heading; at least separation_m + v_max * "
-                                        "slot_s")
+                                        "60 m ahead of the target), same heading; without layers at least "
+                                        "separation_m + v_max * slot_s")
+    layer_spacing_m: float = param(0.0, unit="m", ge=0.0, le=MAX_TEAM_DISTANCE_M,
+                                   help="0: one altitude, the separation is horizontal (the plans keep it); at least "
+                                        "separation_m: UAV i flies i * layer_spacing_m above UAV 0, the separation "
+                                        "is vertical and every UAV plans in the plain zones")
     relay_offset_m: float = param(0.0, unit="m", ge=-MAX_TEAM_DISTANCE_M, le=MAX_TEAM_DISTANCE_M,
                                   help="a relay without a branch to cover flies the zones of a virtual target this far "
                                        "along the target's heading (negative: behind; 0: the target's own zones)")
     relay_turn_rad: float = param(math.pi / 4.0, unit="rad", ge=0.0, le=math.pi,
                                   help="a relay without a branch to cover waits behind the road after a coming turn "
                                        "sharper than this (the predicted heading change over the horizon; pi: never)")
+
+    @property
+    def layered(self) -> bool:
+        """True when the UAVs fly in altitude layers (the separation is vertical)."""
+        return self.layer_spacing_m > 0.0
+
+    def layer_heights_m(self) -> list[float]:
+        """Per UAV, its height above UAV 0's altitude [m] (0 for every UAV without layers)."""
+        return [i * self.layer_spacing_m for i in range(self.uavs)]

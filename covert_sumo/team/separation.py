@@ -216,15 +216,18 @@ def flown_samples(start: UavState, decisions: Sequence[SlotDecision], w_max: flo
     return xs, ys
 
 
-def min_distance_per_slot(tracks: Sequence[tuple[FloatArray, FloatArray]]) -> FloatArray:
+def min_distance_per_slot(tracks: Sequence[tuple[FloatArray, FloatArray]],
+                          heights_m: Sequence[float] | None = None) -> FloatArray:
     """Per slot, the least distance [m] between any two UAVs over the sub-slot samples (inf for one UAV).
 
-    ``tracks``: per UAV the (slots, samples) positions of :func:`flown_samples`, sampled at the same times.
+    ``tracks``: per UAV the (slots, samples) positions of :func:`flown_samples`, sampled at the same times;
+    ``heights_m``: per UAV its altitude layer [m] (none: one altitude, the horizontal distance).
     """
     n_slots = len(tracks[0][0]) if tracks else 0
+    heights = list(heights_m) if heights_m is not None else [0.0] * len(tracks)
     out = np.full(n_slots, np.inf)
-    for (ax, ay), (bx, by) in itertools.combinations(tracks, 2):
-        out = np.minimum(out, np.hypot(ax - bx, ay - by).min(axis=1))
+    for (a, (ax, ay)), (b, (bx, by)) in itertools.combinations(enumerate(tracks), 2):
+        out = np.minimum(out, np.hypot(np.hypot(ax - bx, ay - by), heights[a] - heights[b]).min(axis=1))
     return out
 
 

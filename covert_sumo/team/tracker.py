@@ -22,6 +22,8 @@ target, with one predictor per target), like the single tracker.
   zones less the discs around the plans in force of the members before it; a member that does
   not replan but whose plan in force comes within the disc radius of theirs replans (``team``).
   So the plans in force always keep the separation, and a plan never yields to a later member's.
+  With altitude layers (``team.layer_spacing_m`` >= ``separation_m``) the separation is vertical
+  and every member plans in the plain zones.
 
 With one UAV there is no probe and no constraint, and the member's decisions are exactly those of a
 lone :class:`~covert_sumo.mission.CovertTracker` (tested). :meth:`TeamTracker.step` returns UAV 0's
@@ -274,7 +276,7 @@ class TeamTracker:
         earlier: list[int] = []  # members stepped before this one this slot (higher priority)
         for i in self.order():
             seat, member = self.seats[i], self.members[i]
-            seat.others = self._points(i, earlier, now)
+            seat.others = [] if self.team.layered else self._points(i, earlier, now)  # layers: vertical separation
             if not reasons[i] and self.decisions[i] and not clear_of(self._in_force(i, now, i), seat.others,
                                                                      seat.radius_m):
                 member.force_replan(TEAM_REPLAN)  # its plan in force comes too close to a new one
