@@ -195,8 +195,8 @@ def team_rows(flight: TeamFlight, mission: Mission) -> list[Row]:
     at_start = np.array([[bool(z.contains(*poses[u, 0, :2])) for z in starts] for u in range(len(poses))])
     in_zone = np.concatenate([at_start.T[:, :, None], target_presence(flight, mission.zone)], axis=2)  # (M, U, K+1)
     separation = separation_per_uav_slot(flown_tracks(flight, planning_w_max(mission), mission.uav.slot_s),
-                                         mission.team.layer_heights_m())
-    layers = mission.team.layer_heights_m()
+                                         mission.team.layer_heights_m(len(flight.results)))
+    layers = mission.team.layer_heights_m(len(flight.results))
     kappa = disguise_per_target(flight, mission)
     rows: list[Row] = []
     for k in range(len(flight.target_pose)):

@@ -135,8 +135,9 @@ def team_metrics(flight: TeamFlight, mission: Mission) -> tuple[list[TargetCover
     present = target_presence(flight, mission.zone)
     splits = flight.split_slots or (None,) * len(flight.target_poses)
     targets = [target_coverage(j, present[j], flight.hand_offs[j], splits[j]) for j in range(len(flight.target_poses))]
+    heights = mission.team.layer_heights_m(len(flight.results))
     separation = separation_per_uav_slot(flown_tracks(flight, planning_w_max(mission), mission.uav.slot_s),
-                                         mission.team.layer_heights_m()).min(axis=1, initial=math.inf).tolist()
+                                         heights).min(axis=1, initial=math.inf).tolist()
     kappa = disguise_per_target(flight, mission)
     uavs = []
     for u, (result, roles) in enumerate(zip(flight.results, flight.roles, strict=True)):
@@ -169,7 +170,8 @@ def team_summary(flight: TeamFlight, mission: Mission) -> dict[str, object]:
     """
     w_max, slot_s = planning_w_max(mission), mission.uav.slot_s
     targets, uavs = team_metrics(flight, mission)
-    slots_below = int(np.sum(min_distance_per_slot(flown_tracks(flight, w_max, slot_s), mission.team.layer_heights_m())
+    heights = mission.team.layer_heights_m(len(flight.results))
+    slots_below = int(np.sum(min_distance_per_slot(flown_tracks(flight, w_max, slot_s), heights)
                              < mission.team.separation_m))
     tracked = sum(t.tracked_slots for t in targets)
     after = [t.coverage_after_split for t in targets if t.coverage_after_split is not None]

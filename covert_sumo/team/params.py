@@ -62,6 +62,6 @@ class Team(Section):
         """True when the UAVs fly in altitude layers (the separation is vertical)."""
         return self.layer_spacing_m > 0.0
 
-    def layer_heights_m(self) -> list[float]:
-        """Per UAV, its height above UAV 0's altitude [m] (0 for every UAV without layers)."""
-        return [i * self.layer_spacing_m for i in range(self.uavs)]
+    def layer_heights_m(self, uavs: int | None = None) -> list[float]:
+        """Per UAV of ``uavs`` (default the section's), its height above UAV 0's altitude [m] (0 without layers)."""
+        return [i * self.layer_spacing_m for i in range(self.uavs if uavs is None else uavs)]
