@@ -5,7 +5,7 @@ from __future__ import annotations
 from cli_helpers import t_junction_batch
 
 from covert_sumo.studies.report.analysis import load_batch
-from covert_sumo.studies.report.team import section_team, section_team_relay, section_team_split
+from covert_sumo.studies.report.team import section_team, section_team_layers, section_team_relay, section_team_split
 
 
 def test_the_team_section_pools_a_team_batch(tmp_path) -> None:
@@ -52,3 +52,16 @@ def test_the_split_and_relay_sections_read_their_batches(tmp_path) -> None:
     assert all(0.0 <= float(row[3].rstrip(" %")) <= 100.0 and float(row[6].rstrip(" |")) > 0.0 for row in rows)
     assert section_team_split(None)[0][2].startswith("Not measured")
     assert section_team_relay(None)[0][2].startswith("Not measured")
+
+
+def test_the_layers_section_sets_layered_runs_beside_one_altitude(tmp_path) -> None:
+    grid = 'seed = [1]\npredictor = ["route-aware"]\n"team.uavs" = [2]'
+    layered = t_junction_batch(tmp_path / "layers", "team-layers", ["route", "predictor", "team.uavs"],
+                               grid + '\n"team.layer_spacing_m" = [10.0]', max_slots=25)
+    flat = t_junction_batch(tmp_path / "flat", "team", ["route", "predictor", "team.uavs"], grid, max_slots=25)
+    lines, _ = section_team_layers(load_batch(layered, "team-layers"), load_batch(flat, "team"))
+    row = next(line.split(" | ") for line in lines if line.startswith("| route known |"))
+    assert row[1] == "2" and row[2] == "1" and row[7] == "1"  # one layered run, its one-altitude twin
+    assert float(row[5].rstrip(" m")) >= 10.0 and row[6] == "0"  # 3-D distance at least a layer apart
+    assert 0.0 < float(row[3].rstrip(" %")) <= 100.0 and 0.0 < float(row[8].rstrip(" %")) <= 100.0
+    assert section_team_layers(None, None)[0][2].startswith("Not measured")

@@ -1,6 +1,6 @@
-"""The REPORT's team sections (issue 14): one target and 1-3 UAVs, two targets that part, where relays wait.
+"""The REPORT's team sections (issue 14): one target and 1-3 UAVs, two targets that part, relays, altitude layers.
 
-From the batches of ``scenarios/team.toml``, ``team-split.toml`` and ``team-relay.toml``; each
+From the batches of ``scenarios/team.toml``, ``team-split.toml``, ``team-relay.toml`` and ``team-layers.toml``; each
 table is recomputed from the runs' ``summary.json`` (``metrics.team``, :mod:`covert_sumo.team.metrics`),
 and the issue's targets are stated beside the numbers with a verdict computed from them.
 """
@@ -171,4 +171,35 @@ def section_team_relay(b: Batch | None) -> tuple[list[str], list[Claim]]:
             out.append(f"| {float(offset):g} m | {rule} | {len(ms)} | {100 * _pooled(ms):.2f} % | {_exposure(ms)} | "
                        f"{np.mean([float(m.get('hand_offs', 0)) for m in ms]):.1f} | "
                        f"{np.median([float(m['real_time_factor']) for m in ms]):.1f} |")
+    return out + [""], []
+
+
+def section_team_layers(b: Batch | None, one_altitude: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return 2 and 3 UAVs in altitude layers beside the same routes and seeds at one altitude (``team``)."""
+    out = ["## A team of UAVs: altitude layers instead of horizontal separation", ""]
+    if b is None:
+        return out + ["Not measured: run `covert-sumo batch scenarios/team-layers.toml`.", ""], []
+    out += [b.status_line(), "",
+            "UAV i flies i × `layer_spacing_m` above UAV 0, so the separation is vertical and every UAV plans in "
+            "the target's plain zones. 'One altitude' is the `team` batch's runs of the same routes, seeds, "
+            "prediction and team size (horizontal separation). Coverage pooled over the five routes other than "
+            "west-oakland-3; least distance in 3-D between any two UAVs over all six routes.", "",
+            "| prediction | UAVs | layers: runs | layers: coverage | layers: exposure | least distance | "
+            "slots below separation | one altitude: runs | one altitude: coverage | one altitude: exposure |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+    five = [str(r) for r in b.values("route") if r != OUTRUN_ROUTE]
+    for predictor, label in TEAM_PREDICTORS:
+        for uavs in b.values("team.uavs"):
+            rows = b.finished_rows(predictor=predictor, **{"team.uavs": uavs})
+            if not rows:
+                continue
+            layered = [r["metrics"] for r in rows if r["labels"]["route"] in five]
+            least, below = _separation([r["metrics"] for r in rows])
+            wanted = {(r["labels"]["route"], r["labels"]["seed"]) for r in rows if r["labels"]["route"] in five}
+            flat = [r["metrics"] for r in (one_altitude.finished_rows(predictor=predictor, **{"team.uavs": uavs})
+                                           if one_altitude is not None else [])
+                    if (r["labels"]["route"], r["labels"]["seed"]) in wanted]
+            flat_cells = (f"{len(flat)} | {100 * _pooled(flat):.2f} % | {_exposure(flat)}" if flat else "0 | – | –")
+            out.append(f"| {label} | {uavs} | {len(layered)} | {100 * _pooled(layered):.2f} % | {_exposure(layered)} | "
+                       f"{least} | {below} | {flat_cells} |")
     return out + [""], []
