@@ -53,6 +53,9 @@ class Team(Section):
     relay_offset_m: float = param(0.0, unit="m", ge=-MAX_TEAM_DISTANCE_M, le=MAX_TEAM_DISTANCE_M,
                                   help="a relay without a branch to cover flies the zones of a virtual target this far "
                                        "along the target's heading (negative: behind; 0: the target's own zones)")
+    relay_ahead: bool = param(False, help="a relay without a branch or turn to cover waits ahead, in the zone of the "
+                                          "last predicted pose, when the target is predicted faster than the UAV's "
+                                          "v_max")
     relay_turn_rad: float = param(math.pi / 4.0, unit="rad", ge=0.0, le=math.pi,
                                   help="a relay without a branch to cover waits behind the road after a coming turn "
                                        "sharper than this (the predicted heading change over the horizon; pi: never)")

@@ -15,7 +15,10 @@ in UAV order; relay r serves target r mod M (M targets) with rank ``r // M + 1``
    relay_turn_rad``) at some predicted slot t: up to t the zone of the predicted pose at t (a
    fixed zone on the road after the turn, where the turn swings the target's zone to, faster than
    a UAV can follow it), from t on the predicted zones: the relay waits there and then follows;
-3. **otherwise, a zone offset along the target's track**: the zones of a virtual target ``offset_m``
+3. **otherwise, ahead on a road faster than Vmax** (with ``[team] relay_ahead``), when the target's
+   mean predicted speed over the horizon exceeds the UAV's Vmax: the zone of the last predicted
+   pose, for every slot (the relay waits there for the target the assigned UAV cannot keep up with);
+4. **otherwise, a zone offset along the target's track**: the zones of a virtual target ``offset_m``
    [m] along the target's predicted heading from each predicted pose (and from the measured pose
    now), negative behind it (the ``[team] relay_offset_m`` parameter). At 0 the relay flies in
    the target's own zones beside the assigned UAV, kept apart by the separation.
@@ -69,11 +72,19 @@ def after_turn(observation: TargetObservation, prediction: Prediction, turn: int
             Prediction(poses, prediction.uncertainty_m, prediction.heading_uncertainty_rad))
 
 
+def predicted_speed_mps(observation: TargetObservation, prediction: Prediction, slot_s: float) -> float:
+    """The target's mean predicted speed over the horizon [m/s]: path length from now to the last pose / time."""
+    xy = np.vstack([[observation.x, observation.y], prediction.poses[:, :2]])
+    return float(np.hypot(*np.diff(xy, axis=0).T).sum()) / (len(prediction.poses) * slot_s)
+
+
 def relay_zones(tracker: CovertTracker, observation: TargetObservation, prediction: Prediction, rank: int,
-                offset_m: float, turn_rad: float = math.pi) -> list[FlightZone]:
+                offset_m: float, turn_rad: float = math.pi, ahead_mps: float = math.inf,
+                slot_s: float = 1.0) -> list[FlightZone]:
     """The zones relay of ``rank`` (>= 1) plans in for its target's ``prediction`` (the rule in the docstring).
 
-    ``offset_m`` [m] and ``turn_rad`` [rad] are the ``[team]`` section's ``relay_offset_m`` and ``relay_turn_rad``.
+    ``offset_m`` [m] and ``turn_rad`` [rad] are the ``[team]`` section's ``relay_offset_m`` and ``relay_turn_rad``;
+    ``ahead_mps`` [m/s] the predicted speed above which the relay waits ahead (``relay_ahead``: the UAV's Vmax).
     """
     if len(prediction.branches) > rank:
         b = prediction.branches[rank]
@@ -81,6 +92,8 @@ def relay_zones(tracker: CovertTracker, observation: TargetObservation, predicti
     turn = turn_slot(observation, prediction, turn_rad) if turn_rad < math.pi else None
     if turn is not None:
         return tracker.zones_for(*after_turn(observation, prediction, turn))
+    if predicted_speed_mps(observation, prediction, slot_s) > ahead_mps:
+        return tracker.zones_for(*after_turn(observation, prediction, len(prediction.poses) - 1))
     virtual = dataclasses.replace(observation, x=observation.x + offset_m * math.cos(observation.heading),
                                   y=observation.y + offset_m * math.sin(observation.heading))
     return tracker.zones_for(virtual, offset_prediction(prediction, offset_m))

@@ -35,6 +35,7 @@ The SUMO co-simulation drives one target so far; several targets are flown again
 from __future__ import annotations
 
 import functools
+import math
 import os
 import time
 from collections.abc import Sequence
@@ -75,6 +76,8 @@ class Seat:
     radius_m: float  # disc radius D around the other UAVs' waypoints [m]
     offset_m: float  # a relay's offset along the target's heading [m]
     turn_rad: float  # a relay waits behind the road after a coming turn sharper than this [rad]
+    ahead_mps: float  # a relay waits ahead of a target predicted faster than this [m/s] (inf: never)
+    slot_s: float  # [s]
     target: int = 0
     rank: int = 0  # 0: assigned to ``target``; r >= 1: relay of rank r (covert_sumo.team.relay)
     others: list[tuple[FloatArray, FloatArray]] = field(default_factory=list)  # other plans' points per stage
@@ -83,7 +86,8 @@ class Seat:
         """The target's zones when assigned, a relay's otherwise."""
         if self.rank == 0:
             return tracker.zones_for(observation, prediction)
-        return relay_zones(tracker, observation, prediction, self.rank, self.offset_m, self.turn_rad)
+        return relay_zones(tracker, observation, prediction, self.rank, self.offset_m, self.turn_rad,
+                           self.ahead_mps, self.slot_s)
 
     def constrain(self, zones: list[FlightZone]) -> list[FlightZone]:
         """The zones less the discs around the other members' planned points."""
@@ -158,7 +162,9 @@ class TeamTracker:
 
     def __post_init__(self) -> None:
         radius = planning_radius_m(self.team.separation_m, self.limits.v_max, self.limits.slot_s)
-        self.seats = [Seat(radius, self.team.relay_offset_m, self.team.relay_turn_rad) for _ in self.members]
+        ahead = self.limits.v_max if self.team.relay_ahead else math.inf
+        self.seats = [Seat(radius, self.team.relay_offset_m, self.team.relay_turn_rad, ahead, self.limits.slot_s)
+                      for _ in self.members]
         self._probed = [_Probed(m.planner) for m in self.members]
         for member, seat, probed in zip(self.members, self.seats, self._probed, strict=True):
             member.zone_policy = seat

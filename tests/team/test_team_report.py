@@ -5,7 +5,13 @@ from __future__ import annotations
 from cli_helpers import t_junction_batch
 
 from covert_sumo.studies.report.analysis import load_batch
-from covert_sumo.studies.report.team import section_team, section_team_layers, section_team_relay, section_team_split
+from covert_sumo.studies.report.team import (
+    section_team,
+    section_team_ahead,
+    section_team_layers,
+    section_team_relay,
+    section_team_split,
+)
 
 
 def test_the_team_section_pools_a_team_batch(tmp_path) -> None:
@@ -65,3 +71,14 @@ def test_the_layers_section_sets_layered_runs_beside_one_altitude(tmp_path) -> N
     assert float(row[5].rstrip(" m")) >= 10.0 and row[6] == "0"  # 3-D distance at least a layer apart
     assert 0.0 < float(row[3].rstrip(" %")) <= 100.0 and 0.0 < float(row[8].rstrip(" %")) <= 100.0
     assert section_team_layers(None, None)[0][2].startswith("Not measured")
+
+
+def test_the_ahead_section_pairs_the_seeds_with_and_without_the_rule(tmp_path) -> None:
+    results = t_junction_batch(tmp_path, "team-ahead", ["route", "team.relay_ahead"],
+                               'seed = [1]\n"team.uavs" = [2]\n"team.relay_ahead" = [false, true]', max_slots=20)
+    lines, _ = section_team_ahead(load_batch(results, "team-ahead"))
+    rows = {line.split(" | ")[0]: line.split(" | ") for line in lines if line.startswith(("| on |", "| off |"))}
+    assert set(rows) == {"| on", "| off"} and rows["| off"][1] == rows["| on"][1] == "1"
+    on, off = (float(rows[k][2].rstrip(" %")) for k in ("| on", "| off"))
+    assert rows["| on"][5] == ("1 of 1 |" if on >= off else "0 of 1 |") and rows["| off"][5] == "– |"
+    assert section_team_ahead(None)[0][2].startswith("Not measured")

@@ -146,6 +146,11 @@ def test_relay_rule_takes_the_next_branch_else_the_offset_track() -> None:
     assert [(z.qx, z.qy) for z in zones] == [(5.0, 15.0)] * 4 + [(5.0, 20.0)]
     zones = relay_zones(tracker, obs, turning, rank=1, offset_m=0.0, turn_rad=np.pi / 2)  # not sharper: own zones
     assert [z.heading for z in zones[1:]] == turning.poses[:, 2].tolist()
+    # ahead of a target faster than Vmax: the straight prediction drives 5 m/slot, i.e. 5 m/s with 1 s slots
+    zones = relay_zones(tracker, obs, one, rank=1, offset_m=0.0, ahead_mps=4.9, slot_s=1.0)
+    assert [(z.qx, z.qy) for z in zones] == [(15.0, 0.0)] * 4  # the last predicted pose's zone, held
+    zones = relay_zones(tracker, obs, one, rank=1, offset_m=0.0, ahead_mps=5.1, slot_s=1.0)  # not faster
+    assert [z.qx for z in zones] == [0.0, 5.0, 10.0, 15.0]
 
 
 def test_a_synthetic_batch_run_of_a_team_has_its_numbers_and_team_csv() -> None:

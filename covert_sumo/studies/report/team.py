@@ -1,6 +1,7 @@
 """The REPORT's team sections (issue 14): one target and 1-3 UAVs, two targets that part, relays, altitude layers.
 
-From the batches of ``scenarios/team.toml``, ``team-split.toml``, ``team-relay.toml`` and ``team-layers.toml``; each
+From the batches of ``scenarios/team.toml``, ``team-split.toml``, ``team-relay.toml``, ``team-layers.toml``
+and ``team-ahead.toml``; each
 table is recomputed from the runs' ``summary.json`` (``metrics.team``, :mod:`covert_sumo.team.metrics`),
 and the issue's targets are stated beside the numbers with a verdict computed from them.
 """
@@ -202,4 +203,29 @@ def section_team_layers(b: Batch | None, one_altitude: Batch | None) -> tuple[li
             flat_cells = (f"{len(flat)} | {100 * _pooled(flat):.2f} % | {_exposure(flat)}" if flat else "0 | – | –")
             out.append(f"| {label} | {uavs} | {len(layered)} | {100 * _pooled(layered):.2f} % | {_exposure(layered)} | "
                        f"{least} | {below} | {flat_cells} |")
+    return out + [""], []
+
+
+def section_team_ahead(b: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return a relay that waits ahead of a target faster than Vmax (``[team] relay_ahead``), off against on."""
+    out = ["## A team of UAVs: a relay ahead of a target faster than Vmax", ""]
+    if b is None:
+        return out + ["Not measured: run `covert-sumo batch scenarios/team-ahead.toml`.", ""], []
+    out += [b.status_line(), "",
+            "Two UAVs on the scenario's route and seeds, route known. With `relay_ahead` the relay, when no branch "
+            "or turn needs it, waits in the zone of the last predicted pose while the target is predicted faster "
+            "than Vmax. Coverage pooled; hand-offs and exposure per run (mean); 'on ≥ off': seeds whose coverage "
+            "with the rule is at least that without.", "",
+            "| relay ahead | runs | coverage | hand-offs / run | exposure | on ≥ off |", "|---|---|---|---|---|---|"]
+    share = {bool(on): {r["labels"]["seed"]: _share(_covered(r["metrics"]))
+                        for r in b.finished_rows(**{"team.relay_ahead": on})} for on in b.values("team.relay_ahead")}
+    for on in b.values("team.relay_ahead"):
+        ms = [r["metrics"] for r in b.finished_rows(**{"team.relay_ahead": on})]
+        if not ms:
+            continue
+        paired = [seed for seed in share.get(True, {}) if seed in share.get(False, {})]
+        better = sum(share[True][s] >= share[False][s] for s in paired)
+        out.append(f"| {'on' if on else 'off'} | {len(ms)} | {100 * _pooled(ms):.2f} % | "
+                   f"{np.mean([float(m.get('hand_offs', 0)) for m in ms]):.1f} | {_exposure(ms)} | "
+                   f"{f'{better} of {len(paired)}' if on else '–'} |")
     return out + [""], []
