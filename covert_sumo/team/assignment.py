@@ -33,6 +33,11 @@ OFF_ZONE_PENALTY_M = 1.0e4  # [m] added to a plan's objective per planned slot t
 Assignment = tuple[int | None, ...]  # per target: the index of the UAV covering it (None: no UAV)
 
 
+def leaves_zones(plan: Plan) -> bool:
+    """True when some planned slot of ``plan`` ends out of its zone (a recovery or approach slot)."""
+    return any(phase != TRACK for phase in plan.phase)
+
+
 def plan_cost(plan: Plan) -> float:
     """A UAV's cost [m] for a target: its plan's objective plus the off-zone penalty per slot out of zone."""
     off = sum(phase != TRACK for phase in plan.phase)

@@ -8,8 +8,9 @@ first covered slot on (the approach before is not counted, as for one UAV). Per 
 slots uncovered), ``hand_offs`` (changes of its assigned UAV after the first assignment),
 ``exposure_mean`` / ``exposure_max`` (UAVs in its zone per tracked slot: more than one watch
 it), and with targets that part (SUMO splits, :mod:`covert_sumo.sim.split`) ``coverage_after_split``:
-the share of its tracked slots from the slot its route parted on (target 0: the first split of any
-other) that are covered. ``coverage_share`` pools the targets: covered over tracked slots, summed over targets. Per
+the share of the slots covered from the one that ends at its first observation past the parting
+(target 0: the first parting of any other) to the end, tracked or not (a target never covered after
+its split scores 0). ``coverage_share`` pools the targets: covered over tracked slots, summed over targets. Per
 UAV: ``mean_disguise`` (kappa over the slots it was assigned, against the target it was assigned
 to in each; NaN if never), ``energy_j`` and ``length_m`` over the mission, ``slots_assigned``,
 ``in_zone_share`` (its own, against target 0, as a single UAV's) and the least sub-slot distance to
@@ -65,7 +66,7 @@ class TargetCoverage:
     hand_offs: int
     exposure_mean: float  # UAVs in its zone per tracked slot
     exposure_max: int
-    coverage_after_split: float | None = None  # share of its tracked slots from its split on (None: no split)
+    coverage_after_split: float | None = None  # share of the slots from its split on covered (None: no split)
 
 
 @dataclass(frozen=True)
@@ -87,7 +88,7 @@ def target_coverage(target: int, present: BoolArray, hand_offs: int, split_slot:
     first = int(np.argmax(covered)) if covered.any() else len(covered)
     tracked = covered[first:]
     exposure = present[:, first:].sum(axis=0)
-    after = covered[max(first, split_slot):] if split_slot is not None else None
+    after = covered[max(split_slot - 1, 0):] if split_slot is not None else None  # slot s - 1 ends at the parting
     return TargetCoverage(target, len(tracked), int(tracked.sum()),
                           float(tracked.mean()) if len(tracked) else math.nan, longest_run(~tracked), hand_offs,
                           float(exposure.mean()) if len(tracked) else math.nan,
@@ -174,7 +175,8 @@ def team_summary(flight: TeamFlight, mission: Mission) -> dict[str, object]:
     slots_below = int(np.sum(min_distance_per_slot(flown_tracks(flight, w_max, slot_s), heights)
                              < mission.team.separation_m))
     tracked = sum(t.tracked_slots for t in targets)
-    after = [t.coverage_after_split for t in targets if t.coverage_after_split is not None]
+    after = [t.coverage_after_split for t in targets
+             if t.coverage_after_split is not None and not math.isnan(t.coverage_after_split)]
     return {"uavs": len(uavs), "targets_followed": len(targets), "coverage_share": coverage_share(targets),
             "coverage_after_split_min": min(after) if after else None,
             "exposure_mean": sum(t.exposure_mean * t.tracked_slots for t in targets if t.tracked_slots) / tracked

@@ -54,14 +54,14 @@ from ..planners.plan import Plan, Planner, UavState, WarmStart
 from ..prediction import PREDICTORS, Prediction, PredictionContext, Predictor, TargetObservation
 from ..roads import Polyline, constant_speed_track
 from ..zones import FlightZone, ZoneShape
-from .assignment import OFF_ZONE_PENALTY_M, Assignment, assign, hand_offs, plan_cost
+from .assignment import Assignment, assign, hand_offs, leaves_zones, plan_cost
 from .params import Team
 from .relay import relay_target, relay_zones
 from .separation import clear_of, planned_points, planning_radius_m, separated
 
 FloatArray = npt.NDArray[np.float64]
 TEAM_REPLAN = "team"  # replan reason of a member that replans because the team does
-PROBE_WORKERS = os.cpu_count() or 1  # threads that plan a team's probes (one pool per process, made on first use)
+PROBE_WORKERS = len(os.sched_getaffinity(0))  # threads that plan a team's probes (one pool per process, on first use)
 
 
 @functools.cache
@@ -168,7 +168,7 @@ class TeamTracker:
         self._probed = [_Probed(m.planner) for m in self.members]
         for member, seat, probed in zip(self.members, self.seats, self._probed, strict=True):
             member.zone_policy = seat
-            if len(self.members) > 1:
+            if len(self.members) > 1 or self.targets > 1:  # probes are made: a member may fly one
                 member.planner = probed
         self.decisions = [[] for _ in self.members]
         self.roles = [[] for _ in self.members]
@@ -225,7 +225,7 @@ class TeamTracker:
         current = self.assignment
         incumbents = [(u, j) for j, u in enumerate(current or ()) if u is not None]
         probes = self._probes(incumbents, observations)
-        if current is None or any(plan_cost(probes[pair]) >= OFF_ZONE_PENALTY_M for pair in incumbents):
+        if current is None or any(leaves_zones(probes[pair]) for pair in incumbents):
             probes |= self._probes([(u, j) for u in range(len(self.members)) for j in range(self.targets)
                                     if (u, j) not in probes], observations)
             cost = np.array([[plan_cost(probes[u, j]) for j in range(self.targets)] for u in range(len(self.members))])

@@ -16,6 +16,7 @@ from covert_sumo.team.assignment import (
     assign_reference,
     assignment_cost,
     hand_offs,
+    leaves_zones,
     plan_cost,
 )
 from covert_sumo.zones import feasible_zone
@@ -67,3 +68,8 @@ def test_plan_cost_is_the_objective_plus_the_penalty_per_slot_out_of_zone() -> N
     assert plan_cost(plan) == plan.objective
     off = dataclasses.replace(plan, phase=(RECOVERY, RECOVERY) + plan.phase[2:])
     assert plan_cost(off) == pytest.approx(plan.objective + 2 * OFF_ZONE_PENALTY_M)
+    # the team's hysteresis asks whether a probe leaves its zones, not whether its cost reaches the penalty:
+    # an objective below zero puts a plan with one slot out of zone under 1e4 m
+    one = dataclasses.replace(plan, phase=(RECOVERY,) + plan.phase[1:])
+    assert plan.objective < 0 and plan_cost(one) < OFF_ZONE_PENALTY_M
+    assert leaves_zones(one) and leaves_zones(off) and not leaves_zones(plan)

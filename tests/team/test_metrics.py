@@ -41,3 +41,13 @@ def test_presence_is_the_nominal_zone_at_each_slot_end() -> None:
     want = np.array([[bool(feasible_zone(target[k + 1, :2], target[k + 1, 2], shape).contains(*uav[u, k + 1]))
                       for k in range(2)] for u in range(2)])
     assert np.array_equal(got, want) and got.tolist() == [[True, True], [False, False]]
+
+
+def test_coverage_after_the_split_counts_every_slot_from_the_parting_on() -> None:
+    present = np.array([[False, True, True, False, False, False, True, True]])  # one UAV, 8 slots
+    # parted at observation 4: slot 3 ends there; slots 3..7 are covered 2 of 5 times, the uncovered 3..5 count
+    assert target_coverage(0, present, 0, split_slot=4).coverage_after_split == pytest.approx(2 / 5)
+    never = np.zeros((2, 6), dtype=bool)
+    lost = target_coverage(1, never, 0, split_slot=2)
+    assert lost.coverage_after_split == 0.0 and math.isnan(lost.coverage)  # a lost target scores 0, not NaN
+    assert target_coverage(0, present, 0).coverage_after_split is None  # no split

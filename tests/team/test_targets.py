@@ -107,7 +107,8 @@ def _check_targets_csv(record: MissionRecord, out: Path) -> tuple[Rows, dict[str
         assert stats["tracked_slots"] == slots - first
         after = stats["coverage_after_split"]
         assert 0.0 <= after <= 1.0
-        assert after == pytest.approx(float(covered[max(first, split):].mean()))  # from the split on only
+        # from the slot that ends at the first observation past the parting, on to the end
+        assert after == pytest.approx(float(covered[split - 1:].mean()))
     assert part["coverage_after_split_min"] == min(t["coverage_after_split"] for t in part["targets"])
     return targets, summary
 
