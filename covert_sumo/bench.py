@@ -9,7 +9,8 @@ default SUMO mission (helsinki-1, seed 1) as it is (``route-aware``) and in the 
 fixed-wing vehicle model and 5 % planning margins, each with its median's ratio to the default's; and
 the team case: :data:`TEAM_UAVS` UAVs and :data:`TEAM_TARGETS` targets that part on the default mission
 (its route and a split, :mod:`covert_sumo.sim.split`), the per-slot wall time of their
-decisions (probes, assignment and plans, one after another) and the mission's real-time factor.
+decisions (the probes in parallel threads, the assignment, the plans in priority order) and the
+mission's real-time factor.
 Prints figures only; nothing here asserts a timing.
 """
 

@@ -118,6 +118,7 @@ class CovertTracker:
     zone_policy: ZonePolicy | None = None  # a team's change of the zones planned in (None: the target's zones)
     _pending: tuple[TargetObservation, TargetObservation, str, float] | None = None  # replan_due's (given, seen, ...)
     _forced: str = ""  # replan reason forced on the next step (force_replan)
+    _views: dict[int, tuple[TargetObservation, TargetObservation]] = field(default_factory=dict)  # this slot's
 
     def __post_init__(self) -> None:
         if self.replan_mode not in REPLAN_MODES:
@@ -245,16 +246,25 @@ class CovertTracker:
     def replan_due(self, observation: TargetObservation) -> str:
         """The reason this tracker replans at ``observation`` ("" for none); :meth:`step` on it then uses the same.
 
-        The camera's noise is drawn here once, and the next :meth:`step` on the same observation
-        reuses it (a team decides on its members' reasons before they fly, :mod:`covert_sumo.team`).
+        The camera's noise is drawn once per observation (:meth:`view`), and the next :meth:`step`
+        on the same observation reuses it (a team decides on its members' reasons before they fly,
+        :mod:`covert_sumo.team`).
         """
-        seen = observation
-        if self.flight is not None and self.flight.camera_sigma_m:
-            noisy = self.flight.observe(observation.x, observation.y)
-            seen = dataclasses.replace(observation, x=noisy[0], y=noisy[1])
+        seen = self.view(observation)
         reason, err = self._replan_reason(seen)
         self._pending = (observation, seen, reason, err)
         return reason
+
+    def view(self, observation: TargetObservation) -> TargetObservation:
+        """``observation`` as this UAV's camera sees it: its noise drawn once per observation (a slot's cache)."""
+        if self.flight is None or not self.flight.camera_sigma_m:
+            return observation
+        if any(given.slot != observation.slot for given, _ in self._views.values()):
+            self._views.clear()  # a new slot
+        if id(observation) not in self._views:  # the cache holds the observation: its id stays its own
+            noisy = self.flight.observe(observation.x, observation.y)
+            self._views[id(observation)] = (observation, dataclasses.replace(observation, x=noisy[0], y=noisy[1]))
+        return self._views[id(observation)][1]
 
     def probe(self, observation: TargetObservation, predictor: Predictor | None = None) -> Plan:
         """The plan this tracker would make now in a target's own zones (no zone policy); changes no state.
@@ -268,7 +278,7 @@ class CovertTracker:
     def probe_inputs(self, observation: TargetObservation, predictor: Predictor | None = None
                      ) -> tuple[list[FlightZone], WarmStart | None]:
         """:meth:`probe`'s zones and warm start (the prediction is made here, on the caller's thread)."""
-        seen = self._pending[1] if self._pending is not None and self._pending[0] is observation else observation
+        seen = self.view(observation)  # the camera's view the step on it will see too
         prediction = (predictor or self.predictor).predict(seen, self.planner.zones_per_replan)
         kept = self._plan_wind
         if self.flight is not None:  # in the air mass a replan now plans in, so the probe can become the plan
@@ -281,6 +291,11 @@ class CovertTracker:
     def probe_plan(self, zones: list[FlightZone], warm_start: WarmStart | None) -> Plan:
         """:meth:`probe`'s plan for its inputs: only this tracker's planner runs (one thread per tracker is safe)."""
         return self.planner.plan(self.state, zones, warm_start=warm_start)
+
+    @property
+    def plan_wind_mps(self) -> tuple[float, float]:
+        """The wind [m/s] of the air-mass frame the tracker plans in now (its last replan's; calm: 0)."""
+        return self._plan_wind
 
     @property
     def uav_states(self) -> list[UavState]:

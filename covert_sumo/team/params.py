@@ -6,8 +6,9 @@ at worst a probe per UAV and target and a plan per UAV, of 45-75 ms each with th
 :data:`MAX_TARGETS` also bounds the splits one route offers (:mod:`covert_sumo.sim.split`).
 
 The switch penalty's default, 5000 m, was chosen over 100 m on the six known routes, seeds 1-3, both
-predictors, two UAVs (README, "A team of UAVs"): fewer hand-offs per run at equal or better pooled
-coverage. The relay defaults (``relay_offset_m`` 0, ``relay_turn_rad`` pi/4) are compared with an
+predictors, two UAVs, when every team replan probed every pair: fewer hand-offs per run at equal or
+better pooled coverage. Now the incumbents keep their targets while their probes stay in their
+zones, so the penalty decides only among the probes made once one does not. The relay defaults (``relay_offset_m`` 0, ``relay_turn_rad`` pi/4) are compared with an
 offset behind the target and no turn rule in ``scenarios/team-relay.toml`` (REPORT, "A team of UAVs").
 """
 
@@ -37,11 +38,13 @@ class Team(Section):
                          help="M, the targets followed (SUMO missions; targets 1..M-1 leave with the first on its "
                               "route and part from it at intersections, seeded: covert_sumo.sim.split)")
     separation_m: float = param(10.0, unit="m", ge=0.0, le=MAX_TEAM_DISTANCE_M,
-                                help="least horizontal distance between two UAVs at any time (a hard constraint of "
-                                     "the plans: waypoints keep separation_m + v_max * slot_s)")
+                                help="least distance between two UAVs at any time: horizontal (every plan in its "
+                                     "zones keeps it, waypoints separation_m + v_max * slot_s apart), or vertical "
+                                     "with layer_spacing_m")
     switch_penalty_m: float = param(5000.0, unit="m", ge=0.0, le=MAX_SWITCH_PENALTY_M,
-                                    help="hysteresis: objective a new UAV must gain over the assigned one before the "
-                                         "target is handed over (below 1e4 m, a plan leaving the zones hands off)")
+                                    help="hysteresis: once an incumbent's probe leaves its target's zones, the "
+                                         "objective another UAV must gain over it to take the target (below 1e4 m, "
+                                         "a UAV whose plan stays in the zones takes it)")
     start_spacing_m: float = param(40.0, unit="m", ge=0.0, le=MAX_TEAM_DISTANCE_M,
                                    help="UAV i starts i * start_spacing_m to the left of UAV 0's start (the paper's, "
                                         "60 m ahead of the target), same heading; without layers at least "

@@ -58,17 +58,26 @@ def turn_slot(observation: TargetObservation, prediction: Prediction, turn_rad: 
     return int(np.argmax(turned)) if turned.any() else None
 
 
-def after_turn(observation: TargetObservation, prediction: Prediction, turn: int) -> tuple[TargetObservation,
-                                                                                             Prediction]:
+def after_turn(observation: TargetObservation, prediction: Prediction, turn: int,
+               wind_mps: tuple[float, float] = (0.0, 0.0), slot_s: float = 1.0) -> tuple[TargetObservation,
+                                                                                           Prediction]:
     """The observation and prediction held at the pose of predicted slot ``turn`` until then, as predicted after.
 
     A relay planning in these zones waits in the zone the target turns into (on the road after
     the turn, where a sharp turn swings the zone faster than Vmax) and then follows the target.
+    ``prediction`` is in the replan's air-mass frame (slot k's pose less w (k+1) delta, ``wind_mps``
+    [m/s], ``slot_s`` [s]): the pose held is the ground one, so slot k < ``turn`` gets the held pose
+    plus w (turn - k) delta, and the observation (now) plus w (turn + 1) delta.
     """
     poses = prediction.poses.copy()
+    wx, wy = wind_mps
+    ahead_s = (turn - np.arange(turn)) * slot_s
     poses[:turn] = poses[turn]
+    poses[:turn, 0] += wx * ahead_s
+    poses[:turn, 1] += wy * ahead_s
     x, y, heading = (float(v) for v in poses[turn])
-    return (dataclasses.replace(observation, x=x, y=y, heading=heading),
+    now_s = (turn + 1) * slot_s
+    return (dataclasses.replace(observation, x=x + wx * now_s, y=y + wy * now_s, heading=heading),
             Prediction(poses, prediction.uncertainty_m, prediction.heading_uncertainty_rad))
 
 
@@ -79,21 +88,22 @@ def predicted_speed_mps(observation: TargetObservation, prediction: Prediction, 
 
 
 def relay_zones(tracker: CovertTracker, observation: TargetObservation, prediction: Prediction, rank: int,
-                offset_m: float, turn_rad: float = math.pi, ahead_mps: float = math.inf,
-                slot_s: float = 1.0) -> list[FlightZone]:
+                offset_m: float, turn_rad: float = math.pi, ahead_mps: float = math.inf, slot_s: float = 1.0,
+                wind_mps: tuple[float, float] = (0.0, 0.0)) -> list[FlightZone]:
     """The zones relay of ``rank`` (>= 1) plans in for its target's ``prediction`` (the rule in the docstring).
 
     ``offset_m`` [m] and ``turn_rad`` [rad] are the ``[team]`` section's ``relay_offset_m`` and ``relay_turn_rad``;
-    ``ahead_mps`` [m/s] the predicted speed above which the relay waits ahead (``relay_ahead``: the UAV's Vmax).
+    ``ahead_mps`` [m/s] the predicted speed above which the relay waits ahead (``relay_ahead``: the UAV's Vmax);
+    ``wind_mps`` [m/s] the air mass ``prediction`` is in (:func:`after_turn`).
     """
     if len(prediction.branches) > rank:
         b = prediction.branches[rank]
         return tracker.zones_for(observation, Prediction(b.poses, b.uncertainty_m, b.heading_uncertainty_rad))
     turn = turn_slot(observation, prediction, turn_rad) if turn_rad < math.pi else None
     if turn is not None:
-        return tracker.zones_for(*after_turn(observation, prediction, turn))
+        return tracker.zones_for(*after_turn(observation, prediction, turn, wind_mps, slot_s))
     if predicted_speed_mps(observation, prediction, slot_s) > ahead_mps:
-        return tracker.zones_for(*after_turn(observation, prediction, len(prediction.poses) - 1))
+        return tracker.zones_for(*after_turn(observation, prediction, len(prediction.poses) - 1, wind_mps, slot_s))
     virtual = dataclasses.replace(observation, x=observation.x + offset_m * math.cos(observation.heading),
                                   y=observation.y + offset_m * math.sin(observation.heading))
     return tracker.zones_for(virtual, offset_prediction(prediction, offset_m))

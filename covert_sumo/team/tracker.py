@@ -25,11 +25,11 @@ target, with one predictor per target), like the single tracker.
   With altitude layers (``team.layer_spacing_m`` >= ``separation_m``) the separation is vertical
   and every member plans in the plain zones.
 
-With one UAV there is no probe and no constraint, and the member's decisions are exactly those of a
-lone :class:`~covert_sumo.mission.CovertTracker` (tested). :meth:`TeamTracker.step` returns UAV 0's
-decision (the run's ``steps.csv`` is UAV 0's); every member's are in :attr:`TeamTracker.decisions`.
-The SUMO co-simulation drives one target so far; several targets are flown against known tracks
-(:func:`fly_team_track` with a list of tracks and one predictor per track).
+With one UAV and one target there is no probe and no constraint, and the member's decisions are
+exactly those of a lone :class:`~covert_sumo.mission.CovertTracker` (tested). :meth:`TeamTracker.step`
+returns UAV 0's decision (the run's ``steps.csv`` is UAV 0's); every member's are in
+:attr:`TeamTracker.decisions`. Several targets are SUMO vehicles (:mod:`covert_sumo.sim.cosim`, one
+predictor per target) or known tracks (:func:`fly_team_track` with a list of tracks and predictors).
 """
 
 from __future__ import annotations
@@ -87,7 +87,7 @@ class Seat:
         if self.rank == 0:
             return tracker.zones_for(observation, prediction)
         return relay_zones(tracker, observation, prediction, self.rank, self.offset_m, self.turn_rad,
-                           self.ahead_mps, self.slot_s)
+                           self.ahead_mps, self.slot_s, tracker.plan_wind_mps)
 
     def constrain(self, zones: list[FlightZone]) -> list[FlightZone]:
         """The zones less the discs around the other members' planned points."""

@@ -217,3 +217,18 @@ def test_two_targets_that_split_get_their_own_uavs_and_keep_the_separation() -> 
             assert any(not r.assigned and r.target == 0 and r.rank == 1 for roles in flight.roles for r in roles)
         shares[uavs] = summary["coverage_share"]
     assert shares[1] < shares[2] <= shares[3]  # measured 0.67, 0.92, 0.99
+
+
+def test_the_relay_waits_at_a_fixed_ground_point_past_the_turn_in_wind() -> None:
+    from covert_sumo.team.relay import after_turn
+
+    wind, slot_s, turn = (3.0, -2.0), 1.0, 2
+    ground = np.array([[5.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 5.0, np.pi / 2], [10.0, 10.0, np.pi / 2]])
+    t = np.arange(1, len(ground) + 1)[:, None] * slot_s
+    air = ground.copy()
+    air[:, :2] -= t * np.array(wind)  # what the replan's air-mass frame holds
+    e = np.zeros(len(ground))
+    obs, held = after_turn(TargetObservation(0, 0.0, 0.0, 0.0, 5.0), Prediction(air, e, e), turn, wind, slot_s)
+    back = held.poses[:, :2] + t * np.array(wind)  # over the ground again
+    assert np.allclose(back[:turn + 1], ground[turn, :2]) and np.allclose(back[turn + 1:], ground[turn + 1:, :2])
+    assert (obs.x, obs.y, obs.heading) == pytest.approx((10.0, 5.0, np.pi / 2))  # now: the same ground point
