@@ -8,8 +8,9 @@ at worst a probe per UAV and target and a plan per UAV, of 45-75 ms each with th
 The switch penalty's default, 5000 m, was chosen over 100 m on the six known routes, seeds 1-3, both
 predictors, two UAVs, when every team replan probed every pair: fewer hand-offs per run at equal or
 better pooled coverage. Now the incumbents keep their targets while their probes stay in their
-zones, so the penalty decides only among the probes made once one does not. The relay defaults (``relay_offset_m`` 0, ``relay_turn_rad`` pi/4) are compared with an
-offset behind the target and no turn rule in ``scenarios/team-relay.toml`` (REPORT, "A team of UAVs").
+zones, so the penalty decides only among the probes made once one does not. The relay defaults
+(``relay_offset_m`` 0, ``relay_turn_rad`` pi/4) are compared with an offset behind the target and no
+turn rule in ``scenarios/team-relay.toml`` (REPORT, "A team of UAVs: where the relay waits").
 """
 
 from __future__ import annotations
