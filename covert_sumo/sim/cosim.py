@@ -27,7 +27,9 @@ Slot k runs from the k-th observation of the target (SUMO time t_k = t_0 + k·δ
 first step after insertion, 1 s with δ = 1 s) to the next. The mission ends when the target
 is no longer in ``vehicle.getIDList()`` (``end_reason`` "arrived", or "removed" if SUMO took it
 out without arrival), when it starts a teleport ("teleported"), after ``max_slots`` slots
-("max-slots"), or when SUMO or its TraCI connection fails ("sumo-died", e.g. sumo-gui closed).
+("max-slots"), or when SUMO or its TraCI connection fails ("sumo-died", e.g. sumo-gui closed); with
+several targets, when the first of them leaves (another than target 0: "target-left", and
+``end_detail`` names it).
 The slots before the end are kept; ``summary["interrupted"]`` marks the runs cut short
 (teleported, removed, sumo-died) and ``summary["end_detail"]`` says why in words. A target
 that never enters its route, or a SUMO that fails before two observations, is an error

@@ -27,7 +27,7 @@ from covert_sumo.team.tracker import TeamFlight
 class RunFacts:
     """What a SUMO run adds to the core metrics (the keys of ``summary.json["metrics"]`` beyond them)."""
 
-    end_reason: str  # arrived | removed | teleported | max-slots | sumo-died
+    end_reason: str  # arrived | removed | teleported | max-slots | sumo-died | target-left (another target's)
     end_detail: str
     interrupted: bool  # teleported, removed or sumo-died: the run was cut short
     target_faster_than_vmax_slots: int

@@ -390,8 +390,9 @@ class SumoSession:
                             raise RouteError(f"the target could not enter route edge {self.route[0]!r} within "
                                              f"{MAX_INSERTION_WAIT_SLOTS} slots; expected a free first edge")
                         continue
-                    drive.end_reason = "arrived" if gone[0] in conn.simulation.getArrivedIDList() else "removed"
-                    drive.end_detail = _which(gone[0], drive.end_reason)
+                    left = "arrived" if gone[0] in conn.simulation.getArrivedIDList() else "removed"
+                    drive.end_reason = left if gone[0] == TARGET_ID else "target-left"  # another target left first
+                    drive.end_detail = _which(gone[0], left)
                     break
                 teleported = set(conn.simulation.getStartingTeleportIDList())
                 if any(c in teleported for c in self.target_ids):
@@ -474,6 +475,7 @@ END_DETAILS = {
     "max-slots": "the mission reached max_slots",
     "teleported": "SUMO teleported the target (e.g. stuck in a jam); the slots before the teleport are kept",
     "removed": "SUMO removed the target before it arrived; the slots before are kept",
+    "target-left": "another target left the road first (end_detail says which and how); the slots before are kept",
 }
 
 

@@ -129,6 +129,10 @@ def test_two_uavs_follow_two_targets_that_part(runs: dict[str, tuple[MissionReco
     others = summary["metrics"]["other_routes"]
     assert route == list(KNOWN_ROUTES[ROUTE]) and len(others) == 1 and others[0] != route
     assert others[0] == list(prepare(record.mission).other_routes[0])
+    # the run ends with the first target to leave the road: target 0's arrival, or the other's ("target-left")
+    metrics = summary["metrics"]
+    assert (metrics["end_reason"], metrics["end_detail"].startswith("target_1: ")) in {("arrived", False),
+                                                                                       ("target-left", True)}
     # the second target really parts: close while on the shared edges, far apart at the end
     by_target = _by_slot(targets, "target")
     split = record.team.split_slots[1] if record.team is not None else None
