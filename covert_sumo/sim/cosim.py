@@ -346,6 +346,9 @@ def run_mission(mission: Mission, connection: ModuleType | None = None,
     columns["uav_lat"] = [ll[1] for ll in drive.uav_lonlat]
     k_slots = len(drive.decisions)
     true_weights = true_branch_weights(drive.decisions, columns["target_edge"])
+    if isinstance(drive.tracker, TeamTracker) and team.targets > 1:  # UAV 0's prediction is of target 0's roads
+        true_weights = [w if role.target == 0 else None for w, role in zip(true_weights, drive.tracker.roles[0],
+                                                                            strict=False)]
     columns["prediction_true_branch_weight"] = [*true_weights, None]
     deviation = None
     if recorded is not None:
@@ -382,8 +385,8 @@ def run_mission(mission: Mission, connection: ModuleType | None = None,
         target_nominal_speed_mps=drive.nominal_speed_mps,
         target_stopped_slots=int(np.sum(speeds[:-1] < STOPPED_SPEED_MPS)),
         background_vehicles=drive.background,
-        predictor_fallbacks=predictor.fallbacks if isinstance(predictor, (RouteAwarePredictor, RoadNetworkPredictor))
-        else 0,
+        predictor_fallbacks=sum(p.fallbacks for p in predictors if isinstance(p, (RouteAwarePredictor,
+                                                                                   RoadNetworkPredictor))),
         oracle_max_track_deviation_m=deviation,
         first_time_s=float(columns["time_s"][0]),
         altitude_mode=mission.altitude.mode,
