@@ -26,6 +26,7 @@ steady wind, which moves both UAVs alike; approximate with the tracking controll
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -41,6 +42,7 @@ from ..zones import FlightZone, Zone, ZoneShape
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 DISC_PENALTY_WEIGHT = 100.0  # a metre inside a disc costs the recovery search as much as 100 m out of the zone
+STRICT_DISC_WEIGHT = 1.0e6  # the retry of a recovery plan that entered a disc: a disc outweighs any zone
 SUB_SLOT_SAMPLES = 21  # samples per slot (both ends included) of the flown separation
 
 
@@ -57,6 +59,7 @@ class SeparatedZone:
     disc_x: FloatArray
     disc_y: FloatArray
     radius_m: float
+    disc_weight: float = DISC_PENALTY_WEIGHT  # violation per metre inside a disc [m/m]
 
     @property
     def qx(self) -> float:
@@ -127,11 +130,11 @@ class SeparatedZone:
         return out
 
     def violation_m(self, x: npt.ArrayLike, y: npt.ArrayLike) -> FloatArray:
-        """The inner zone's violation [m] plus DISC_PENALTY_WEIGHT times the disc penetration.
+        """The inner zone's violation [m] plus ``disc_weight`` times the disc penetration.
 
         A sum, not the larger: far out of its zone (a recovery) a UAV must still pay for a disc.
         """
-        out: FloatArray = self.inner.violation_m(x, y) + DISC_PENALTY_WEIGHT * self.penetration_m(x, y)
+        out: FloatArray = self.inner.violation_m(x, y) + self.disc_weight * self.penetration_m(x, y)
         return out
 
     def contains(self, x: npt.ArrayLike, y: npt.ArrayLike, tol_m: float = 1e-9) -> npt.NDArray[np.bool_]:
@@ -186,6 +189,18 @@ def clear_of(points: tuple[FloatArray, FloatArray], others: Sequence[tuple[Float
     return True
 
 
+def disc_penetration_m(plan: Plan, zones: Sequence[FlightZone]) -> float:
+    """How far [m] a plan's waypoints lie inside the discs of its zones, summed over the stages (0: clear)."""
+    return float(sum(np.sum(z.penetration_m(plan.x[k:k + 1], plan.y[k:k + 1]))
+                     for k, z in enumerate(zones) if isinstance(z, SeparatedZone) and 0 < k < len(plan.x)))
+
+
+def strict(zones: Sequence[FlightZone]) -> list[FlightZone]:
+    """``zones`` with every disc weighted :data:`STRICT_DISC_WEIGHT` (a recovery that must not enter one)."""
+    return [dataclasses.replace(z, disc_weight=STRICT_DISC_WEIGHT) if isinstance(z, SeparatedZone) else z
+            for z in zones]
+
+
 def separated(zones: Sequence[FlightZone], others: Sequence[tuple[FloatArray, FloatArray]],
               radius_m: float) -> list[FlightZone]:
     """``zones`` with zone k (k >= 1) less the discs around each other UAV's point k (``planned_points``)."""
@@ -238,5 +253,6 @@ def nearest_other_m(positions: FloatArray) -> FloatArray:
     return d.min(axis=1)
 
 
-__all__ = ["DISC_PENALTY_WEIGHT", "SeparatedZone", "clear_of", "flown_samples", "min_distance_per_slot",
-           "nearest_other_m", "planned_points", "planning_radius_m", "separated"]
+__all__ = ["DISC_PENALTY_WEIGHT", "STRICT_DISC_WEIGHT", "SeparatedZone", "clear_of", "disc_penetration_m",
+           "flown_samples", "min_distance_per_slot", "nearest_other_m", "planned_points", "planning_radius_m",
+           "separated", "strict"]

@@ -14,14 +14,16 @@ target, with one predictor per target), like the single tracker.
   penalty, and the optimal assignment with the switching penalty ``team.switch_penalty_m`` picks
   a UAV per target. A change is a hand-off: the UAV whose plan leaves the target's zones hands over
   to one whose plan does not. A member assigned to a target it probed flies that probe (it is
-  the plan it would make), unless the probe comes within the separation of a plan made before it.
+  the plan it would make), unless it has discs to keep and the probe is a recovery or enters one.
 - **Roles** (:mod:`covert_sumo.team.relay`): an assigned UAV plans in its target's zones (predicted
   by that target's predictor, which the member then holds), the others are relays.
 - **Separation** (:mod:`covert_sumo.team.separation`): members plan in priority order, the
   assigned ones first (by target), then the relays in UAV order. A member that replans plans in
-  zones less the discs around the plans in force of the members before it; a member that does
-  not replan but whose plan in force comes within the disc radius of theirs replans (``team``).
-  So the plans in force always keep the separation, and a plan never yields to a later member's.
+  zones less the discs around the plans in force of the members before it, and around the point
+  where each later member's plan in force ends the coming slot (a UAV cannot turn away from a
+  plan it is already flying within one slot); a member that does not replan but whose plan in
+  force comes within the disc radius of the plans before it replans (``team``). So the plans in
+  force keep the separation, and a plan yields to a later member's only over the coming slot.
   With altitude layers (``team.layer_spacing_m`` >= ``separation_m``) the separation is vertical
   and every member plans in the plain zones.
 
@@ -34,6 +36,7 @@ predictor per target) or known tracks (:func:`fly_team_track` with a list of tra
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import os
@@ -57,7 +60,7 @@ from ..zones import FlightZone, ZoneShape
 from .assignment import Assignment, assign, hand_offs, leaves_zones, plan_cost
 from .params import Team
 from .relay import relay_target, relay_zones
-from .separation import clear_of, planned_points, planning_radius_m, separated
+from .separation import clear_of, disc_penetration_m, planned_points, planning_radius_m, separated, strict
 
 FloatArray = npt.NDArray[np.float64]
 TEAM_REPLAN = "team"  # replan reason of a member that replans because the team does
@@ -111,9 +114,23 @@ class _Probed:
         return self.inner.zones_per_replan
 
     def plan(self, start: UavState, zones: Sequence[FlightZone], warm_start: WarmStart | None = None) -> Plan:
-        """The probed plan if one is ready, else the inner planner's."""
+        """The probed plan if one is ready, else the inner planner's.
+
+        A plan whose waypoints enter the discs (a recovery: the search only pays a penalty for them) is
+        planned again with the discs outweighing any zone (:func:`~covert_sumo.team.separation.strict`),
+        and the one less inside them is flown.
+        """
         ready, self.ready = self.ready, None
-        return ready if ready is not None else self.inner.plan(start, zones, warm_start)
+        if ready is not None:
+            return ready
+        plan = self.inner.plan(start, zones, warm_start)
+        inside = disc_penetration_m(plan, zones)
+        if inside <= 0.0:
+            return plan
+        retry = self.inner.plan(start, strict(zones), warm_start)
+        best = retry if disc_penetration_m(retry, zones) < inside else plan
+        total_ms = plan.diagnostics.time_ms + retry.diagnostics.time_ms
+        return dataclasses.replace(best, diagnostics=dataclasses.replace(best.diagnostics, time_ms=total_ms))
 
 
 @dataclass(frozen=True)
@@ -282,14 +299,16 @@ class TeamTracker:
         earlier: list[int] = []  # members stepped before this one this slot (higher priority)
         for i in self.order():
             seat, member = self.seats[i], self.members[i]
-            seat.others = [] if self.team.layered else self._points(i, earlier, now)  # layers: vertical separation
-            if not reasons[i] and self.decisions[i] and not clear_of(self._in_force(i, now, i), seat.others,
-                                                                     seat.radius_m):
+            later = [j for j in range(len(self.members)) if j != i and j not in earlier and self.decisions[j]]
+            seat.others = [] if self.team.layered else \
+                self._points(i, earlier, now) + [_first_only(self._in_force(j, now, i)) for j in later]
+            if not reasons[i] and self.decisions[i] and not clear_of(self._in_force(i, now, i),
+                                                                     self._points(i, earlier, now), seat.radius_m):
                 member.force_replan(TEAM_REPLAN)  # its plan in force comes too close to a new one
             ready = self._probed[i].ready
-            if ready is not None and not clear_of(_own_points(ready, member.planner.zones_per_replan), seat.others,
-                                                  seat.radius_m):
-                self._probed[i].ready = None
+            if ready is not None and seat.others and not (ready.diagnostics.feasible and clear_of(
+                    _own_points(ready, member.planner.zones_per_replan), seat.others, seat.radius_m)):
+                self._probed[i].ready = None  # with discs to keep: only an in-zone probe clear of them is the plan
             decision = member.step(seen[seat.target])
             self._probed[i].ready = None
             self.decisions[i].append(decision)
@@ -309,6 +328,13 @@ class TeamTracker:
         wind = flight.planning_wind_mps if flight is not None else self.wind_mps
         last = self.decisions[j][-1]
         return planned_points(last.plan, last.prediction_slot, now, stages, wind, self.limits.slot_s)
+
+
+def _first_only(points: tuple[FloatArray, FloatArray]) -> tuple[FloatArray, FloatArray]:
+    """Planned points with only the first (the end of the coming slot) kept: NaN after it."""
+    x, y = np.full_like(points[0], np.nan), np.full_like(points[1], np.nan)
+    x[:1], y[:1] = points[0][:1], points[1][:1]
+    return x, y
 
 
 def _own_points(plan: Plan, stages: int) -> tuple[FloatArray, FloatArray]:
