@@ -64,7 +64,8 @@ from .separation import clear_of, disc_penetration_m, planned_points, planning_r
 
 FloatArray = npt.NDArray[np.float64]
 TEAM_REPLAN = "team"  # replan reason of a member that replans because the team does
-PROBE_WORKERS = len(os.sched_getaffinity(0))  # threads that plan a team's probes (one pool per process, on first use)
+# threads that plan a team's probes (one pool per process, made on first use): the CPUs this process may use
+PROBE_WORKERS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
 @functools.cache
