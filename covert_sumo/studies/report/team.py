@@ -54,6 +54,17 @@ def _route_groups(routes: list[str]) -> list[tuple[str, list[str]]]:
             *((r, [r]) for r in routes if r != OUTRUN_ROUTE)]
 
 
+def _head(title: str, scenario: str, b: Batch | None) -> list[str]:
+    """A team section's heading and the batch's status line, or how to measure it when there is no batch."""
+    status = b.status_line() if b is not None else f"Not measured: run `covert-sumo batch scenarios/{scenario}.toml`."
+    return [f"## A team of UAVs: {title}", "", status, ""]
+
+
+def _hand_offs(ms: list[dict[str, Any]]) -> float:
+    """Hand-offs per run (mean)."""
+    return float(np.mean([float(m.get("hand_offs", 0)) for m in ms]))
+
+
 def _exposure(ms: list[dict[str, Any]]) -> str:
     values = [float(m["exposure_mean"]) for m in ms if isinstance(m.get("exposure_mean"), (int, float))]
     return f"{np.mean(values):.2f}" if len(values) == len(ms) and values else "–"
@@ -61,10 +72,10 @@ def _exposure(ms: list[dict[str, Any]]) -> str:
 
 def section_team(b: Batch | None) -> tuple[list[str], list[Claim]]:
     """Return one target followed by 1, 2 and 3 UAVs: coverage, longest gap, hand-offs, energy, separation."""
-    out = ["## A team of UAVs: one target, 1 vs 2 vs 3 UAVs", ""]
+    out = _head("one target, 1 vs 2 vs 3 UAVs", "team", b)
     if b is None:
-        return out + ["Not measured: run `covert-sumo batch scenarios/team.toml`.", ""], []
-    out += [b.status_line(), "",
+        return out, []
+    out += [
             "The six known routes × the scenario's seeds, SUMO's default car, the `[team]` defaults "
             "(`covert_sumo.team`; separation 10 m). Coverage: share of the tracked slots in which some UAV is in "
             "the target's zone, pooled; 'five routes' leaves out west-oakland-3, whose target outruns Vmax. "
@@ -94,7 +105,7 @@ def section_team(b: Batch | None) -> tuple[list[str], list[Claim]]:
                 at_least = sum(_share(_covered(r["metrics"])) >= _share(one) for r, one in paired)
                 gaps = [int(m["longest_gap_slots"]) for m in ms if "longest_gap_slots" in m]
                 gap = str(max(gaps)) if len(gaps) == len(ms) else "–"  # a one-UAV run has no team metrics
-                hand_offs = float(np.mean([float(m.get("hand_offs", 0)) for m in ms]))
+                hand_offs = _hand_offs(ms)
                 energy = float(np.mean([float(m.get("team_energy_j", m["energy_j"])) for m in ms])) / 1e3
                 least, below = _separation(ms)
                 out.append(f"| {name} | {label} | {uavs} | {len(runs)} | {100 * coverage:.2f} % | "
@@ -111,15 +122,16 @@ def section_team(b: Batch | None) -> tuple[list[str], list[Claim]]:
 
 def section_team_split(b: Batch | None) -> tuple[list[str], list[Claim]]:
     """Return two targets that part at an intersection, followed by 2 and 3 UAVs: coverage after the split."""
-    out = ["## A team of UAVs: two targets that part at an intersection", ""]
+    out = _head("two targets that part at an intersection", "team-split", b)
     if b is None:
-        return out + ["Not measured: run `covert-sumo batch scenarios/team-split.toml`.", ""], []
-    out += [b.status_line(), "",
+        return out, []
+    out += [
             "Target 1 leaves with target 0 on the known route and parts from it at a seeded junction "
-            "(`covert_sumo.sim.split`); both routes known to the team (route-aware). After the split: from the "
-            "slot the two part on. 'Lesser target': per run the lower of the two targets' coverage after the split "
-            "(mean and least over runs); 'both ≥ 95 %': runs in which each target is covered in at least 95 % "
-            "of its tracked slots after the split; coverage: both targets' tracked slots, pooled over runs.", "",
+            "(`covert_sumo.sim.split`); both routes known to the team (route-aware). After the split: the slots "
+            "from the one that ends at the first observation past the parting to the end, tracked or not. 'Lesser "
+            "target': per run the lower of the two targets' coverage after the split (mean and least over runs); "
+            "'both ≥ 95 %': runs in which each target is covered in at least 95 % of its slots after the split; "
+            "coverage: both targets' tracked slots, pooled over runs.", "",
             "| routes | UAVs | runs | lesser target after the split (mean, least) | both ≥ 95 % | coverage | "
             "hand-offs / run | exposure | least distance | slots below separation |",
             "|---|---|---|---|---|---|---|---|---|---|"]
@@ -139,7 +151,7 @@ def section_team_split(b: Batch | None) -> tuple[list[str], list[Claim]]:
             cell = f"{100 * np.mean(lesser):.1f} %, {100 * min(lesser):.1f} %" if lesser else "–"
             out.append(f"| {name} | {uavs} | {len(ms)} | {cell} | {both} of {len(ms)} | "
                        f"{100 * covered / max(tracked, 1):.2f} % | "
-                       f"{np.mean([float(m.get('hand_offs', 0)) for m in ms]):.1f} | {_exposure(ms)} | {least} | "
+                       f"{_hand_offs(ms):.1f} | {_exposure(ms)} | {least} | "
                        f"{below} |")
             if name == "all routes":
                 met.append(f"{uavs} UAVs: {both} of {len(ms)} runs")
@@ -151,10 +163,10 @@ def section_team_split(b: Batch | None) -> tuple[list[str], list[Claim]]:
 
 def section_team_relay(b: Batch | None) -> tuple[list[str], list[Claim]]:
     """Return where a relay waits (``[team] relay_offset_m``, ``relay_turn_rad``): coverage, exposure, speed."""
-    out = ["## A team of UAVs: where the relay waits", ""]
+    out = _head("where the relay waits", "team-relay", b)
     if b is None:
-        return out + ["Not measured: run `covert-sumo batch scenarios/team-relay.toml`.", ""], []
-    out += [b.status_line(), "",
+        return out, []
+    out += [
             "Two UAVs, one target, the route known; the five routes other than west-oakland-3 × the scenario's "
             "seeds. Offset: the relay flies the zones of a virtual target that far along the target's heading "
             "(0: the target's own zone, beside the assigned UAV); turn rule: before a coming turn sharper than "
@@ -170,17 +182,17 @@ def section_team_relay(b: Batch | None) -> tuple[list[str], list[Claim]]:
                 continue
             rule = "never (π)" if float(turn) >= math.pi - 1e-9 else f"{math.degrees(float(turn)):.0f}°"
             out.append(f"| {float(offset):g} m | {rule} | {len(ms)} | {100 * _pooled(ms):.2f} % | {_exposure(ms)} | "
-                       f"{np.mean([float(m.get('hand_offs', 0)) for m in ms]):.1f} | "
+                       f"{_hand_offs(ms):.1f} | "
                        f"{np.median([float(m['real_time_factor']) for m in ms]):.1f} |")
     return out + [""], []
 
 
 def section_team_layers(b: Batch | None, one_altitude: Batch | None) -> tuple[list[str], list[Claim]]:
     """Return 2 and 3 UAVs in altitude layers beside the same routes and seeds at one altitude (``team``)."""
-    out = ["## A team of UAVs: altitude layers instead of horizontal separation", ""]
+    out = _head("altitude layers instead of horizontal separation", "team-layers", b)
     if b is None:
-        return out + ["Not measured: run `covert-sumo batch scenarios/team-layers.toml`.", ""], []
-    out += [b.status_line(), "",
+        return out, []
+    out += [
             "UAV i flies i × `layer_spacing_m` above UAV 0, so the separation is vertical and every UAV plans in "
             "the target's plain zones. 'One altitude' is the `team` batch's runs of the same routes, seeds, "
             "prediction and team size (horizontal separation). Coverage pooled over the five routes other than "
@@ -208,10 +220,10 @@ def section_team_layers(b: Batch | None, one_altitude: Batch | None) -> tuple[li
 
 def section_team_ahead(b: Batch | None) -> tuple[list[str], list[Claim]]:
     """Return a relay that waits ahead of a target faster than Vmax (``[team] relay_ahead``), off against on."""
-    out = ["## A team of UAVs: a relay ahead of a target faster than Vmax", ""]
+    out = _head("a relay ahead of a target faster than Vmax", "team-ahead", b)
     if b is None:
-        return out + ["Not measured: run `covert-sumo batch scenarios/team-ahead.toml`.", ""], []
-    out += [b.status_line(), "",
+        return out, []
+    out += [
             "Two UAVs on the scenario's route and seeds, route known. With `relay_ahead` the relay, when no branch "
             "or turn needs it, waits in the zone of the last predicted pose while the target is predicted faster "
             "than Vmax. Coverage pooled; hand-offs and exposure per run (mean); 'on ≥ off': seeds whose coverage "
@@ -226,6 +238,6 @@ def section_team_ahead(b: Batch | None) -> tuple[list[str], list[Claim]]:
         paired = [seed for seed in share.get(True, {}) if seed in share.get(False, {})]
         better = sum(share[True][s] >= share[False][s] for s in paired)
         out.append(f"| {'on' if on else 'off'} | {len(ms)} | {100 * _pooled(ms):.2f} % | "
-                   f"{np.mean([float(m.get('hand_offs', 0)) for m in ms]):.1f} | {_exposure(ms)} | "
+                   f"{_hand_offs(ms):.1f} | {_exposure(ms)} | "
                    f"{f'{better} of {len(paired)}' if on else '–'} |")
     return out + [""], []
