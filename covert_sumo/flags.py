@@ -39,7 +39,7 @@ def _walk(cls: type[Section], prefix: str, skip: tuple[str, ...]) -> Iterator[Fl
     defaults = cls()
     for info in fields_of(cls):
         path = f"{prefix}{info.key}"
-        if path in skip:
+        if path in skip or info.kind == "sections":  # a list of tables has no flag: a file or scenario gives it
             continue
         section_type = info.section_type
         if section_type is not None and issubclass(section_type, Choice):
@@ -86,6 +86,20 @@ def _shared_flag(path: str, declared: list[tuple[str, FieldInfo, Any]]) -> Flag:
 def model_flags(skip: tuple[str, ...] = ("road",)) -> list[Flag]:
     """The flags of the mission model (without the sections in ``skip``)."""
     return list(_walk(Mission, "", skip))
+
+
+def table_lists(cls: type[Section] = Mission, prefix: str = "", skip: tuple[str, ...] = ("road",)) -> list[str]:
+    """The dotted paths of the model's lists of tables (``team.uav``): no flag, a file or scenario gives them."""
+    out = []
+    for info in fields_of(cls):
+        path, section_type = f"{prefix}{info.key}", info.section_type
+        if path in skip:
+            continue
+        if info.kind == "sections":
+            out.append(path)
+        elif section_type is not None and not issubclass(section_type, Choice):
+            out.extend(table_lists(section_type, path + ".", skip))
+    return out
 
 
 def _parse_strings(text: str) -> tuple[str, ...]:

@@ -436,11 +436,10 @@ def fly_track(
                           wind_mps=flight.wind_mps if flight is not None else (0.0, 0.0))
 
 
-def planning_w_max(mission: Mission) -> float:
-    """The turn rate [rad/s] the mission's planner plans its arcs with (Wmax less a built-in planner's turn margin)."""
-    options = mission.planner.options
-    limits = options.planning_limits(mission.uav) if isinstance(options, PlannerConfig) else mission.uav
-    return limits.w_max
+def planning_w_max(mission: Mission, uav: int = 0) -> float:
+    """The turn rate [rad/s] UAV ``uav``'s planner plans its arcs with (its Wmax less a built-in planner's margin)."""
+    options, own = mission.planner.options, mission.uav_limits(uav)
+    return (options.planning_limits(own) if isinstance(options, PlannerConfig) else own).w_max
 
 
 def fly_synthetic(mission: Mission, road: Polyline, start: UavState = PAPER_START) -> MissionResult:

@@ -34,6 +34,8 @@ SUMO drives the target the ``route-aware`` predictor, on a synthetic road the tr
 
 from __future__ import annotations
 
+import itertools
+import math
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -267,10 +269,14 @@ class Mission(Section):
         params = self.prediction.params
         if isinstance(params, UncertaintyParams):
             params.check_zone(self.zone)
-        self.wind.check_wind(self.uav.v_max)
-        if isinstance(self.planner.params, PlannerConfig):
-            self.planner.params.planning_limits(self.uav)  # the margins leave a speed band
-        self._check_reach()
+        for n, limits in enumerate(self.team_limits()):  # every UAV of a team: its own limits
+            try:
+                self.wind.check_wind(limits.v_max)
+                if isinstance(self.planner.params, PlannerConfig):
+                    self.planner.params.planning_limits(limits)  # the margins leave a speed band
+                self._check_reach(limits)
+            except ConfigError as exc:
+                raise ConfigError(f"[[team.uav]] #{n}: {exc}" if n else str(exc)) from None
         self.control.check_with(self.wind)
         self._check_team()
 
@@ -293,18 +299,57 @@ class Mission(Section):
                               f"{team.separation_m:g} m: layers closer than the separation do not separate the UAVs; "
                               "accepted is layer_spacing_m = 0 (one altitude, horizontal separation) or "
                               f"layer_spacing_m >= {team.separation_m:g}")
-        least = team.separation_m + self.uav.v_max * self.uav.slot_s
-        if team.uavs > 1 and not team.layered and team.start_spacing_m < least:
-            raise ConfigError(f"team.start_spacing_m = {team.start_spacing_m:g} m with team.separation_m = "
-                              f"{team.separation_m:g} m: the UAVs would start closer than the separation their plans "
-                              f"keep; accepted is start_spacing_m >= separation_m + uav.v_max * uav.slot_s = "
-                              f"{least:g} m")
+        if team.uavs > 1 and not team.layered:
+            self._check_starts()
 
-    def _check_reach(self) -> None:
+    def _check_starts(self) -> None:
+        """Without layers, every two UAVs start at least the planning disc radius apart.
+
+        The radius is the separation plus one slot at the team's largest Vmax
+        (:func:`covert_sumo.team.separation.planning_radius_m`).
+        """
+        team = self.team
+        fastest = max(limits.v_max for limits in self.team_limits())
+        least = team.separation_m + fastest * self.uav.slot_s
+        offsets = team.start_offsets_m()
+        for a, b in itertools.combinations(range(team.uavs), 2):
+            gap = math.dist(offsets[a][:2], offsets[b][:2])
+            if gap >= least:
+                continue
+            if not any(e.start_left_m is not None or e.start_forward_m for e in team.uav[:b]):
+                raise ConfigError(f"team.start_spacing_m = {team.start_spacing_m:g} m with team.separation_m = "
+                                  f"{team.separation_m:g} m: the UAVs would start closer than the separation their "
+                                  "plans keep; accepted is start_spacing_m >= separation_m + v_max * uav.slot_s = "
+                                  f"{least:g} m (v_max the team's largest)")
+            raise ConfigError(f"[[team.uav]] #{b}: starts {gap:.3g} m from UAV {a} (start_forward_m, start_left_m); "
+                              f"accepted is at least team.separation_m + v_max * uav.slot_s = {least:g} m apart "
+                              "(v_max the team's largest)")
+
+    def uav_limits(self, n: int = 0) -> UavLimits:
+        """UAV n's limits: ``[uav]`` for UAV 0 and the UAVs past ``[[team.uav]]``, else that entry's over them.
+
+        An entry with another vehicle model than ``[uav]``'s starts from that model's default
+        limits (:mod:`covert_sumo.vehicles`); the slot and flight height are ``[uav]``'s.
+        """
+        if n == 0 or n > len(self.team.uav):
+            return self.uav
+        entry = self.team.uav[n - 1]
+        data: dict[str, Any] = to_dict(self.uav)
+        if entry.model is not None and entry.model != self.uav.model:
+            data.update(vehicle(entry.model).default_limits(), model=entry.model)
+        data.update({k: v for k, v in (("v_min", entry.v_min), ("v_max", entry.v_max), ("w_max", entry.w_max))
+                     if v is not None})
+        return build(UavLimits, data, f"[[team.uav]] #{n}")
+
+    def team_limits(self) -> list[UavLimits]:
+        """Every UAV's limits (UAV 0 first; one entry without a team)."""
+        return [self.uav_limits(n) for n in range(self.team.uavs)]
+
+    def _check_reach(self, limits: UavLimits) -> None:
         """The zone is at most :data:`MAX_ZONE_TO_REACH` one-slot reaches across (the DP's search grid fits)."""
-        reach_m = self.uav.v_max * self.uav.slot_s
+        reach_m = limits.v_max * limits.slot_s
         if self.zone.r2_m > MAX_ZONE_TO_REACH * reach_m:
-            slot_s = self.zone.r2_m / (MAX_ZONE_TO_REACH * self.uav.v_max)
+            slot_s = self.zone.r2_m / (MAX_ZONE_TO_REACH * limits.v_max)
             raise ConfigError(
                 f"zone.r2_m = {self.zone.r2_m:g} m with uav.v_max * uav.slot_s = {reach_m:g} m flown per slot: the "
                 f"planner's search grid (cells of a quarter of that) would not fit in memory; accepted is r2_m <= "

@@ -108,7 +108,7 @@ class FieldInfo:
 
     @property
     def kind(self) -> str:
-        """One of float, int, bool, str, strings, section, route, object."""
+        """One of float, int, bool, str, strings, section, sections, route, object."""
         return _kind(self.hint)
 
     @property
@@ -137,6 +137,9 @@ def _kind(hint: Any) -> str:
         return "section"
     if hint == tuple[str, ...]:
         return "strings"
+    if typing.get_origin(hint) is tuple and len(args) == 2 and args[1] is Ellipsis and isinstance(args[0], type) \
+            and issubclass(args[0], Section):
+        return "sections"  # a list of tables (TOML [[key]])
     return {float: "float", int: "int", bool: "bool", str: "str"}.get(hint, "object")
 
 
@@ -190,6 +193,11 @@ def _check_value(info: FieldInfo, value: Any) -> Any:
             value = tuple(value)
         elif not (isinstance(value, str) and value.strip()):
             raise refuse("accepted is 'auto', a known route name, 'E1,E2,...' or a list of edge IDs")
+    elif kind == "sections":
+        section_type = info.section_type
+        if not (isinstance(value, (list, tuple)) and all(isinstance(v, section_type) for v in value)):  # type: ignore[arg-type]
+            raise refuse(f"accepted is a list of tables [[{info.key}]]")
+        value = tuple(value)
     elif kind == "section":
         section_type = info.section_type
         if not isinstance(value, section_type):  # type: ignore[arg-type]
@@ -242,6 +250,12 @@ def _where(where: str, key: str) -> str:
     return f"{where[:-1]}.{key}]" if where.endswith("]") else f"{where} [{key}]"
 
 
+def _entry_where(where: str, key: str, n: int) -> str:
+    """``FILE [[table.key]] #n`` for entry ``n`` (from 1) of a list of tables."""
+    head, _, table = _where(where, key).rpartition(" [")
+    return f"{head} [[{table}] #{n}"
+
+
 def build(cls: type[S], data: Mapping[str, Any], where: str) -> S:
     """Section ``cls`` from ``data`` (TOML keys; nested sections as tables); errors name ``where`` and the key."""
     if not isinstance(data, Mapping):
@@ -255,7 +269,12 @@ def build(cls: type[S], data: Mapping[str, Any], where: str) -> S:
     for key, value in data.items():
         info = infos[key]
         section_type = info.section_type
-        if section_type is not None and isinstance(value, Mapping):
+        if info.kind == "sections" and not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{where}: key {key!r} = {value!r}: accepted is a list of tables [[{key}]]")
+        if info.kind == "sections" and section_type is not None:
+            value = tuple(v if isinstance(v, section_type) else
+                          section_type.from_mapping(v, _entry_where(where, key, n)) for n, v in enumerate(value, 1))
+        elif section_type is not None and isinstance(value, Mapping):
             value = section_type.from_mapping(value, _where(where, key))
         elif section_type is not None and value is not None and not isinstance(value, section_type):
             raise ConfigError(f"{where}: key {key!r} must be a table [{key}] with keys "

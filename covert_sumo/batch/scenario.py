@@ -62,7 +62,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ConfigError, CovertSumoError, InputFileError
-from ..flags import model_flags
+from ..flags import model_flags, table_lists
 from ..model import ALIASES, Mission, mission_dict, model_first, override, path_of
 from ..params import flatten, is_int, merge
 from ..plugins import load_plugins
@@ -112,7 +112,7 @@ def _is_range(value: Any) -> bool:
 def run_keys(kind: str) -> tuple[str, ...]:
     """The keys a scenario of ``kind`` accepts in [run]/[grid]: the model's dotted paths and the old aliases."""
     skip = ("sim",) if kind == "synthetic" else ("road", *_SUMO_EXCLUDED)
-    paths = [flag.path for flag in model_flags(skip=skip)]
+    paths = [*(flag.path for flag in model_flags(skip=skip)), *table_lists(skip=skip)]
     aliases = [key for key, path in ALIASES.items()
                if key not in ("planner_config", "limits") and any(p == path or p.startswith(path + ".") for p in paths)]
     return tuple(dict.fromkeys([*aliases, *paths]))

@@ -20,7 +20,7 @@ import numpy as np
 
 from covert_sumo.geometry import relative_angle, relative_distance
 from covert_sumo.metrics import CAUSE_APPROACH
-from covert_sumo.mission import MissionResult, SlotDecision, planning_w_max
+from covert_sumo.mission import MissionResult, SlotDecision
 from covert_sumo.model import Mission
 from covert_sumo.results.schema import (
     BRANCH_COLUMNS,
@@ -194,7 +194,7 @@ def team_rows(flight: TeamFlight, mission: Mission) -> list[Row]:
     starts = [feasible_zone(t[0, :2], float(t[0, 2]), mission.zone) for t in flight.target_poses]
     at_start = np.array([[bool(z.contains(*poses[u, 0, :2])) for z in starts] for u in range(len(poses))])
     in_zone = np.concatenate([at_start.T[:, :, None], target_presence(flight, mission.zone)], axis=2)  # (M, U, K+1)
-    separation = separation_per_uav_slot(flown_tracks(flight, planning_w_max(mission), mission.uav.slot_s),
+    separation = separation_per_uav_slot(flown_tracks(flight, mission),
                                          mission.team.layer_heights_m(len(flight.results)))
     layers = mission.team.layer_heights_m(len(flight.results))
     kappa = disguise_per_target(flight, mission)

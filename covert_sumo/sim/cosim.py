@@ -217,8 +217,19 @@ def prepare(mission: Mission) -> Prepared:
     net = cached_network(net_path)
     route = resolve_route(net, sim.route or "auto", mission.seed, mission.uav.v_max)
     sea_level = sea_level_altitude_m(mission, net, route)
-    others = split_routes(net, route, mission.team.targets, mission.seed, mission.uav.v_max)[1:]
+    team = mission.team
+    given = team.routes[:team.targets - 1]  # the routes past target M-1 are not driven
+    others = [_target_route(net, spec, n) for n, spec in enumerate(given, start=1)] if given else \
+        split_routes(net, route, team.targets, mission.seed, mission.uav.v_max)[1:]
     return Prepared(osm, net_path, net, route, main_route_path(net, route), sea_level, tuple(others))
+
+
+def _target_route(net: sumolib.net.Net, spec: str, n: int) -> list[str]:
+    """Target n's route from ``team.routes`` (a known route name or edge IDs); RouteError naming the entry."""
+    try:
+        return parse_route(net, list(KNOWN_ROUTES[spec]) if spec in KNOWN_ROUTES else spec)
+    except RouteError as exc:
+        raise RouteError(f"team.routes #{n} (target {n}): {exc}") from None
 
 
 def branch_summary(decisions: Sequence[SlotDecision], true_weights: Sequence[float | None],
@@ -305,17 +316,20 @@ def run_mission(mission: Mission, connection: ModuleType | None = None,
     predictor = predictors[0]
     replanning, team = mission.replanning, mission.team
 
-    def make_tracker(start: UavState, i: int = 0) -> CovertTracker:  # UAV i of a team: its own seed, mission.seed + i
-        planner = make_planner(mission.planner.name, uav, mission.disguise, mission.planner.options, mission.seed + i)
-        flight = make_flight(uav, planning_w_max(mission), mission.control, mission.wind, mission.seed + i)
+    def make_tracker(start: UavState, i: int = 0) -> CovertTracker:  # UAV i: its own limits and seed (mission.seed + i)
+        limits = mission.uav_limits(i)
+        planner = make_planner(mission.planner.name, limits, mission.disguise, mission.planner.options,
+                               mission.seed + i)
+        flight = make_flight(limits, planning_w_max(mission, i), mission.control, mission.wind, mission.seed + i)
         return SumoTracker(planner, predictor, mission.zone, start, replanning.mode, flight=flight,
                            deviation_share=replanning.deviation_share, signal_trigger=replanning.on_signal_change,
                            route_known=isinstance(predictor, (RouteAwarePredictor, OraclePredictor)),
                            on_slot=on_slot if i == 0 else None)
 
     def make_team(start: UavState) -> SlotTracker:
-        members = [make_tracker(s, i) for i, s in enumerate(team_starts(start, team.uavs, team.start_spacing_m))]
-        return TeamTracker(members, team, uav, mission.wind.velocity_mps, predictors if team.targets > 1 else ())
+        members = [make_tracker(s, i) for i, s in enumerate(team_starts(start, team.start_offsets_m()))]
+        return TeamTracker(members, team, mission.team_limits(), mission.wind.velocity_mps,
+                           predictors if team.targets > 1 else ())
 
     alone = team.uavs == 1 and team.targets == 1
     drive = _session(conn, mission, world, gui=sim.gui).run(make_tracker if alone else make_team)
@@ -397,7 +411,7 @@ def run_mission(mission: Mission, connection: ModuleType | None = None,
         other_routes=tuple(tuple(r) for r in world.other_routes),
     )
     target_poses = [target_pose, *(np.array([(o.x, o.y, o.heading) for o in seen]) for seen in drive.others)]
-    team_flight = finish_team(target_poses, drive.tracker, uav, mission.disguise, mission.zone,
+    team_flight = finish_team(target_poses, drive.tracker, mission.disguise, mission.zone,
                               mission.wind.velocity_mps, split_slots([drive.observations, *drive.others],
                                                                      [world.route, *world.other_routes]))\
         if isinstance(drive.tracker, TeamTracker) else None

@@ -11,8 +11,8 @@ it), and with targets that part (SUMO splits, :mod:`covert_sumo.sim.split`) ``co
 the share of the slots covered from the one that ends at its first observation past the parting
 (target 0: the first parting of any other) to the end, tracked or not (a target never covered after
 its split scores 0). ``coverage_share`` pools the targets: covered over tracked slots, summed over targets. Per
-UAV: ``mean_disguise`` (kappa over the slots it was assigned, against the target it was assigned
-to in each; NaN if never), ``energy_j`` and ``length_m`` over the mission, ``slots_assigned``,
+UAV: its vehicle ``model``, ``mean_disguise`` (kappa over the slots it was assigned, against the target it was assigned
+to in each; NaN if never), ``energy_j`` (its own power model) and ``length_m`` over the mission, ``slots_assigned``,
 ``in_zone_share`` (its own, against target 0, as a single UAV's) and the least sub-slot distance to
 another UAV, ``min_separation_m``.
 """
@@ -74,6 +74,7 @@ class UavTeamMetrics:
     """One UAV's part (the module docstring)."""
 
     uav: int
+    model: str  # its vehicle model (covert_sumo.vehicles)
     slots_assigned: int
     mean_disguise: float  # kappa per slot over its assigned slots (NaN if never assigned)
     energy_j: float  # [J]
@@ -96,9 +97,10 @@ def target_coverage(target: int, present: BoolArray, hand_offs: int, split_slot:
                           None if after is None else float(after.mean()) if len(after) else math.nan)
 
 
-def flown_tracks(flight: TeamFlight, w_max: float, slot_s: float) -> list[tuple[FloatArray, FloatArray]]:
-    """Per UAV, the (slots, samples) positions [m] along its flown manoeuvres (calm air; ``w_max`` the arcs' rate)."""
-    return [flown_samples(UavState(*r.uav_pose[0]), r.decisions, w_max, slot_s) for r in flight.results]
+def flown_tracks(flight: TeamFlight, mission: Mission) -> list[tuple[FloatArray, FloatArray]]:
+    """Per UAV, the (slots, samples) positions [m] along its flown manoeuvres (calm air; arcs at its planning Wmax)."""
+    return [flown_samples(UavState(*r.uav_pose[0]), r.decisions, planning_w_max(mission, u), mission.uav.slot_s)
+            for u, r in enumerate(flight.results)]
 
 
 def separation_per_uav_slot(tracks: Sequence[tuple[FloatArray, FloatArray]],
@@ -116,11 +118,11 @@ def separation_per_uav_slot(tracks: Sequence[tuple[FloatArray, FloatArray]],
 def disguise_per_target(flight: TeamFlight, mission: Mission) -> FloatArray:
     """(U, M, K): kappa per slot of every UAV against every target (:func:`~covert_sumo.metrics.slot_metrics`)."""
     out = []
-    for result in flight.results:
+    for u, result in enumerate(flight.results):
         speed = np.array([d.speed for d in result.decisions])
         phase = [d.phase for d in result.decisions]
         out.append([result.metrics.disguise if j == 0 else
-                    slot_metrics(result.uav_pose[:, :2], pose, speed, phase, mission.uav, mission.disguise,
+                    slot_metrics(result.uav_pose[:, :2], pose, speed, phase, mission.uav_limits(u), mission.disguise,
                                  mission.zone).disguise for j, pose in enumerate(flight.target_poses)])
     return np.array(out, dtype=float).reshape(len(flight.results), len(flight.target_poses), -1)
 
@@ -137,14 +139,15 @@ def team_metrics(flight: TeamFlight, mission: Mission) -> tuple[list[TargetCover
     splits = flight.split_slots or (None,) * len(flight.target_poses)
     targets = [target_coverage(j, present[j], flight.hand_offs[j], splits[j]) for j in range(len(flight.target_poses))]
     heights = mission.team.layer_heights_m(len(flight.results))
-    separation = separation_per_uav_slot(flown_tracks(flight, planning_w_max(mission), mission.uav.slot_s),
+    separation = separation_per_uav_slot(flown_tracks(flight, mission),
                                          heights).min(axis=1, initial=math.inf).tolist()
     kappa = disguise_per_target(flight, mission)
     uavs = []
     for u, (result, roles) in enumerate(zip(flight.results, flight.roles, strict=True)):
         mine = [kappa[u, role.target, k] for k, role in enumerate(roles) if role.assigned]
         share = result.summary["in_zone_share"]
-        uavs.append(UavTeamMetrics(u, len(mine), float(np.mean(mine)) if mine else math.nan,
+        uavs.append(UavTeamMetrics(u, mission.uav_limits(u).model, len(mine),
+                                   float(np.mean(mine)) if mine else math.nan,
                                    float(np.sum(result.metrics.energy_j)), float(np.sum(result.metrics.length_m)),
                                    float(share) if isinstance(share, (int, float)) else math.nan, separation[u]))
     return targets, uavs
@@ -169,10 +172,9 @@ def team_summary(flight: TeamFlight, mission: Mission) -> dict[str, object]:
     zone per tracked slot, pooled over the targets; ``coverage_after_split_min``: the least
     ``coverage_after_split`` of the targets (None without splits).
     """
-    w_max, slot_s = planning_w_max(mission), mission.uav.slot_s
     targets, uavs = team_metrics(flight, mission)
     heights = mission.team.layer_heights_m(len(flight.results))
-    slots_below = int(np.sum(min_distance_per_slot(flown_tracks(flight, w_max, slot_s), heights)
+    slots_below = int(np.sum(min_distance_per_slot(flown_tracks(flight, mission), heights)
                              < mission.team.separation_m))
     tracked = sum(t.tracked_slots for t in targets)
     after = [t.coverage_after_split for t in targets

@@ -18,7 +18,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from ..config import MAX_V_MAX, MIN_V_MAX, MIN_W_MAX
+from ..errors import ConfigError
 from ..params import Section, param
+from ..vehicles import vehicle_names
 
 MAX_UAVS = 8  # [UAVs] per mission
 MAX_TARGETS = 4  # [targets] per mission: each needs its own split off the first target's route
@@ -30,6 +33,28 @@ ZONE_BLIND_PLANNERS = ("random", "follow-me", "orbit")
 
 
 @dataclass(frozen=True)
+class TeamUav(Section):
+    """One more UAV of the team (``[[team.uav]]``, entry n is UAV n; UAV 0 is the mission's ``[uav]``).
+
+    Every key left out is UAV 0's: the vehicle model, its limits (a model other than UAV 0's brings
+    its own defaults, :mod:`covert_sumo.vehicles`, which the limits given here override) and the
+    start (``team.start_spacing_m`` to the left per UAV). The slot and flight height are the team's.
+    """
+
+    model: str | None = param(None, choices=vehicle_names, help="vehicle model (default: [uav] model)")
+    v_min: float | None = param(None, unit="m/s", ge=0.0, le=MAX_V_MAX, help="least airspeed (default: the model's)")
+    v_max: float | None = param(None, unit="m/s", ge=MIN_V_MAX, le=MAX_V_MAX, help="Vmax (default: the model's)")
+    w_max: float | None = param(None, unit="rad/s", ge=MIN_W_MAX, help="Wmax (default: the model's)")
+    start_forward_m: float = param(0.0, unit="m", ge=-MAX_TEAM_DISTANCE_M, le=MAX_TEAM_DISTANCE_M,
+                                   help="start this far ahead of UAV 0's start, along its heading")
+    start_left_m: float | None = param(None, unit="m", ge=-MAX_TEAM_DISTANCE_M, le=MAX_TEAM_DISTANCE_M,
+                                       help="start this far to the left of UAV 0's start (default: n * "
+                                            "team.start_spacing_m for UAV n)")
+    start_heading_rad: float = param(0.0, unit="rad", ge=-math.pi, le=math.pi,
+                                     help="start heading relative to UAV 0's")
+
+
+@dataclass(frozen=True)
 class Team(Section):
     """A team of UAVs following the target (:mod:`covert_sumo.team`)."""
 
@@ -38,6 +63,10 @@ class Team(Section):
     targets: int = param(1, ge=1, le=MAX_TARGETS, unit="targets", flag="--targets",
                          help="M, the targets followed (SUMO missions; targets 1..M-1 leave with the first on its "
                               "route and part from it at intersections, seeded: covert_sumo.sim.split)")
+    routes: tuple[str, ...] = param((), help="SUMO missions: the routes of targets 1..M-1, each a known route name or "
+                                           "its edge IDs separated by spaces (default: routes that part from the "
+                                           "first target's at junctions, seeded: covert_sumo.sim.split; routes past "
+                                           "target M-1 are not driven)")
     separation_m: float = param(10.0, unit="m", ge=0.0, le=MAX_TEAM_DISTANCE_M,
                                 help="least distance between two UAVs at any time: horizontal (every plan in its "
                                      "zones keeps it, waypoints separation_m + v_max * slot_s apart), or vertical "
@@ -60,9 +89,32 @@ class Team(Section):
     relay_ahead: bool = param(False, help="a relay without a branch or turn to cover waits ahead, in the zone of the "
                                           "last predicted pose, when the target is predicted faster than the UAV's "
                                           "v_max")
+    uav: tuple[TeamUav, ...] = param((), flag="", help="UAVs 1, 2, ... of the team, each its own vehicle model, "
+                                                         "limits and start ([[team.uav]]; the UAVs past the list fly "
+                                                         "UAV 0's [uav]; entries past UAV uavs - 1 are not flown, so a "
+                                                         "grid over uavs keeps one fleet)")
     relay_turn_rad: float = param(math.pi / 4.0, unit="rad", ge=0.0, le=math.pi,
                                   help="a relay without a branch to cover waits behind the road after a coming turn "
                                        "sharper than this (the predicted heading change over the horizon; pi: never)")
+
+    def check(self) -> None:
+        """At least M - 1 ``routes``, or none; no route is 'auto' or empty."""
+        if self.routes and len(self.routes) < self.targets - 1:
+            raise ConfigError(f"routes has {len(self.routes)} entries with targets = {self.targets}: accepted are at "
+                              f"least targets - 1 = {self.targets - 1} routes (targets 1..M-1; target 0 drives "
+                              "sim.route) or none (split routes)")
+        if any(r.strip() in ("", "auto") for r in self.routes):
+            raise ConfigError(f"routes = {list(self.routes)!r}: accepted are known route names or edge IDs separated "
+                              "by spaces (not 'auto' or empty: leave routes out for seeded split routes)")
+
+    def start_offsets_m(self) -> list[tuple[float, float, float]]:
+        """Per UAV, its start relative to UAV 0's: (forward [m], left [m], heading [rad]); UAV 0's is (0, 0, 0)."""
+        out = [(0.0, 0.0, 0.0)]
+        for n in range(1, self.uavs):
+            entry = self.uav[n - 1] if n <= len(self.uav) else TeamUav()
+            left = entry.start_left_m if entry.start_left_m is not None else n * self.start_spacing_m
+            out.append((entry.start_forward_m, left, entry.start_heading_rad))
+        return out
 
     @property
     def layered(self) -> bool:

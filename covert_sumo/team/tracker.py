@@ -147,11 +147,15 @@ class SlotRole:
         return self.rank == 0
 
 
-def team_starts(lead: UavState, uavs: int, spacing_m: float) -> list[UavState]:
-    """UAV i's start: ``i * spacing_m`` [m] to the left of the lead's start, same heading."""
-    nx, ny = -np.sin(lead.heading), np.cos(lead.heading)
-    return [UavState(lead.x + i * spacing_m * float(nx), lead.y + i * spacing_m * float(ny), lead.heading)
-            for i in range(uavs)]
+def team_starts(lead: UavState, offsets: Sequence[tuple[float, float, float]]) -> list[UavState]:
+    """Every UAV's start from the lead's (UAV 0's) and its offset (forward [m], left [m], heading [rad]) from it.
+
+    The offsets are :meth:`~covert_sumo.team.params.Team.start_offsets_m`: by default UAV i starts
+    ``i * start_spacing_m`` to the left of the lead, with the same heading.
+    """
+    cos, sin = math.cos(lead.heading), math.sin(lead.heading)
+    return [UavState(lead.x + forward * cos - left * sin, lead.y + forward * sin + left * cos,
+                     lead.heading + turn) for forward, left, turn in offsets]
 
 
 Observations = TargetObservation | Sequence[TargetObservation]  # one target's, or one per target
@@ -168,7 +172,7 @@ class TeamTracker:
 
     members: Sequence[CovertTracker]
     team: Team
-    limits: UavLimits  # v_max, slot_s of the separation's disc radius
+    limits: UavLimits | Sequence[UavLimits]  # one for every member, or one each: v_max and slot_s of the discs
     wind_mps: tuple[float, float] = (0.0, 0.0)  # steady wind [m/s]: the plans' air-mass frame
     predictors: Sequence[Predictor] = ()
     assignment: Assignment | None = None  # per target, the member covering it
@@ -179,10 +183,13 @@ class TeamTracker:
     step_ms: list[float] = field(default_factory=list)  # per slot: wall time of the team's step (probes, plans) [ms]
 
     def __post_init__(self) -> None:
-        radius = planning_radius_m(self.team.separation_m, self.limits.v_max, self.limits.slot_s)
-        ahead = self.limits.v_max if self.team.relay_ahead else math.inf
-        self.seats = [Seat(radius, self.team.relay_offset_m, self.team.relay_turn_rad, ahead, self.limits.slot_s)
-                      for _ in self.members]
+        self.member_limits = member_limits(self.limits, len(self.members))
+        self.slot_s = self.member_limits[0].slot_s
+        # one disc radius for every pair: the separation plus a slot at the team's largest Vmax (separation module)
+        radius = planning_radius_m(self.team.separation_m, max(lim.v_max for lim in self.member_limits), self.slot_s)
+        self.seats = [Seat(radius, self.team.relay_offset_m, self.team.relay_turn_rad,
+                           lim.v_max if self.team.relay_ahead else math.inf, self.slot_s)
+                      for lim in self.member_limits]
         self._probed = [_Probed(m.planner) for m in self.members]
         for member, seat, probed in zip(self.members, self.seats, self._probed, strict=True):
             member.zone_policy = seat
@@ -328,7 +335,16 @@ class TeamTracker:
         flight = self.members[i].flight  # i plans in the air mass of its wind estimate (the steady wind without one)
         wind = flight.planning_wind_mps if flight is not None else self.wind_mps
         last = self.decisions[j][-1]
-        return planned_points(last.plan, last.prediction_slot, now, stages, wind, self.limits.slot_s)
+        return planned_points(last.plan, last.prediction_slot, now, stages, wind, self.slot_s)
+
+
+def member_limits(limits: UavLimits | Sequence[UavLimits], members: int) -> list[UavLimits]:
+    """Per member, its limits: ``limits`` itself for every one, or one each (ValueError if the counts differ)."""
+    if isinstance(limits, UavLimits):
+        return [limits] * members
+    if len(limits) != members:
+        raise ValueError(f"{len(limits)} UAV limits for {members} team members")
+    return list(limits)
 
 
 def _first_only(points: tuple[FloatArray, FloatArray]) -> tuple[FloatArray, FloatArray]:
@@ -364,55 +380,59 @@ class TeamFlight:
         return self.target_poses[0]
 
 
-def finish_team(target_poses: FloatArray | Sequence[FloatArray], tracker: TeamTracker, limits: UavLimits,
-                disguise: Disguise, shape: ZoneShape, wind_mps: tuple[float, float] = (0.0, 0.0),
+def finish_team(target_poses: FloatArray | Sequence[FloatArray], tracker: TeamTracker, disguise: Disguise,
+                shape: ZoneShape, wind_mps: tuple[float, float] = (0.0, 0.0),
                 split_slots: Sequence[int | None] = ()) -> TeamFlight:
-    """Every member's :func:`~covert_sumo.mission.finish_mission` (against target 0) over the K slots of K+1 poses.
+    """Every member's :func:`~covert_sumo.mission.finish_mission` (against target 0, with its own limits).
 
-    ``split_slots``: per target, the first slot after its route parted from the others' (None: never).
+    Over the K slots of K+1 poses; ``split_slots``: per target, the first slot after its route
+    parted from the others' (None: never).
     """
     poses = [target_poses] if isinstance(target_poses, np.ndarray) else list(target_poses)
     k_slots = len(poses[0]) - 1
     results = [finish_mission(poses[0], start, decisions[:k_slots], limits, disguise, shape,
                               member.recovery_replans, wind_mps=wind_mps)
-               for start, decisions, member in zip(tracker.starts, tracker.decisions, tracker.members, strict=True)]
+               for start, decisions, member, limits in zip(tracker.starts, tracker.decisions, tracker.members,
+                                                            tracker.member_limits, strict=True)]
     return TeamFlight(poses, results, [r[:k_slots] for r in tracker.roles], list(tracker.hand_offs_per_target),
                       tracker.step_ms[:k_slots], tuple(split_slots))
 
 
 def fly_team_track(tracks: FloatArray | Sequence[FloatArray], members: Sequence[CovertTracker], team: Team,
-                   limits: UavLimits, disguise: Disguise, shape: ZoneShape, wind_mps: tuple[float, float] = (0.0, 0.0),
-                   predictors: Sequence[Predictor] = ()) -> TeamFlight:
+                   limits: UavLimits | Sequence[UavLimits], disguise: Disguise, shape: ZoneShape,
+                   wind_mps: tuple[float, float] = (0.0, 0.0), predictors: Sequence[Predictor] = ()) -> TeamFlight:
     """Fly a team against known target tracks (K+1 poses each), as :func:`~covert_sumo.mission.fly_track` flies one UAV.
 
-    ``members``: the trackers, each with its planner, predictor and start; ``predictors``: one per
-    track (several targets; one track: the members' own).
+    ``members``: the trackers, each with its planner, predictor and start; ``limits``: one for all or
+    one per member; ``predictors``: one per track (several targets; one track: the members' own).
     """
     poses = [tracks] if isinstance(tracks, np.ndarray) else list(tracks)
     tracker = TeamTracker(members, team, limits, wind_mps, predictors)
-    speeds = [np.concatenate([np.hypot(*np.diff(t[:, :2], axis=0).T) / limits.slot_s, [0.0]]) for t in poses]
+    speeds = [np.concatenate([np.hypot(*np.diff(t[:, :2], axis=0).T) / tracker.slot_s, [0.0]]) for t in poses]
     n = min(len(t) for t in poses)
     for k in range(n - 1):
         tracker.step([TargetObservation(k, t[k, 0], t[k, 1], t[k, 2], speed=float(v[k]))
                       for t, v in zip(poses, speeds, strict=True)])
-    return finish_team([t[:n] for t in poses], tracker, limits, disguise, shape, wind_mps)
+    return finish_team([t[:n] for t in poses], tracker, disguise, shape, wind_mps)
 
 
 def fly_team_synthetic(mission: Mission, road: Polyline, start: UavState = PAPER_START) -> TeamFlight:
     """Fly ``mission``'s team on a synthetic ``road`` (as :func:`~covert_sumo.mission.fly_synthetic` flies one UAV).
 
-    UAV 0 starts at ``start``, UAV i at :func:`team_starts`; each has its own planner and flight
-    (seeds ``mission.seed + i``), all share the mission's predictor.
+    UAV 0 starts at ``start``, UAV i at :func:`team_starts`; each has its own limits
+    (:meth:`~covert_sumo.model.Mission.uav_limits`), planner and flight (seeds ``mission.seed + i``),
+    all share the mission's predictor.
     """
     slots = mission.road.slots if mission.road is not None else 90
     track = constant_speed_track(road, slots)
     entry = PREDICTORS.get(mission.prediction.name)
     predictor = entry.factory(mission.prediction.options, PredictionContext(mission.uav, mission.zone, track))
     members = []
-    for i, s in enumerate(team_starts(start, mission.team.uavs, mission.team.start_spacing_m)):
-        planner = make_planner(mission.planner.name, mission.uav, mission.disguise, mission.planner.options,
+    for i, s in enumerate(team_starts(start, mission.team.start_offsets_m())):
+        limits = mission.uav_limits(i)
+        planner = make_planner(mission.planner.name, limits, mission.disguise, mission.planner.options,
                                mission.seed + i)
-        flight = make_flight(mission.uav, planning_w_max(mission), mission.control, mission.wind, mission.seed + i)
+        flight = make_flight(limits, planning_w_max(mission, i), mission.control, mission.wind, mission.seed + i)
         members.append(CovertTracker(planner, predictor, mission.zone, s, mission.replanning.mode, flight=flight))
-    return fly_team_track(track, members, mission.team, mission.uav, mission.disguise, mission.zone,
+    return fly_team_track(track, members, mission.team, mission.team_limits(), mission.disguise, mission.zone,
                           mission.wind.velocity_mps)

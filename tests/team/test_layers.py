@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 from covert_sumo.errors import ConfigError
-from covert_sumo.mission import planning_w_max
 from covert_sumo.model import synthetic
 from covert_sumo.roads import paper_road
 from covert_sumo.team import tracker as tracker_module
@@ -47,7 +46,7 @@ def test_layered_teams_plan_in_the_plain_zones_and_keep_the_separation_in_3d(see
     monkeypatch.setattr(tracker_module, "separated", separated)
     flight = fly_team_synthetic(mission, paper_road(road))
     assert discs and set(discs) == {0}  # members planned, none around another's discs
-    tracks = flown_tracks(flight, planning_w_max(mission), mission.uav.slot_s)
+    tracks = flown_tracks(flight, mission)
     heights = mission.team.layer_heights_m()
     three_d = min_distance_per_slot(tracks, heights)
     assert np.all(three_d >= 10.0 - 1e-9)  # a layer apart at least

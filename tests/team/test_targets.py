@@ -188,6 +188,12 @@ def test_the_two_target_mission_repeats_exactly(runs: dict[str, tuple[MissionRec
     (["--targets", "5"], ["[team]", "targets = 5", "<= 4"]),
     ([f"--route={KNOWN_ROUTES['helsinki-1'][0]},{KNOWN_ROUTES['helsinki-1'][1]}", "--targets", "2"],
      ["team.targets = 2", "0 usable partings", "accepted is team.targets <= 1"]),
+    (["--targets", "2", "--team-routes", "no-such-edge"], ["team.routes #1 (target 1)", "no-such-edge"]),
+    (["--targets", "3", "--team-routes", "helsinki-2"], ["routes has 1 entries", "targets - 1 = 2"]),
+    (["--targets", "3", "--team-routes", "helsinki-2,auto"], ["routes = ", "not 'auto'"]),
+    # an edge the network does not have (West Oakland's on the Helsinki network)
+    (["--targets", "2", "--team-routes", f"{KNOWN_ROUTES['helsinki-1'][0]} {KNOWN_ROUTES['west-oakland-1'][0]}"],
+     ["team.routes #1 (target 1)"]),
 ])
 def test_bad_targets_are_refused_in_one_line_writing_nothing(flags: list[str], needles: list[str],
                                                              tmp_path: Path) -> None:
@@ -205,3 +211,18 @@ def test_several_targets_on_a_synthetic_road_are_refused(tmp_path: Path) -> None
     assert len(lines) == 1, proc.stderr
     assert "team.targets = 2 on a synthetic road" in lines[0] and "accepted is team.targets = 1" in lines[0]
     assert proc.stdout == "" and not list(tmp_path.iterdir())
+
+
+def test_targets_drive_the_routes_the_mission_gives_them(tmp_path: Path) -> None:
+    """``team.routes``: target 1 goes straight on where target 0 turns left, on the routes as given."""
+    from covert_sumo.sim import synthetic
+
+    net, route = synthetic.t_intersection(tmp_path)
+    mission = sumo({"net": str(net), "route": tuple(route), "team.targets": 2, "team.uavs": 2,
+                    "team.routes": ("W2C C2E",), "sim.max_slots": 40, **SMALL})
+    assert prepare(mission).other_routes == (["W2C", "C2E"],)
+    record = run_mission(mission)
+    assert record.facts.other_routes == (("W2C", "C2E"),)
+    assert record.team is not None and len(record.team.target_poses) == 2
+    far = record.team.target_poses[1][-1]
+    assert far[0] > 20.0 and abs(far[1]) < 10.0  # target 1 drove east along the E arm, not north

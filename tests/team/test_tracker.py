@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from covert_sumo.errors import ConfigError
-from covert_sumo.mission import CovertTracker, SlotDecision, fly_synthetic, planning_w_max
+from covert_sumo.mission import CovertTracker, SlotDecision, fly_synthetic
 from covert_sumo.model import Mission, synthetic
 from covert_sumo.planners.plan import RECOVERY, Plan, Planner, UavState, WarmStart
 from covert_sumo.prediction import PredictedBranch, Prediction, TargetObservation
@@ -48,7 +48,7 @@ def test_one_uav_team_flies_exactly_the_single_uav_mission(road: str, values: di
 
 
 def _min_separation(mission: Mission, flight: TeamFlight) -> float:
-    return float(min_distance_per_slot(flown_tracks(flight, planning_w_max(mission), mission.uav.slot_s)).min())
+    return float(min_distance_per_slot(flown_tracks(flight, mission)).min())
 
 
 @pytest.mark.parametrize("seed", range(16))
@@ -110,7 +110,7 @@ def test_a_uav_whose_plan_leaves_the_zones_hands_off_to_one_whose_plan_does_not(
     predictor = OraclePredictor(track)
     planners = [make_planner("heading", mission.uav, mission.disguise, mission.planner.options, i) for i in range(2)]
     start = UavState(track[0, 0] - 65.0, track[0, 1], float(track[0, 2]))  # UAV 0 starts in the zone behind
-    starts = team_starts(start, 2, mission.team.start_spacing_m)
+    starts = team_starts(start, mission.team.start_offsets_m())
     x_lost = float(track[25, 0])
     members = [CovertTracker(_LosesTheZoneAfter(planners[0], x_lost), predictor, mission.zone, starts[0]),
                CovertTracker(planners[1], predictor, mission.zone, starts[1])]
@@ -203,7 +203,8 @@ def test_two_targets_that_split_get_their_own_uavs_and_keep_the_separation() -> 
     for uavs in (1, 2, 3):
         members = [CovertTracker(make_planner("heading", mission.uav, mission.disguise, mission.planner.options, i),
                                  predictors[0], mission.zone, start)
-                   for i, start in enumerate(team_starts(PAPER_START, uavs, mission.team.start_spacing_m))]
+                   for i, start in enumerate(team_starts(PAPER_START, [(0.0, j * mission.team.start_spacing_m, 0.0)
+                                                                  for j in range(uavs)]))]
         flight = fly_team_track(tracks, members, mission.team, mission.uav, mission.disguise, mission.zone,
                                 predictors=predictors)
         summary = team_summary(flight, mission)
