@@ -1,9 +1,9 @@
-"""The REPORT's team sections (issue 14): one target and 1-3 UAVs, two targets that part, relays, altitude layers.
+"""The REPORT's team sections (issue 14): 1-3 UAVs, two targets that part, relays, altitude layers, a mixed team.
 
-From the batches of ``scenarios/team.toml``, ``team-split.toml``, ``team-relay.toml``, ``team-layers.toml``
-and ``team-ahead.toml``; each
-table is recomputed from the runs' ``summary.json`` (``metrics.team``, :mod:`covert_sumo.team.metrics`),
-and the issue's targets are stated beside the numbers with a verdict computed from them.
+From the batches of ``scenarios/team.toml``, ``team-split.toml``, ``team-relay.toml``, ``team-layers.toml``,
+``team-ahead.toml`` and ``team-mixed.toml``; each table is recomputed from the runs' ``summary.json``
+(``metrics.team``, :mod:`covert_sumo.team.metrics`), and the issue's targets are stated beside the
+numbers with a verdict computed from them.
 """
 
 from __future__ import annotations
@@ -240,4 +240,46 @@ def section_team_ahead(b: Batch | None) -> tuple[list[str], list[Claim]]:
         out.append(f"| {'on' if on else 'off'} | {len(ms)} | {100 * _pooled(ms):.2f} % | "
                    f"{_hand_offs(ms):.1f} | {_exposure(ms)} | "
                    f"{f'{better} of {len(paired)}' if on else '–'} |")
+    return out + [""], []
+
+
+def section_team_mixed(b: Batch | None, same: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return a multicopter and a fixed-wing (``[[team.uav]]``) beside two multicopters and one (``team``)."""
+    out = _head("a multicopter and a fixed-wing", "team-mixed", b)
+    if b is None:
+        return out, []
+    out += [
+            "UAV 0 the paper's multicopter (20 m/s, hovers), UAV 1 the fixed-wing of `covert_sumo.vehicles` "
+            "(12–30 m/s, 0.5 rad/s, never hovers), one target, the route known. Beside them the `team` batch's "
+            "runs of the same routes and seeds with two multicopters and with one (route known). Coverage pooled; "
+            "energy per run, the team's; 'fixed-wing assigned': the share of the slots the fixed-wing was the "
+            "UAV assigned to the target; 'mixed ≥ two multicopters': seeds whose coverage with the fixed-wing is "
+            "at least that with two multicopters.", "",
+            "| routes | runs | mixed: coverage | fixed-wing assigned | team energy / run | two multicopters: coverage "
+            "| one multicopter: coverage | mixed ≥ two multicopters | least distance | slots below separation |",
+            "|---|---|---|---|---|---|---|---|---|---|"]
+
+    def by_seed(uavs: int, members: list[str]) -> dict[tuple[str, int], dict[str, Any]]:
+        rows = same.finished_rows(predictor="route-aware", **{"team.uavs": uavs}) if same is not None else []
+        return {(r["labels"]["route"], r["labels"]["seed"]): r["metrics"] for r in rows
+                if r["labels"]["route"] in members}
+
+    for name, members in _route_groups([str(r) for r in b.values("route")]):
+        runs = [r for r in b.finished_rows() if r["labels"]["route"] in members]
+        if not runs:
+            continue
+        ms = [r["metrics"] for r in runs]
+        keys = [(r["labels"]["route"], r["labels"]["seed"]) for r in runs]
+        two, one = by_seed(2, members), by_seed(1, members)
+        two_ms, one_ms = [two[k] for k in keys if k in two], [one[k] for k in keys if k in one]
+        better = sum(_share(_covered(m)) >= _share(_covered(two[k])) for m, k in zip(ms, keys, strict=True)
+                     if k in two)
+        slots = [(u["slots_assigned"], sum(v["slots_assigned"] for v in m["team"]["uav_metrics"]))
+                 for m in ms for u in m["team"]["uav_metrics"] if u["model"] == "fixed-wing"]
+        assigned = sum(s for s, _ in slots) / max(sum(t for _, t in slots), 1)
+        energy = float(np.mean([float(m["team_energy_j"]) for m in ms])) / 1e3
+        least, below = _separation(ms)
+        pooled = [f"{100 * _pooled(x):.2f} % ({len(x)})" if x else "–" for x in (two_ms, one_ms)]
+        out.append(f"| {name} | {len(ms)} | {100 * _pooled(ms):.2f} % | {100 * assigned:.0f} % | {energy:.1f} kJ | "
+                   f"{pooled[0]} | {pooled[1]} | {better} of {len(two_ms)} | {least} | {below} |")
     return out + [""], []
