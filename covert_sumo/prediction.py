@@ -176,6 +176,15 @@ class BranchingPredictor(Protocol):
         ...
 
 
+@runtime_checkable
+class RoadAheadPredictor(Protocol):
+    """A predictor that knows the road the target will drive, whatever its speed (a route-aware one)."""
+
+    def road_ahead(self, observation: TargetObservation, distances_m: FloatArray) -> FloatArray | None:
+        """Poses (n, 3) [m, m, rad] the target will have at ``distances_m`` [m] driven from now (None: unknown)."""
+        ...
+
+
 @dataclass(frozen=True)
 class PredictionContext:
     """What a predictor factory may use besides its parameters: the UAV's limits, the zone, the truth if known."""

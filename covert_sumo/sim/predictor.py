@@ -220,17 +220,37 @@ class RouteAwarePredictor:
             self._path_from(lane_id, route_index)
         return self._index[key]
 
-    def predict(self, observation: TargetObservation, horizon: int) -> Prediction:
-        """Poses for slots k+1..k+H along the route; e_k = base + growth * k."""
+    def _on_route(self, observation: TargetObservation) -> tuple[RoutePath, float] | None:
+        """(the path the target drives, its driving distance on it now [m]); None off the route."""
         road = observation.road
         try:
             if road is None or road.route_index is None:
                 raise RouteError("no road observation with a route index")
             path, start = self.locate(road.lane_id, road.route_index)
         except (KeyError, RouteError):
+            return None
+        return path, start + road.lane_pos_m
+
+    def road_ahead(self, observation: TargetObservation, distances_m: FloatArray) -> FloatArray | None:
+        """Poses (n, 3) the target will have ``distances_m`` [m] further along its route (None off the route)."""
+        found = self._on_route(observation)
+        if found is None:
+            return None
+        (path, s0), road = found, observation.road
+        assert road is not None
+        s = s0 + np.asarray(distances_m, dtype=float)
+        x, y, _ = path.at(s)
+        return np.stack([x, y, path.body_heading(s, float(road.vehicle_length_m or self.vehicle_length_m))], axis=1)
+
+    def predict(self, observation: TargetObservation, horizon: int) -> Prediction:
+        """Poses for slots k+1..k+H along the route; e_k = base + growth * k."""
+        found = self._on_route(observation)
+        if found is None:
             self.fallbacks += 1
             return self._fallback.predict(observation, horizon)
-        s0 = start + road.lane_pos_m
+        path, s0 = found
+        road = observation.road
+        assert road is not None
         s = s0 + self.travel_m(observation, horizon, path, s0)
         return poses_along(path, s, float(road.vehicle_length_m or self.vehicle_length_m), self.base_m,
                            self.growth_m_per_slot, self.heading_uncertainty_rad, self.heading_spread, self.zone_shape)

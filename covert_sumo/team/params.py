@@ -1,4 +1,4 @@
-"""The ``[team]`` section of a mission: how many UAVs, their separation, the hysteresis, the starts, the relays.
+"""The ``[team]`` section of a mission: its UAVs (``[[team.uav]]``) and targets, separation, hysteresis, relays.
 
 With ``uavs = 1`` and ``targets = 1`` (the defaults) a mission is today's single-UAV mission and
 nothing of the team runs. The caps bound a team replan's planning (:mod:`covert_sumo.team.tracker`):
@@ -9,8 +9,10 @@ The switch penalty's default, 5000 m, was chosen over 100 m on the six known rou
 predictors, two UAVs, when every team replan probed every pair: fewer hand-offs per run at equal or
 better pooled coverage. Now the incumbents keep their targets while their probes stay in their
 zones, so the penalty decides only among the probes made once one does not. The relay defaults
-(``relay_offset_m`` 0, ``relay_turn_rad`` pi/4) are compared with an offset behind the target and no
-turn rule in ``scenarios/team-relay.toml`` (REPORT, "A team of UAVs: where the relay waits").
+(``relay_offset_m`` 0, ``relay_turn_rad`` pi/4) covered the most, 98.94 % pooled, against an offset
+60 m behind the target and no turn rule (98.10-98.52 %) in ``scenarios/team-relay.toml`` (two UAVs,
+the five routes other than west-oakland-3, seeds 1-3; REPORT, "A team of UAVs: where the relay
+waits"); ``relay_ahead`` changed nothing on west-oakland-3 (``scenarios/team-ahead.toml``), so it is off.
 """
 
 from __future__ import annotations
@@ -93,6 +95,11 @@ class Team(Section):
                                                          "limits and start ([[team.uav]]; the UAVs past the list fly "
                                                          "UAV 0's [uav]; entries past UAV uavs - 1 are not flown, so a "
                                                          "grid over uavs keeps one fleet)")
+    relay_turn_ahead_m: float = param(0.0, unit="m", ge=0.0, le=MAX_TEAM_DISTANCE_M,
+                                      help="with a predictor that knows the road (route-aware), a relay also looks "
+                                           "this far along the target's road for a turn sharper than relay_turn_rad "
+                                           "that the prediction does not reach (a target stopped before a turn) and "
+                                           "waits in the zone past it (0: only the prediction)")
     relay_turn_rad: float = param(math.pi / 4.0, unit="rad", ge=0.0, le=math.pi,
                                   help="a relay without a branch to cover waits behind the road after a coming turn "
                                        "sharper than this (the predicted heading change over the horizon; pi: never)")

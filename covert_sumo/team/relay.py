@@ -15,6 +15,10 @@ in UAV order; relay r serves target r mod M (M targets) with rank ``r // M + 1``
    relay_turn_rad``) at some predicted slot t: up to t the zone of the predicted pose at t (a
    fixed zone on the road after the turn, where the turn swings the target's zone to, faster than
    a UAV can follow it), from t on the predicted zones: the relay waits there and then follows;
+   With ``[team] relay_turn_ahead_m`` > 0 and a predictor that knows the road ahead (route-aware,
+   :class:`~covert_sumo.prediction.RoadAheadPredictor`), a turn that sharp within that driving
+   distance on the road counts too, when the prediction does not reach it (a target stopped at a
+   red light before a turn): the relay waits in the zone of the first pose past it on the road, held;
 3. **otherwise, ahead on a road faster than Vmax** (with ``[team] relay_ahead``), when the target's
    mean predicted speed over the horizon exceeds the UAV's Vmax: the zone of the last predicted
    pose, for every slot (the relay waits there for the target the assigned UAV cannot keep up with);
@@ -36,7 +40,7 @@ import numpy as np
 
 from ..geometry import wrap_angle
 from ..mission import CovertTracker
-from ..prediction import Prediction, TargetObservation
+from ..prediction import FloatArray, Prediction, TargetObservation
 from ..zones import FlightZone
 
 
@@ -81,28 +85,77 @@ def after_turn(observation: TargetObservation, prediction: Prediction, turn: int
             Prediction(poses, prediction.uncertainty_m, prediction.heading_uncertainty_rad))
 
 
+def held_at(observation: TargetObservation, prediction: Prediction, pose: FloatArray,
+            wind_mps: tuple[float, float] = (0.0, 0.0), slot_s: float = 1.0) -> tuple[TargetObservation, Prediction]:
+    """The observation and ``prediction`` held at the ground ``pose`` (x, y, heading) for every slot.
+
+    As :func:`after_turn` holds a predicted pose: a fixed ground point, in the replan's air-mass frame.
+    """
+    h = len(prediction.poses)
+    held = np.tile(np.asarray(pose, dtype=float), (h, 1))
+    held[-1, 0] -= wind_mps[0] * h * slot_s  # the ground pose in the air-mass frame of slot h - 1
+    held[-1, 1] -= wind_mps[1] * h * slot_s
+    return after_turn(observation, Prediction(held, prediction.uncertainty_m, prediction.heading_uncertainty_rad),
+                      h - 1, wind_mps, slot_s)
+
+
 def predicted_speed_mps(observation: TargetObservation, prediction: Prediction, slot_s: float) -> float:
     """The target's mean predicted speed over the horizon [m/s]: path length from now to the last pose / time."""
     xy = np.vstack([[observation.x, observation.y], prediction.poses[:, :2]])
     return float(np.hypot(*np.diff(xy, axis=0).T).sum()) / (len(prediction.poses) * slot_s)
 
 
+BRANCH, TURN, ROAD_TURN, AHEAD, OFFSET = "branch", "turn", "road-turn", "ahead", "offset"  # the docstring's rules
+
+
+def road_turn(observation: TargetObservation, road: FloatArray | None, turn_rad: float) -> FloatArray | None:
+    """The first pose of ``road`` (poses ahead on the target's road) turned more than ``turn_rad`` from now (None)."""
+    if road is None or turn_rad >= math.pi:
+        return None
+    turned = np.abs(wrap_angle(road[:, 2] - observation.heading)) > turn_rad
+    return road[int(np.argmax(turned))] if turned.any() else None
+
+
+def relay_rule(observation: TargetObservation, prediction: Prediction, rank: int, turn_rad: float = math.pi,
+               ahead_mps: float = math.inf, slot_s: float = 1.0, road: FloatArray | None = None) -> str:
+    """Which rule of the module docstring a relay of ``rank`` follows (:data:`BRANCH`, ...).
+
+    ``road``: poses ahead on the target's road (:class:`~covert_sumo.prediction.RoadAheadPredictor`), or None.
+    """
+    if len(prediction.branches) > rank:
+        return BRANCH
+    if turn_rad < math.pi and turn_slot(observation, prediction, turn_rad) is not None:
+        return TURN
+    if road_turn(observation, road, turn_rad) is not None:
+        return ROAD_TURN
+    if predicted_speed_mps(observation, prediction, slot_s) > ahead_mps:
+        return AHEAD
+    return OFFSET
+
+
 def relay_zones(tracker: CovertTracker, observation: TargetObservation, prediction: Prediction, rank: int,
                 offset_m: float, turn_rad: float = math.pi, ahead_mps: float = math.inf, slot_s: float = 1.0,
-                wind_mps: tuple[float, float] = (0.0, 0.0)) -> list[FlightZone]:
+                wind_mps: tuple[float, float] = (0.0, 0.0), road: FloatArray | None = None) -> list[FlightZone]:
     """The zones relay of ``rank`` (>= 1) plans in for its target's ``prediction`` (the rule in the docstring).
 
     ``offset_m`` [m] and ``turn_rad`` [rad] are the ``[team]`` section's ``relay_offset_m`` and ``relay_turn_rad``;
     ``ahead_mps`` [m/s] the predicted speed above which the relay waits ahead (``relay_ahead``: the UAV's Vmax);
-    ``wind_mps`` [m/s] the air mass ``prediction`` is in (:func:`after_turn`).
+    ``wind_mps`` [m/s] the air mass ``prediction`` is in (:func:`after_turn`); ``road`` the poses ahead on
+    the target's road (:func:`relay_rule`).
     """
-    if len(prediction.branches) > rank:
+    rule = relay_rule(observation, prediction, rank, turn_rad, ahead_mps, slot_s, road)
+    if rule == BRANCH:
         b = prediction.branches[rank]
         return tracker.zones_for(observation, Prediction(b.poses, b.uncertainty_m, b.heading_uncertainty_rad))
-    turn = turn_slot(observation, prediction, turn_rad) if turn_rad < math.pi else None
-    if turn is not None:
+    if rule == TURN:
+        turn = turn_slot(observation, prediction, turn_rad)
+        assert turn is not None
         return tracker.zones_for(*after_turn(observation, prediction, turn, wind_mps, slot_s))
-    if predicted_speed_mps(observation, prediction, slot_s) > ahead_mps:
+    if rule == ROAD_TURN:
+        past = road_turn(observation, road, turn_rad)
+        assert past is not None
+        return tracker.zones_for(*held_at(observation, prediction, past, wind_mps, slot_s))
+    if rule == AHEAD:
         return tracker.zones_for(*after_turn(observation, prediction, len(prediction.poses) - 1, wind_mps, slot_s))
     virtual = dataclasses.replace(observation, x=observation.x + offset_m * math.cos(observation.heading),
                                   y=observation.y + offset_m * math.sin(observation.heading))

@@ -54,7 +54,7 @@ from ..mission import PAPER_START, CovertTracker, MissionResult, SlotDecision, f
 from ..model import Mission
 from ..planners import make_planner
 from ..planners.plan import Plan, Planner, UavState, WarmStart
-from ..prediction import PREDICTORS, Prediction, PredictionContext, Predictor, TargetObservation
+from ..prediction import PREDICTORS, Prediction, PredictionContext, Predictor, RoadAheadPredictor, TargetObservation
 from ..roads import Polyline, constant_speed_track
 from ..zones import FlightZone, ZoneShape
 from .assignment import Assignment, assign, hand_offs, leaves_zones, plan_cost
@@ -64,6 +64,7 @@ from .separation import clear_of, disc_penetration_m, planned_points, planning_r
 
 FloatArray = npt.NDArray[np.float64]
 TEAM_REPLAN = "team"  # replan reason of a member that replans because the team does
+ROAD_STEP_M = 5.0  # [m] between the poses a relay looks at on its target's road ahead
 # threads that plan a team's probes (one pool per process, made on first use): the CPUs this process may use
 PROBE_WORKERS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
@@ -82,16 +83,24 @@ class Seat:
     turn_rad: float  # a relay waits behind the road after a coming turn sharper than this [rad]
     ahead_mps: float  # a relay waits ahead of a target predicted faster than this [m/s] (inf: never)
     slot_s: float  # [s]
+    turn_ahead_m: float = 0.0  # a relay also looks this far along the target's road for a sharp turn [m] (0: not)
     target: int = 0
     rank: int = 0  # 0: assigned to ``target``; r >= 1: relay of rank r (covert_sumo.team.relay)
     others: list[tuple[FloatArray, FloatArray]] = field(default_factory=list)  # other plans' points per stage
+
+    def road(self, tracker: CovertTracker, observation: TargetObservation) -> FloatArray | None:
+        """A relay's poses ahead on its target's road, every :data:`ROAD_STEP_M` up to ``turn_ahead_m`` (None: none)."""
+        if self.rank == 0 or self.turn_ahead_m <= 0.0 or not isinstance(tracker.predictor, RoadAheadPredictor):
+            return None
+        steps = np.arange(1, math.ceil(self.turn_ahead_m / ROAD_STEP_M) + 1, dtype=np.float64)
+        return tracker.predictor.road_ahead(observation, steps * ROAD_STEP_M)
 
     def zones(self, tracker: CovertTracker, observation: TargetObservation, prediction: Prediction) -> list[FlightZone]:
         """The target's zones when assigned, a relay's otherwise."""
         if self.rank == 0:
             return tracker.zones_for(observation, prediction)
         return relay_zones(tracker, observation, prediction, self.rank, self.offset_m, self.turn_rad,
-                           self.ahead_mps, self.slot_s, tracker.plan_wind_mps)
+                           self.ahead_mps, self.slot_s, tracker.plan_wind_mps, self.road(tracker, observation))
 
     def constrain(self, zones: list[FlightZone]) -> list[FlightZone]:
         """The zones less the discs around the other members' planned points."""
@@ -188,7 +197,7 @@ class TeamTracker:
         # one disc radius for every pair: the separation plus a slot at the team's largest Vmax (separation module)
         radius = planning_radius_m(self.team.separation_m, max(lim.v_max for lim in self.member_limits), self.slot_s)
         self.seats = [Seat(radius, self.team.relay_offset_m, self.team.relay_turn_rad,
-                           lim.v_max if self.team.relay_ahead else math.inf, self.slot_s)
+                           lim.v_max if self.team.relay_ahead else math.inf, self.slot_s, self.team.relay_turn_ahead_m)
                       for lim in self.member_limits]
         self._probed = [_Probed(m.planner) for m in self.members]
         for member, seat, probed in zip(self.members, self.seats, self._probed, strict=True):

@@ -284,3 +284,21 @@ def test_heading_spread(nets) -> None:
             assert np.allclose(p.heading_uncertainty_rad, 0.02)
         flat = RouteAwarePredictor(net, route, 1.0, heading_uncertainty_rad=0.02, heading_spread=False)
         assert np.allclose(flat.predict(_obs(0, lane, length - 20.0, 8.0, net), H).heading_uncertainty_rad, 0.02)
+
+
+def test_road_ahead_is_the_route_at_driven_distances_whatever_the_speed(nets) -> None:
+    """A stopped target's road ahead runs through the T junction's left turn; off the route it is unknown."""
+    path, route = nets["t"]
+    net = network.load_network(path)
+    pred = RouteAwarePredictor(net, route, slot_s=1.0)
+    lane = f"{route[0]}_0"
+    length = net.getLane(lane).getLength()
+    obs = _obs(0, lane, length - 30.0, 0.0, net)  # stopped 30 m before the junction
+    ahead = pred.road_ahead(obs, np.arange(5.0, 85.0, 5.0))
+    assert ahead is not None and ahead.shape == (16, 3)
+    rp = build_route_path(net, tuple(route), lane, 0)
+    x, y, _ = rp.at(length - 30.0 + np.arange(5.0, 85.0, 5.0))
+    assert np.allclose(ahead[:, 0], x) and np.allclose(ahead[:, 1], y)
+    assert abs(wrap_angle(ahead[0, 2])) < 0.05 and abs(wrap_angle(ahead[-1, 2] - math.pi / 2)) < 0.05  # W->E, then N
+    off = TargetObservation(0, 0.0, 0.0, 0.0, 0.0, RoadObservation("X", "X_0", 0.0, 0))
+    assert pred.road_ahead(off, np.array([5.0])) is None

@@ -15,9 +15,15 @@ from covert_sumo.planners.plan import RECOVERY, Plan, Planner, UavState, WarmSta
 from covert_sumo.prediction import PredictedBranch, Prediction, TargetObservation
 from covert_sumo.roads import paper_road
 from covert_sumo.team.metrics import flown_tracks, team_summary
-from covert_sumo.team.relay import relay_target, relay_zones
+from covert_sumo.team.relay import AHEAD, BRANCH, OFFSET, ROAD_TURN, TURN, relay_rule, relay_target, relay_zones
 from covert_sumo.team.separation import min_distance_per_slot
-from covert_sumo.team.tracker import TEAM_REPLAN, TeamFlight, fly_team_synthetic, fly_team_track, team_starts
+from covert_sumo.team.tracker import (
+    TEAM_REPLAN,
+    TeamFlight,
+    fly_team_synthetic,
+    fly_team_track,
+    team_starts,
+)
 from covert_sumo.zones import FlightZone, feasible_zone
 
 SMALL = {"planner.grid_radial": 6, "planner.grid_angular": 7, "planner.heading_bins": 8, "planner.beam": 150,
@@ -151,6 +157,17 @@ def test_relay_rule_takes_the_next_branch_else_the_offset_track() -> None:
     assert [(z.qx, z.qy) for z in zones] == [(15.0, 0.0)] * 4  # the last predicted pose's zone, held
     zones = relay_zones(tracker, obs, one, rank=1, offset_m=0.0, ahead_mps=5.1, slot_s=1.0)  # not faster
     assert [z.qx for z in zones] == [0.0, 5.0, 10.0, 15.0]
+    assert [relay_rule(obs, p, 1, np.pi / 4, 4.9) for p in (mixture, turning, one)] == [BRANCH, TURN, AHEAD]
+    assert relay_rule(obs, one, 1, np.pi / 4, 5.1) == relay_rule(obs, turning, 1) == OFFSET  # no turn rule at pi
+    # a turn on the road ahead that the prediction does not reach (a target waiting before it): held past it
+    road = np.array([[10.0, 0.0, 0.0], [15.0, 2.0, 0.5], [16.0, 8.0, np.pi / 2], [16.0, 13.0, np.pi / 2]])
+    assert relay_rule(obs, one, 1, np.pi / 4, road=road) == ROAD_TURN
+    assert relay_rule(obs, turning, 1, np.pi / 4, road=road) == TURN  # the prediction's own turn comes first
+    assert relay_rule(obs, one, 1, np.pi / 2, road=road) == OFFSET  # not sharper than the rule
+    zones = relay_zones(tracker, obs, one, rank=1, offset_m=0.0, turn_rad=np.pi / 4, road=road)
+    assert [(z.qx, z.qy) for z in zones] == [(16.0, 8.0)] * 4 and all(z.heading == np.pi / 2 for z in zones)
+    zones = relay_zones(tracker, obs, one, rank=1, offset_m=0.0, turn_rad=np.pi / 4, wind_mps=(2.0, 0.0), road=road)
+    assert [z.qx for z in zones] == pytest.approx([16.0, 14.0, 12.0, 10.0])  # a ground point in the air mass
 
 
 def test_a_synthetic_batch_run_of_a_team_has_its_numbers_and_team_csv() -> None:
