@@ -125,7 +125,7 @@ def test_reader_types_the_team_tables_by_their_schema(two_targets: Path, tmp_pat
     shutil.copytree(two_targets, copy)
     text = (copy / TARGETS_CSV).read_text(encoding="utf-8").splitlines()
     cells = text[1].split(",")
-    cells[6] = "yes"  # covered: not True or False
+    cells[text[0].split(",").index("covered")] = "yes"  # not True or False
     (copy / TARGETS_CSV).write_text("\n".join([text[0], ",".join(cells), *text[2:]]) + "\n", encoding="utf-8")
     with pytest.raises(InputFileError, match="targets.csv: column covered: a cell that is not True or False"):
         export.read_run(copy).targets()
@@ -266,3 +266,51 @@ def test_without_the_team_tables_the_folder_exports_as_a_single_uav(two_targets:
         ["target-track", "uav-track"]
     fcd = etree.parse(str(single / export.GEO_FCD_FILE)).getroot()
     assert {v.get("id") for v in fcd.iter("vehicle")} == {"target", "uav"}
+
+
+def test_uav_fcd_xml_has_every_uav_and_the_geo_fcd_keeps_them(team_run: Path) -> None:
+    fcd_schema = etree.XMLSchema(file=str(FCD_XSD))
+    doc = etree.parse(str(team_run / "uav_fcd.xml"))
+    assert fcd_schema.validate(doc), fcd_schema.error_log
+    team = {(int(r["slot"]), int(r["uav"])): r for r in _rows(team_run / TEAM_CSV)}
+    for k, step in enumerate(doc.getroot().findall("timestep")):
+        assert [v.get("id") for v in step] == ["uav", "uav1", "target"]
+        for i, vid in enumerate(("uav", "uav1")):
+            v = step.find(f"vehicle[@id='{vid}']")
+            assert [float(v.get(a)) for a in ("x", "y", "z")] == \
+                pytest.approx([float(team[k, i][f"uav_{a}"]) for a in ("x", "y", "z")], abs=1e-4)
+    run = export.read_run(team_run)
+    geo_doc = etree.fromstring(export.geo_fcd_text(run, export.net_geo(export.resolve_net(run, None))).encode())
+    assert fcd_schema.validate(geo_doc), fcd_schema.error_log
+    projected = _projected(team_run)
+    for k, step in enumerate(geo_doc.findall("timestep")):
+        assert [v.get("id") for v in step] == ["uav", "uav1", "target"]  # each once, uav_fcd.xml's order
+        uav1 = step.find("vehicle[@id='uav1']")
+        assert (float(uav1.get("x")), float(uav1.get("y"))) == pytest.approx(projected["uav1"][k], abs=1e-7)
+        assert float(uav1.get("z")) == pytest.approx(float(team[k, 1]["uav_z"]))
+        assert uav1.get("lane") == ""  # uav_fcd.xml's attributes kept
+
+
+def test_every_targets_z_reaches_the_exports(two_targets: Path, tmp_path: Path) -> None:
+    """Target 1 given a z of its own in targets.csv: KML, GeoJSON, geo FCD and GPX carry it, not the ground's."""
+    run_dir = tmp_path / "run"
+    shutil.copytree(two_targets, run_dir)
+    rows = _rows(run_dir / TARGETS_CSV)
+    raised = [{**r, "target_z": repr(3.0 + 0.25 * int(r["slot"]))} if r["target"] == "1" else r for r in rows]
+    with (run_dir / TARGETS_CSV).open("w", encoding="utf-8", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(raised)
+    export.export_run(run_dir, formats=["geojson", "kml", "fcd", "gpx"])
+    want = [3.0 + 0.25 * k for k in range(SLOTS + 1)]
+    marks = {m.get("id"): m for m in ET.parse(run_dir / "tracks.kml").getroot().iter(f"{KML}Placemark")}
+    assert [float(c.text.split()[2]) for c in marks["target1-track"].iter(f"{GX}coord")] == pytest.approx(want)
+    tracks = {f["properties"]["vehicle"]: f for f in json.loads((run_dir / "tracks.geojson").read_text())["features"]}
+    assert [c[2] for c in tracks["target1"]["geometry"]["coordinates"]] == pytest.approx(want)
+    assert {c[2] for c in tracks["target"]["geometry"]["coordinates"]} == {0.0}  # target 0 stays on the road
+    fcd = etree.parse(str(run_dir / export.GEO_FCD_FILE)).getroot()
+    assert [float(s.find("vehicle[@id='target1']").get("z")) for s in fcd.findall("timestep")] == pytest.approx(want)
+    gpx = ET.parse(run_dir / "tracks.gpx").getroot()
+    track = next(t for t in gpx.findall("g:trk", GPX) if t.findtext("g:name", namespaces=GPX) == "target1")
+    assert [float(p.findtext("g:ele", namespaces=GPX)) for p in track.findall(".//g:trkpt", GPX)] == \
+        pytest.approx(want)

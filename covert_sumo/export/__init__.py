@@ -21,10 +21,10 @@ single run's colours):
 - ``datapackage`` — ``datapackage.json``: the table schema of ``steps.csv`` (each column's type, unit
   and description, from :data:`covert_sumo.results.schema.COLUMNS`) as a Frictionless Tabular Data
   Package; written for every run, geo-referenced or not.
-- ``fcd`` — ``uav_fcd_geo.xml``: ``uav_fcd.xml`` (valid against SUMO's ``fcd_file.xsd``, target and
-  UAV) with x = lon, y = lat [deg], SUMO's ``--fcd-output.geo`` convention, which SUMO's
+- ``fcd`` — ``uav_fcd_geo.xml``: ``uav_fcd.xml`` (valid against SUMO's ``fcd_file.xsd``, every
+  target and UAV) with x = lon, y = lat [deg], SUMO's ``--fcd-output.geo`` convention, which SUMO's
   ``traceExporter.py`` converts to GPX/KML with the right lon/lat; a team's other UAVs and targets
-  as vehicles of their own (``uav1``, ``target1``, ...).
+  are vehicles of their own (``uav1``, ``target1``, ...).
 - ``geojson`` — three RFC 7946 files, one geometry kind each, for QGIS, geojson.io, kepler.gl:
   ``tracks.geojson`` (a LineString per vehicle), ``steps.geojson`` (a Point per vehicle and observation
   with the typed ``steps.csv`` row and an ISO 8601 ``time``), ``zones.geojson`` (the nominal zone Φ(q[k]) at

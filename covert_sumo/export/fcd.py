@@ -6,10 +6,13 @@ is a second file whose x and y are the longitude and latitude (``--fcd-output.ge
 what SUMO's ``tools/traceExporter.py`` reads for its GPX/KML output. The lon/lat come from
 ``steps.csv`` (SUMO's own conversion, ``simulation.convertGeo``), one timestep per row.
 
-A team's run (``team.csv``, ``targets.csv``) adds its other UAVs and targets to every timestep
-as vehicles of their own (ids ``uav1``, ``target1``, ...; :func:`covert_sumo.export.source.vehicles`)
-with their lon/lat, SUMO ``angle`` [deg clockwise from north], the ``type`` of UAV 0 or target 0,
-and where known ``z`` [m] and ``speed`` [m/s].
+A team's ``uav_fcd.xml`` has every UAV and target (ids ``uav1``, ``target1``, ...;
+:func:`covert_sumo.export.source.vehicles`); each gets the lon/lat of its own vehicle, its
+other attributes kept. Members the file lacks (a folder written before ``uav_fcd.xml`` had them)
+are added from ``team.csv``/``targets.csv`` with their lon/lat, SUMO ``angle`` [deg clockwise
+from north], the ``type`` of UAV 0 or target 0, and where known ``z`` [m] and ``speed`` [m/s].
+Without the network's projection (``geo``), or without the team's tables, the members have no
+lon/lat and are left out.
 """
 
 from __future__ import annotations
@@ -29,7 +32,6 @@ from covert_sumo.results.reader import RunData
 from covert_sumo.results.schema import FCD_XML
 from covert_sumo.results.table import StepRow
 
-FCD_ROLES = {"uav": "uav", "target": "target"}  # FCD vehicle id -> steps.csv column prefix
 XSD_LOCATION = "http://sumo.dlr.de/xsd/fcd_file.xsd"
 
 
@@ -55,8 +57,10 @@ def geo_fcd_text(run: RunData, geo: NetGeo | None = None) -> str:
     """
     fcd_path = run.folder / FCD_XML
     rows = run.rows
-    members = [(v.id, v.role, {r["slot"]: r for r in v.located()}) for v in vehicles(run, geo) if v.index > 0]
+    fleet = {v.id: v for v in vehicles(run, geo)}
+    located = {vid: {r["slot"]: r for r in v.located()} for vid, v in fleet.items()}
     types: dict[str, str] = {}  # role -> the FCD type of its vehicle of index 0
+    present: set[str] = set()  # the vehicles of the current timestep in uav_fcd.xml
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
            '<fcd-export xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
            f'xsi:noNamespaceSchemaLocation="{XSD_LOCATION}">']
@@ -68,23 +72,28 @@ def geo_fcd_text(run: RunData, geo: NetGeo | None = None) -> str:
                 if k >= len(rows):
                     raise InputFileError(f"{fcd_path}: more timesteps than the {len(rows)} rows of steps.csv")
                 out.append(f'    <timestep time={quoteattr(element.get("time", "0"))}>')
+                present.clear()
             elif event == "end" and element.tag == "timestep":
-                out += [_member(vid, role, located[rows[k]["slot"]], types.get(role))
-                        for vid, role, located in members if rows[k]["slot"] in located]
+                slot = rows[k]["slot"]
+                out += [_member(vid, v.role, located[vid][slot], types.get(v.role)) for vid, v in fleet.items()
+                        if v.index > 0 and vid not in present and slot in located[vid]]
                 out.append("    </timestep>")
                 element.clear()
             elif event == "end" and element.tag == "vehicle":
                 attrs = dict(element.attrib)
-                role = FCD_ROLES.get(attrs.get("id", ""))
-                lonlat = (rows[k].get(f"{role}_lon"), rows[k].get(f"{role}_lat")) if role else (None, None)
-                if not is_finite(*lonlat):
-                    raise InputFileError(f"{fcd_path}: vehicle {attrs.get('id')!r} at timestep {k} has no lon/lat in "
+                vid = attrs.get("id", "")
+                present.add(vid)
+                vehicle, row = fleet.get(vid), located.get(vid, {}).get(rows[k]["slot"])
+                if vehicle is None or (vehicle.index > 0 and row is None):
+                    continue  # a member without lon/lat (no geo, or no team.csv/targets.csv to know it by): left out
+                if row is None:
+                    raise InputFileError(f"{fcd_path}: vehicle {vid!r} at timestep {k} has no lon/lat in "
                                          "steps.csv; expected a run on a geo-referenced network")
-                lon, lat = cast(tuple[float, float], lonlat)
-                if role is not None and "type" in attrs:
-                    types[role] = attrs["type"]
+                if vehicle.index == 0 and "type" in attrs:
+                    types[vehicle.role] = attrs["type"]
                 for legacy in ("lon", "lat"):  # run folders of earlier versions have them; SUMO's schema has not
                     attrs.pop(legacy, None)
+                lon, lat = (cast(float, row[f"{vehicle.role}_{n}"]) for n in ("lon", "lat"))
                 attrs["x"], attrs["y"] = f"{lon:.{COORD_DECIMALS}f}", f"{lat:.{COORD_DECIMALS}f}"
                 out.append("        <vehicle " + " ".join(f"{a}={quoteattr(v)}" for a, v in attrs.items()) + "/>")
     except ET.ParseError as exc:

@@ -22,7 +22,7 @@ and cannot convert it to a Shapefile), so a run gives three FeatureCollections:
 Positions are lon/lat [deg] (WGS 84) from the ``*_lon``/``*_lat`` columns of ``steps.csv``
 (SUMO's conversion; a team's other members: their x/y through the network's projection); on
 networks with elevation the tracks and points carry z [m] above sea level as their third value
-(not the team's other targets: ``targets.csv`` has no z). Styling follows the simplestyle
+(a team's other members: ``team.csv``'s ``uav_z``, ``targets.csv``'s ``target_z``). Styling follows the simplestyle
 convention (``stroke``, ``fill``, ``marker-color``) with the colours of :mod:`covert_sumo.export.style`.
 """
 

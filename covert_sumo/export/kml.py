@@ -11,8 +11,8 @@ output; a team's targets j and UAVs i each their own, styles ``target``, ``uav``
   8601, see :mod:`covert_sumo.export.clock`) and a ``gx:coord`` ``lon lat z`` per observation, so
   Google Earth's time slider moves them all. z [m] is the height above the ground (``relativeToGround``)
   on networks without elevation (the UAV flies at h) and above sea level (``absolute``) on
-  networks built with a DEM; a track without a z (a team's other targets on a network with
-  elevation) is clamped to the ground. Each track also
+  networks built with a DEM (a team's other members: their z in ``team.csv``/``targets.csv``); a
+  track without a z (a folder written before those columns) is clamped to the ground. Each track also
   carries per-point data (``gx:SimpleArrayData`` of the Document's ``Schema``, which Google
   Earth's elevation profile plots): the speed [m/s] of both, d [m] and κ for the UAV.
 - ``Zones``: the nominal zone Φ(q[k]) of each replan (:mod:`covert_sumo.export.zone_rings`) as a

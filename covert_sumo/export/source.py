@@ -6,9 +6,11 @@ single UAV's run has two, target 0 and UAV 0, whose rows are those of ``steps.cs
 target 0 keep their ``steps.csv`` rows, with the columns of their ``team.csv``/``targets.csv``
 row that ``steps.csv`` has not; the others have their ``team.csv``/``targets.csv`` row with the
 observation's ``time_s``, their ``*_lon``/``*_lat`` [deg] from their network x/y [m] through the
-network's projection (:mod:`covert_sumo.export.georef`) and, for a UAV, UAV 0's ``uav_z`` [m] plus
-its altitude layer (``team.csv``'s ``uav_layer_m``, 0 without layers). ``team.csv``'s ``role`` (assigned or relay)
-is ``team_role`` there, since the exports' ``role`` is the vehicle's kind (target or UAV).
+network's projection (:mod:`covert_sumo.export.georef`) and their z [m] from their own row
+(``team.csv``'s ``uav_z``, ``targets.csv``'s ``target_z``; a synthetic run has none; a ``team.csv``
+written before ``uav_z``: UAV 0's ``uav_z`` plus the UAV's altitude layer ``uav_layer_m``).
+``team.csv``'s ``role`` (assigned or relay) is ``team_role`` there, since the exports' ``role`` is
+the vehicle's kind (target or UAV).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from covert_sumo.export.georef import NetGeo
 from covert_sumo.export.style import is_finite, target_colour, uav_colour
 from covert_sumo.results.reader import RunData
 from covert_sumo.results.reader import read_run as read_run_folder
-from covert_sumo.results.schema import FCD_XML, STEPS_CSV, SUMMARY_JSON
+from covert_sumo.results.schema import FCD_XML, STEPS_CSV, SUMMARY_JSON, vehicle_id
 from covert_sumo.results.table import StepRow, StepTable
 
 RUN_FILES = (STEPS_CSV, SUMMARY_JSON, FCD_XML)  # what an export needs of a run folder
@@ -47,8 +49,8 @@ class Vehicle:
 
     @property
     def id(self) -> str:
-        """Its id in every format: ``target``, ``uav`` for index 0 (as in ``uav_fcd.xml``), else ``uav1``, ..."""
-        return self.role if self.index == 0 else f"{self.role}{self.index}"
+        """Its id in every format and ``uav_fcd.xml``: ``target``, ``uav`` for index 0, else ``uav1``, ..."""
+        return vehicle_id(self.role, self.index)
 
     @property
     def name(self) -> str:
@@ -82,16 +84,17 @@ def _member_rows(role: str, own: dict[int, StepRow], steps: list[StepRow], geo: 
     ys = [cast(float, r[f"{role}_y"]) for _, r in pairs]
     lons, lats = geo.lonlat(xs, ys) if geo is not None and pairs else ([None] * len(pairs), [None] * len(pairs))
     return [{"time_s": step["time_s"], **r, f"{role}_lon": None if lon is None else float(lon),
-             f"{role}_lat": None if lat is None else float(lat),
-             f"{role}_z": _layer_z(step.get("uav_z"), r.get("uav_layer_m")) if role == "uav" else None}
+             f"{role}_lat": None if lat is None else float(lat), f"{role}_z": _member_z(role, step, r)}
             for (step, r), lon, lat in zip(pairs, lons, lats, strict=True)]
 
 
-def _layer_z(base: object, layer: object) -> float | None:
-    """UAV 0's z [m] plus a member's altitude layer [m] (``uav_layer_m``; absent in older team.csv: 0)."""
-    if not isinstance(base, (int, float)):
-        return None
-    return float(base) + (float(layer) if isinstance(layer, (int, float)) else 0.0)
+def _member_z(role: str, step: StepRow, own: StepRow) -> float | None:
+    """A member's z [m]: its own row's; in a ``team.csv`` without ``uav_z``, UAV 0's plus the UAV's altitude layer."""
+    name = f"{role}_z"
+    if name in own or role == "target":
+        return cast("float | None", own.get(name))
+    base, layer = step.get("uav_z"), own.get("uav_layer_m")  # a team.csv written before uav_z
+    return base + layer if isinstance(base, float) and isinstance(layer, float) else None
 
 
 def vehicles(run: RunData, geo: NetGeo | None = None) -> list[Vehicle]:
@@ -117,8 +120,9 @@ def vehicles(run: RunData, geo: NetGeo | None = None) -> list[Vehicle]:
 def track_altitudes(run: RunData) -> tuple[dict[str, list[float]], bool] | None:
     """Z [m] per observation of the ``target`` and the ``uav``, and whether the network has elevation.
 
-    None when a z is missing. On a network without elevation (every target z is 0) the values
-    are heights above the ground; with elevation (a DEM, the hill road) they are above sea level.
+    None when a z is missing. On a network without elevation (every target z is 0, a team's
+    other targets' in ``targets.csv`` too) the values are heights above the ground; with
+    elevation (a DEM, the hill road) they are above sea level.
     """
     tracks: dict[str, list[float]] = {}
     for role in ROLES:
@@ -128,4 +132,8 @@ def track_altitudes(run: RunData) -> tuple[dict[str, list[float]], bool] | None:
         tracks[role] = [float(z) for z in run.steps[name]]
     if not all(is_finite(z) for zs in tracks.values() for z in zs):
         return None
-    return tracks, any(z != 0.0 for z in tracks["target"])
+    targets = run.targets()
+    others: list[float] = []  # every target's z [m] in targets.csv
+    if targets is not None and "target_z" in targets:
+        others = targets["target_z"][~targets.missing("target_z")].tolist()
+    return tracks, any(z != 0.0 for z in [*tracks["target"], *others])

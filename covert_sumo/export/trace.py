@@ -6,7 +6,7 @@ with this Python). Afterwards the GPX gets the GPX 1.0 namespace, a creator and 
 (SUMO writes seconds; SUMO time 0 is the mission start time, :mod:`covert_sumo.export.clock`)
 and, on networks with elevation (built with a DEM), ``<ele>`` [m above sea level] from the z of
 ``steps.csv``. A team's run gives a track per UAV and target (the geo FCD has them all as vehicles);
-the ``<ele>`` of its other UAVs is UAV 0's altitude, its other targets have none.
+the ``<ele>`` of its other UAVs and targets is their own z (``team.csv``, ``targets.csv``).
 """
 
 from __future__ import annotations

@@ -36,6 +36,7 @@ from covert_sumo.results.schema import (
     TARGETS_CSV,
     TEAM_COLUMNS,
     TEAM_CSV,
+    TEAM_Z_COLUMNS,
     Column,
     DType,
 )
@@ -116,7 +117,8 @@ def _as_dtype(dtype: DType, values: npt.NDArray[Any], missing: npt.NDArray[np.bo
     return np.where(missing, np.nan, numbers)
 
 
-def read_table(path: str | os.PathLike[str], columns: Sequence[Column], *, expected: str) -> StepTable:
+def read_table(path: str | os.PathLike[str], columns: Sequence[Column], *, expected: str,
+               optional: frozenset[str] = frozenset()) -> StepTable:
     """A table of a run folder with a schema of its own (``team.csv``, ``targets.csv``), typed by ``columns``.
 
     Parameters
@@ -124,10 +126,13 @@ def read_table(path: str | os.PathLike[str], columns: Sequence[Column], *, expec
     path : path-like
         The CSV file.
     columns : sequence of Column
-        Its schema (e.g. :data:`~covert_sumo.results.schema.TEAM_COLUMNS`): every column must be in the
-        header, each typed by its own dtype (other columns as :func:`read_steps` types them).
+        Its schema (e.g. :data:`~covert_sumo.results.schema.TEAM_COLUMNS`): each column of the header
+        typed by its own dtype (other columns as :func:`read_steps` types them).
     expected : str
         What the file should have been, for the error messages.
+    optional : frozenset of str
+        Columns the header may lack (those added later, e.g.
+        :data:`~covert_sumo.results.schema.TEAM_Z_COLUMNS`); every other column must be in it.
 
     Returns
     -------
@@ -139,10 +144,10 @@ def read_table(path: str | os.PathLike[str], columns: Sequence[Column], *, expec
     InputFileError
         As :func:`read_steps`, and for a cell that is not of its column's type.
     """
-    table = read_steps(path, [c.name for c in columns], expected=expected)
+    table = read_steps(path, [c.name for c in columns if c.name not in optional], expected=expected)
     values = dict(table.values)
     for column in columns:
-        if dtype_of(column.name) == column.dtype:  # typed by the steps.csv schema already
+        if column.name not in values or dtype_of(column.name) == column.dtype:  # absent, or typed already
             continue
         try:
             values[column.name] = _as_dtype(column.dtype, table[column.name], table.missing(column.name))
@@ -210,14 +215,22 @@ class RunData:
         return read_steps(path, [c.name for c in BRANCH_COLUMNS], expected="the branches.csv of a run")
 
     def team(self) -> StepTable | None:
-        """``team.csv`` (a row per observation k and UAV, :data:`TEAM_COLUMNS`), None if the run is no team's."""
+        """``team.csv`` (a row per observation k and UAV, :data:`TEAM_COLUMNS`), None if the run is no team's.
+
+        One written before ``uav_z`` has none.
+        """
         path = self.folder / TEAM_CSV
-        return read_table(path, TEAM_COLUMNS, expected="the team.csv of a team's run") if path.is_file() else None
+        return read_table(path, TEAM_COLUMNS, expected="the team.csv of a team's run",
+                          optional=TEAM_Z_COLUMNS) if path.is_file() else None
 
     def targets(self) -> StepTable | None:
-        """``targets.csv`` (a row per observation k and target, :data:`TARGET_COLUMNS`), None if there is none."""
+        """``targets.csv`` (a row per observation k and target, :data:`TARGET_COLUMNS`), None if there is none.
+
+        One written before ``target_z`` has none.
+        """
         path = self.folder / TARGETS_CSV
-        return read_table(path, TARGET_COLUMNS, expected="the targets.csv of a team's run") if path.is_file() else None
+        return read_table(path, TARGET_COLUMNS, expected="the targets.csv of a team's run",
+                          optional=TEAM_Z_COLUMNS) if path.is_file() else None
 
     @property
     def metrics(self) -> dict[str, Any]:

@@ -4,7 +4,9 @@ One :class:`Column` per ``steps.csv`` column (name, dtype, unit, description, an
 describes the slot [t_k, t_k+1] flown from observation k, so that it is empty in the last row).
 :data:`STEP_COLUMNS` is the header of a co-simulated (SUMO) run, in file order;
 :data:`SYNTHETIC_STEP_COLUMNS` the header of a synthetic batch run, a subsequence of it (the
-synthetic roads have no SUMO time, no z, no lon/lat, no lanes and no prediction error).
+synthetic roads have no SUMO time, no z, no lon/lat, no lanes and no prediction error). A team's
+``team.csv`` and ``targets.csv`` (:data:`TEAM_COLUMNS`, :data:`TARGET_COLUMNS`) have every column
+in every run; a synthetic team's leaves their z (:data:`TEAM_Z_COLUMNS`) empty.
 
 Serialisation (:mod:`covert_sumo.serialise`): an empty cell is a missing value (``None`` or
 NaN), floats keep 10 significant digits, booleans are ``True``/``False``.
@@ -149,6 +151,7 @@ TEAM_COLUMNS: tuple[Column, ...] = (
     _c("uav", "int", "", "the UAV, 0..K-1 (UAV 0 is the one of steps.csv)"),
     _c("uav_x", "float", "m", "UAV x"),
     _c("uav_y", "float", "m", "UAV y"),
+    _c("uav_z", "float", "m", "UAV z: UAV 0's (steps.csv uav_z) plus uav_layer_m (same reference as target_z)"),
     _c("uav_layer_m", "float", "m", "height of the UAV's altitude layer above UAV 0's (0 without layers)"),
     _c("uav_heading", "float", "rad", "UAV heading, counter-clockwise from +x"),
     _c("in_zone", "bool", "", "UAV in some target's nominal zone Phi(q[k]) at t_k"),
@@ -170,6 +173,8 @@ TARGET_COLUMNS: tuple[Column, ...] = (
     _c("target", "int", "", "the target, 0..M-1 (target 0 is the one of steps.csv)"),
     _c("target_x", "float", "m", "target x (SUMO's front bumper)"),
     _c("target_y", "float", "m", "target y"),
+    _c("target_z", "float", "m", "target z: SUMO's (getPosition3D; above sea level on networks with elevation, "
+                                 "else 0)"),
     _c("target_heading", "float", "rad", "target heading, counter-clockwise from +x"),
     _c("assigned_uav", "int", "", "the UAV assigned to the target over the slot (empty: none)", True),
     _c("covered", "bool", "", "some UAV ends the slot in the target's nominal zone Phi(q[k+1])", True),
@@ -183,8 +188,15 @@ _NOT_SYNTHETIC = frozenset({
     "target_faster_than_vmax", "uav_z", "uav_lon", "uav_lat", "uav_climb_rate", "d_3d", "elevation",
     "abs_dalpha_3d", "abs_dd_3d", "disguise_3d", "prediction_error_m", "prediction_true_branch_weight"})
 SYNTHETIC_STEP_COLUMNS: tuple[str, ...] = tuple(n for n in STEP_COLUMNS if n not in _NOT_SYNTHETIC)
+# team.csv, targets.csv: columns empty in a synthetic run's (no z, as in steps.csv) and absent in earlier folders
+TEAM_Z_COLUMNS = frozenset(c.name for c in (*TEAM_COLUMNS, *TARGET_COLUMNS) if c.name in _NOT_SYNTHETIC)
 NONDETERMINISTIC_COLUMNS = ("planner_ms",)
 POSE_COLUMNS = ("slot", "target_x", "target_y", "target_heading", "uav_x", "uav_y", "uav_heading")  # every run has
+
+
+def vehicle_id(role: str, index: int) -> str:
+    """A vehicle's id in ``uav_fcd.xml`` and the exports: ``uav``, ``target`` for index 0, else ``uav1``, ..."""
+    return role if index == 0 else f"{role}{index}"
 
 
 def columns_of(dtype: DType) -> frozenset[str]:

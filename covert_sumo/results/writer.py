@@ -8,6 +8,10 @@ A co-simulated run passes the per-observation SUMO columns its co-simulation rec
 :data:`~covert_sumo.results.schema.STEP_COLUMNS`. A synthetic mission passes neither; its header is
 :data:`~covert_sumo.results.schema.SYNTHETIC_STEP_COLUMNS` and row 0 has no in-zone flag. Values
 are written by :func:`covert_sumo.serialise.csv_cell`.
+
+A team's ``team.csv`` and ``targets.csv`` (:func:`team_files`) follow the same rule: with the
+co-simulation's columns (UAV 0's ``uav_z``) and every target's observations they have ``uav_z``
+and ``target_z`` [m]; a synthetic team's leave those empty.
 """
 
 from __future__ import annotations
@@ -17,11 +21,13 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from covert_sumo.geometry import relative_angle, relative_distance
 from covert_sumo.metrics import CAUSE_APPROACH
 from covert_sumo.mission import MissionResult, SlotDecision
 from covert_sumo.model import Mission
+from covert_sumo.prediction import TargetObservation
 from covert_sumo.results.schema import (
     BRANCH_COLUMNS,
     COLUMN,
@@ -188,8 +194,23 @@ def write_steps_parquet(path: str | os.PathLike[str], table: StepTable) -> bool:
     return True
 
 
-def team_rows(flight: TeamFlight, mission: Mission) -> list[Row]:
-    """Rows of ``team.csv`` (:data:`~covert_sumo.results.schema.TEAM_COLUMNS`): per observation k, per UAV."""
+def target_z_m(observation: TargetObservation) -> float:
+    """SUMO's z [m] of an observed target (``getPosition3D``)."""
+    assert observation.road is not None  # a co-simulation's observation has its road
+    return observation.road.z_m
+
+
+def team_uav_z_m(flight: TeamFlight, mission: Mission, columns: SumoColumns) -> npt.NDArray[np.float64]:
+    """Every UAV's z [m] per observation, (U, K+1): UAV 0's (``columns["uav_z"]``) plus the UAV's altitude layer."""
+    layers = np.array(mission.team.layer_heights_m(len(flight.results)), dtype=np.float64)
+    return np.array(columns["uav_z"], dtype=np.float64)[None, :] + layers[:, None]
+
+
+def team_rows(flight: TeamFlight, mission: Mission, columns: SumoColumns | None = None) -> list[Row]:
+    """Rows of ``team.csv`` (:data:`~covert_sumo.results.schema.TEAM_COLUMNS`): per observation k, per UAV.
+
+    ``columns``: the co-simulation's (they give ``uav_z``); None for a synthetic run (``uav_z`` empty).
+    """
     poses = np.array([r.uav_pose for r in flight.results])  # (U, K+1, 3)
     starts = [feasible_zone(t[0, :2], float(t[0, 2]), mission.zone) for t in flight.target_poses]
     at_start = np.array([[bool(z.contains(*poses[u, 0, :2])) for z in starts] for u in range(len(poses))])
@@ -197,6 +218,7 @@ def team_rows(flight: TeamFlight, mission: Mission) -> list[Row]:
     separation = separation_per_uav_slot(flown_tracks(flight, mission),
                                          mission.team.layer_heights_m(len(flight.results)))
     layers = mission.team.layer_heights_m(len(flight.results))
+    uav_z = team_uav_z_m(flight, mission, columns) if columns is not None else None
     kappa = disguise_per_target(flight, mission)
     rows: list[Row] = []
     for k in range(len(flight.target_pose)):
@@ -206,6 +228,8 @@ def team_rows(flight: TeamFlight, mission: Mission) -> list[Row]:
                         "uav_layer_m": layers[u], "uav_heading": poses[u, k, 2],
                         "in_zone": bool(in_zone[:, u, k].any()),
                         "nearest_uav_m": nearest[u] if np.isfinite(nearest[u]) else None}
+            if uav_z is not None:
+                row["uav_z"] = uav_z[u, k]
             if k < len(result.decisions):
                 d, role, m = result.decisions[k], flight.roles[u][k], result.metrics
                 row.update({"role": "assigned" if role.assigned else "relay", "target": role.target,
@@ -216,14 +240,21 @@ def team_rows(flight: TeamFlight, mission: Mission) -> list[Row]:
     return rows
 
 
-def target_rows(flight: TeamFlight, mission: Mission) -> list[Row]:
-    """Rows of ``targets.csv`` (:data:`~covert_sumo.results.schema.TARGET_COLUMNS`): per observation k, per target."""
+def target_rows(flight: TeamFlight, mission: Mission,
+                observed: Sequence[Sequence[TargetObservation]] = ()) -> list[Row]:
+    """Rows of ``targets.csv`` (:data:`~covert_sumo.results.schema.TARGET_COLUMNS`): per observation k, per target.
+
+    ``observed``: per target its co-simulated observations (they give ``target_z``); empty for a synthetic
+    run (``target_z`` empty).
+    """
     present = target_presence(flight, mission.zone)  # (M, U, K)
     rows: list[Row] = []
     for k in range(len(flight.target_pose)):
         for j, pose in enumerate(flight.target_poses):
             row: Row = {"slot": k, "target": j, "target_x": pose[k, 0], "target_y": pose[k, 1],
                         "target_heading": pose[k, 2]}
+            if observed:
+                row["target_z"] = target_z_m(observed[j][k])
             if k < present.shape[2]:
                 assigned = [u for u, roles in enumerate(flight.roles) if roles[k].assigned and roles[k].target == j]
                 inside = [int(u) for u in np.flatnonzero(present[j, :, k])]
@@ -234,7 +265,12 @@ def target_rows(flight: TeamFlight, mission: Mission) -> list[Row]:
     return rows
 
 
-def team_files(flight: TeamFlight, mission: Mission) -> dict[str, str]:
-    """A team's tables as text by file name: ``team.csv`` (per UAV) and ``targets.csv`` (per target)."""
-    return {TEAM_CSV: csv_table_text(team_rows(flight, mission), [c.name for c in TEAM_COLUMNS]),
-            TARGETS_CSV: csv_table_text(target_rows(flight, mission), [c.name for c in TARGET_COLUMNS])}
+def team_files(flight: TeamFlight, mission: Mission, columns: SumoColumns | None = None,
+               observed: Sequence[Sequence[TargetObservation]] = ()) -> dict[str, str]:
+    """A team's tables as text by file name: ``team.csv`` (per UAV) and ``targets.csv`` (per target).
+
+    ``columns`` and ``observed`` (per target its observations): the co-simulation's; without them (a
+    synthetic run) ``uav_z`` and ``target_z`` are empty.
+    """
+    return {TEAM_CSV: csv_table_text(team_rows(flight, mission, columns), [c.name for c in TEAM_COLUMNS]),
+            TARGETS_CSV: csv_table_text(target_rows(flight, mission, observed), [c.name for c in TARGET_COLUMNS])}

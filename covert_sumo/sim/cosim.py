@@ -415,5 +415,6 @@ def run_mission(mission: Mission, connection: ModuleType | None = None,
                               mission.wind.velocity_mps, split_slots([drive.observations, *drive.others],
                                                                      [world.route, *world.other_routes]))\
         if isinstance(drive.tracker, TeamTracker) else None
-    return MissionRecord(mission, result, columns, facts, team_flight)
+    return MissionRecord(mission, result, columns, facts,
+                         tuple(tuple(seen) for seen in [drive.observations, *drive.others]), team_flight)
 

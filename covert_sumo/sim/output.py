@@ -43,8 +43,10 @@ project did not write is ever deleted; :func:`run_folder_lock` keeps two runs ou
 ``target_faster_than_vmax`` booleans; all others float64. The slot columns of the last row, and NaN values, are null.
 
 ``uav_fcd.xml`` is SUMO FCD XML (``<fcd-export><timestep time=..><vehicle id="uav" .../>``)
-with the UAV and the target per timestep: x, y, z [m], angle (SUMO degrees, clockwise from
-north), type, speed [m/s] and lane (empty for the UAV); the target also has pos. It is valid
+with the UAV and the target per timestep (a team's: every UAV, then every target, ids ``uav``,
+``uav1``, ..., ``target``, ``target1``, ...; :func:`fcd_vehicles`): x, y, z [m], angle (SUMO
+degrees, clockwise from north), type, speed [m/s] and lane (empty for a UAV); a target also has
+pos. UAV i's z is UAV 0's plus its altitude layer, a target's SUMO's own. It is valid
 against SUMO's ``fcd_file.xsd``, which has no lon/lat: the geo FCD (x = lon, y = lat) is an
 export (:mod:`covert_sumo.export.fcd`).
 """
@@ -61,6 +63,7 @@ import shutil
 import tempfile
 import uuid
 from collections.abc import Iterator
+from dataclasses import dataclass
 from importlib.metadata import version
 from pathlib import Path
 from typing import Any
@@ -74,8 +77,8 @@ from covert_sumo.atomic import current_umask, fsync_dir, write_text_atomic
 from covert_sumo.config import check_output_dir
 from covert_sumo.errors import ENVIRONMENT_ERRNOS, OutputError, environment_message
 from covert_sumo.geometry import heading_to_sumo_angle
-from covert_sumo.mission import MissionResult
 from covert_sumo.model import Mission, mission_dict
+from covert_sumo.prediction import TargetObservation
 from covert_sumo.results.figure import tracks_png
 from covert_sumo.results.schema import (
     BRANCHES_CSV,
@@ -90,20 +93,24 @@ from covert_sumo.results.schema import (
     TARGETS_CSV,
     TEAM_CSV,
     TRACKS_PNG,
+    vehicle_id,
 )
 from covert_sumo.results.writer import (
-    SumoColumns,
     branches_csv_text,
     steps_csv_text,
+    target_z_m,
     team_files,
+    team_uav_z_m,
     write_steps_parquet,
 )
 from covert_sumo.serialise import json_safe
 from covert_sumo.sim.cosim import cached_network, route_label, sim_of
 from covert_sumo.sim.record import MissionRecord
+from covert_sumo.sim.session import TARGET_TYPE
 
-__all__ = ["FILES", "NONDETERMINISTIC_COLUMNS", "PARQUET_FILE", "STEP_COLUMNS", "add_summary_files", "check_run_folder",
-           "default_run_name", "fcd_xml_text", "run_folder_lock", "summary_dict", "write_results", "write_run"]
+__all__ = ["FILES", "NONDETERMINISTIC_COLUMNS", "PARQUET_FILE", "STEP_COLUMNS", "FcdVehicle", "add_summary_files",
+           "check_run_folder", "default_run_name", "fcd_vehicles", "fcd_xml_text", "run_folder_lock", "summary_dict",
+           "write_results", "write_run"]
 
 UAV_TYPE = "uav"
 FILES = RUN_FILES  # steps.csv, summary.json, uav_fcd.xml, tracks.png
@@ -115,26 +122,64 @@ _ACCEPTED_OUT = ("accepted is a new or empty folder, or the folder of an earlier
                  "whole)")
 
 
-def fcd_xml_text(result: MissionResult, columns: SumoColumns, target_type: str = "covert_target") -> str:
-    """SUMO FCD XML of the UAV and the target, one timestep per observation (valid against ``fcd_file.xsd``)."""
-    target, uav, dec = result.target_pose, result.uav_pose, result.decisions
+@dataclass(frozen=True)
+class FcdVehicle:
+    """One vehicle of ``uav_fcd.xml`` with its values per observation k = 0..K."""
+
+    vehicle_id: str  # uav, uav1, ..., target, target1, ... (covert_sumo.results.schema.vehicle_id)
+    vehicle_type: str
+    poses: list[tuple[float, float, float]]  # x, y [m], heading [rad, counter-clockwise from +x]
+    z_m: list[float]
+    speed_mps: list[float]
+    lanes: list[tuple[str, float]] | None  # (lane, position along it [m]); None: on no lane (a UAV)
+
+
+def _on_lane(observation: TargetObservation) -> tuple[str, float]:
+    """(lane, position along it [m]) of an observed SUMO target."""
+    assert observation.road is not None  # a SUMO observation has its road
+    return observation.road.lane_id, observation.road.lane_pos_m
+
+
+def fcd_vehicles(record: MissionRecord, target_type: str = TARGET_TYPE) -> list[FcdVehicle]:
+    """The vehicles of a run's ``uav_fcd.xml``: every UAV (the one, or a team's), then every target.
+
+    A UAV's speed at the last observation, which closes no slot, is that of the slot before (0
+    without slots); a team's UAV i flies its altitude layer above UAV 0
+    (:func:`~covert_sumo.results.writer.team_uav_z_m`). The targets' values are SUMO's, as observed.
+    """
+    columns, team = record.columns, record.team
+    results = team.results if team is not None else [record.result]
+    uav_z = team_uav_z_m(team, record.mission, columns) if team is not None else np.array([columns["uav_z"]])
+    out = []
+    for i, result in enumerate(results):
+        speeds = [d.speed for d in result.decisions]
+        speeds += [speeds[-1] if speeds else 0.0] * (len(result.uav_pose) - len(speeds))
+        out.append(FcdVehicle(vehicle_id("uav", i), UAV_TYPE, [(x, y, h) for x, y, h in result.uav_pose.tolist()],
+                              uav_z[i].tolist(), speeds, None))
+    for j, seen in enumerate(record.targets_observed):
+        out.append(FcdVehicle(vehicle_id("target", j), target_type, [(o.x, o.y, o.heading) for o in seen],
+                              [target_z_m(o) for o in seen], [o.speed for o in seen], [_on_lane(o) for o in seen]))
+    return out
+
+
+def fcd_xml_text(record: MissionRecord, target_type: str = TARGET_TYPE) -> str:
+    """SUMO FCD XML of a run's vehicles (:func:`fcd_vehicles`), a timestep per observation (valid: ``fcd_file.xsd``)."""
+    times_s = record.columns["time_s"]
+    fleet = fcd_vehicles(record, target_type)
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
            '<fcd-export xmlns:xsi="http://www.w3.org/2001/XMLSchema-instance" '
            'xsi:noNamespaceSchemaLocation="http://sumo.dlr.de/xsd/fcd_file.xsd">']
-    for k in range(len(target)):
-        uav_speed = dec[k].speed if k < len(dec) else (dec[-1].speed if dec else 0.0)
-        out.append(f'    <timestep time="{columns["time_s"][k]:.2f}">')
-        for vid, pose, z, speed, vtype, lane in (
-            ("uav", uav[k], columns["uav_z"][k], uav_speed, UAV_TYPE, None),
-            ("target", target[k], columns["target_z"][k], columns["target_speed"][k], target_type,
-             (columns["target_lane"][k], columns["target_lane_pos"][k])),
-        ):
-            angle = float(heading_to_sumo_angle(pose[2]))
-            attrs = (f'id="{vid}" x="{pose[0]:.4f}" y="{pose[1]:.4f}" z="{z:.4f}" angle="{angle:.4f}" '
-                     f'type="{vtype}" speed="{speed:.4f}"')
-            if lane is not None:
-                attrs += f' pos="{lane[1]:.4f}" lane={quoteattr(str(lane[0]))}'
-            else:  # the UAV is on no lane; SUMO's tools (plot_trajectories.py) read a lane on every vehicle
+    for k, time_s in enumerate(times_s):
+        out.append(f'    <timestep time="{time_s:.2f}">')
+        for v in fleet:
+            x, y, heading = v.poses[k]
+            angle = float(heading_to_sumo_angle(heading))
+            attrs = (f'id="{v.vehicle_id}" x="{x:.4f}" y="{y:.4f}" z="{v.z_m[k]:.4f}" angle="{angle:.4f}" '
+                     f'type="{v.vehicle_type}" speed="{v.speed_mps[k]:.4f}"')
+            if v.lanes is not None:
+                lane, pos = v.lanes[k]
+                attrs += f' pos="{pos:.4f}" lane={quoteattr(lane)}'
+            else:  # a UAV is on no lane; SUMO's tools (plot_trajectories.py) read a lane on every vehicle
                 attrs += ' lane=""'
             out.append(f"        <vehicle {attrs}/>")
         out.append("    </timestep>")
@@ -194,7 +239,7 @@ def write_results(out_dir: str | os.PathLike[str], record: MissionRecord, *, net
     os.chmod(stage, 0o777 & ~current_umask())  # mkdtemp creates 0700; the result folder gets the usual permissions
     try:
         (stage / STEPS_CSV).write_text(steps_csv_text(result, columns, w_max=w_max, shape=shape), encoding="utf-8")
-        (stage / FCD_XML).write_text(fcd_xml_text(result, columns), encoding="utf-8")
+        (stage / FCD_XML).write_text(fcd_xml_text(record), encoding="utf-8")
         tracks_png(stage / TRACKS_PNG, result, net, record.facts.from_osm, title)
         files = list(FILES)
         branches = branches_csv_text(result)
@@ -202,7 +247,8 @@ def write_results(out_dir: str | os.PathLike[str], record: MissionRecord, *, net
             (stage / BRANCHES_CSV).write_text(branches, encoding="utf-8")
             files.append(BRANCHES_CSV)
         if record.team is not None:
-            for name, text in team_files(record.team, record.mission).items():
+            for name, text in team_files(record.team, record.mission, columns,
+                                                   record.targets_observed).items():
                 (stage / name).write_text(text, encoding="utf-8")
                 files.append(name)
         if write_steps_parquet(stage / PARQUET_FILE, record.steps()):

@@ -17,6 +17,7 @@ from typing import Any
 
 from covert_sumo.mission import MissionResult
 from covert_sumo.model import Mission
+from covert_sumo.prediction import TargetObservation
 from covert_sumo.results.table import StepTable
 from covert_sumo.results.writer import SumoColumns, step_table
 from covert_sumo.team.metrics import TEAM_NUMBERS, team_summary
@@ -80,6 +81,7 @@ class MissionRecord:
     result: MissionResult
     columns: SumoColumns  # K+1 values per name
     facts: RunFacts
+    targets_observed: tuple[tuple[TargetObservation, ...], ...]  # per target (target 0 first), its observations 0..K
     team: TeamFlight | None = None  # every UAV's flight, with [team] uavs > 1 (``result`` is UAV 0's)
 
     def to_summary(self) -> dict[str, object]:

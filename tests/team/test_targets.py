@@ -226,3 +226,92 @@ def test_targets_drive_the_routes_the_mission_gives_them(tmp_path: Path) -> None
     assert record.team is not None and len(record.team.target_poses) == 2
     far = record.team.target_poses[1][-1]
     assert far[0] > 20.0 and abs(far[1]) < 10.0  # target 1 drove east along the E arm, not north
+
+
+HILL_M = 5.0  # the hill road's top [m]: the two targets, one behind the other, are at different heights on it
+LAYER_M = 10.0  # UAV 1 flies this far above UAV 0 [m]
+FCD_IDS = ["uav", "uav1", "target", "target1"]  # uav_fcd.xml's vehicles in each timestep: every UAV, every target
+
+
+@pytest.fixture(scope="module")
+def hill_team(tmp_path_factory: pytest.TempPathFactory) -> tuple[MissionRecord, Path]:
+    """Two UAVs in 10 m layers following two targets over the hill road (target 1 drives behind target 0)."""
+    from covert_sumo.sim import synthetic
+
+    base = tmp_path_factory.mktemp("hill-team")
+    net, route = synthetic.hill_road(base / "net", HILL_M)
+    mission = sumo({"net": str(net), "route": tuple(route), "team.targets": 2, "team.uavs": 2,
+                    "team.routes": (" ".join(route),), "team.layer_spacing_m": LAYER_M, "sim.max_slots": 40, **SMALL})
+    record = run_mission(mission)
+    return record, write_run(record, base / "run")
+
+
+def test_targets_csv_has_sumos_z_of_every_target_and_team_csv_every_uavs(
+        hill_team: tuple[MissionRecord, Path]) -> None:
+    from covert_sumo.sim.synthetic import hill_profile_z
+
+    _, out = hill_team
+    steps = {int(r["slot"]): r for r in _rows(out / "steps.csv")}
+    targets = _by_slot(_rows(out / TARGETS_CSV), "target")
+    for k, row in steps.items():
+        assert targets[k][0]["target_z"] == row["target_z"]  # target 0's is steps.csv's
+        for j in (0, 1):  # SUMO's z of the front bumper on the lane: the hill's profile there
+            x, z = float(targets[k][j]["target_x"]), float(targets[k][j]["target_z"])
+            assert z == pytest.approx(hill_profile_z(x, HILL_M, 100.0, 200.0), abs=0.05), (k, j)
+    apart = [abs(float(targets[k][0]["target_z"]) - float(targets[k][1]["target_z"])) for k in targets]
+    assert max(apart) > 1.0  # target 1 is not at target 0's height (nor on the ground)
+    for r in _rows(out / TEAM_CSV):
+        assert float(r["uav_z"]) == pytest.approx(float(steps[int(r["slot"])]["uav_z"]) + float(r["uav_layer_m"]))
+    assert {float(r["uav_layer_m"]) for r in _rows(out / TEAM_CSV) if r["uav"] == "1"} == {LAYER_M}
+
+
+def test_uav_fcd_xml_has_every_uav_and_target_and_is_valid(hill_team: tuple[MissionRecord, Path]) -> None:
+    from lxml import etree
+
+    from covert_sumo.sim.network import SUMO_HOME
+
+    record, out = hill_team
+    schema = etree.XMLSchema(file=str(Path(SUMO_HOME) / "data" / "xsd" / "fcd_file.xsd"))
+    doc = etree.parse(str(out / "uav_fcd.xml"))
+    assert schema.validate(doc), schema.error_log
+    timesteps = doc.getroot().findall("timestep")
+    team, targets = _by_slot(_rows(out / TEAM_CSV), "uav"), _by_slot(_rows(out / TARGETS_CSV), "target")
+    assert len(timesteps) == len(team) == record.result.metrics.speed.size + 1
+    lanes = set()
+    for k, step in enumerate(timesteps):
+        vehicles = {v.get("id"): v for v in step.findall("vehicle")}
+        assert [v.get("id") for v in step.findall("vehicle")] == FCD_IDS
+        for vid, row in (("uav", team[k][0]), ("uav1", team[k][1]), ("target", targets[k][0]),
+                         ("target1", targets[k][1])):
+            role = vid.rstrip("1")
+            got = [float(vehicles[vid].get(a)) for a in ("x", "y", "z")]
+            assert got == pytest.approx([float(row[f"{role}_{a}"]) for a in ("x", "y", "z")], abs=1e-4), (k, vid)
+            assert vehicles[vid].get("type") == ("uav" if role == "uav" else "covert_target")
+        assert vehicles["uav1"].get("lane") == ""
+        lanes.add(vehicles["target1"].get("lane"))
+    assert lanes == {"W2E_0"}  # the targets' lanes are SUMO's
+
+
+def test_the_data_package_describes_the_z_columns(hill_team: tuple[MissionRecord, Path]) -> None:
+    _, out = hill_team
+    frictionless = pytest.importorskip("frictionless")
+    package = write_datapackage(read_run(out), out / "datapackage.json")
+    resources = {r["name"]: r for r in json.loads(package.read_text(encoding="utf-8"))["resources"]}
+    fields = {name: {f["name"]: f for f in resources[name]["schema"]["fields"]} for name in ("team", "targets")}
+    assert fields["team"]["uav_z"]["type"] == fields["targets"]["target_z"]["type"] == "number"
+    assert fields["team"]["uav_z"]["unit"] == fields["targets"]["target_z"]["unit"] == "m"
+    report = frictionless.validate(package)
+    assert report.valid, report.flatten(["rowNumber", "fieldName", "type", "note"])[:5]
+
+
+def test_a_synthetic_teams_tables_have_no_z() -> None:
+    from covert_sumo.model import synthetic
+    from covert_sumo.results.writer import team_files
+    from covert_sumo.roads import paper_road
+    from covert_sumo.team.tracker import fly_team_synthetic
+
+    mission = synthetic("road1", 10, {"team.uavs": 2, **SMALL})
+    files = team_files(fly_team_synthetic(mission, paper_road("road1")), mission)
+    team, targets = (list(csv.DictReader(files[name].splitlines())) for name in (TEAM_CSV, TARGETS_CSV))
+    assert list(team[0]) == [c.name for c in TEAM_COLUMNS] and list(targets[0]) == [c.name for c in TARGET_COLUMNS]
+    assert {r["uav_z"] for r in team} == {r["target_z"] for r in targets} == {""}  # as steps.csv, no z
