@@ -1,8 +1,9 @@
-"""Compiled (numba) kernels of the one-slot manoeuvre and of the DP's transition search.
+"""Compiled (numba) kernels of the one-slot manoeuvre and of the DP's transition search and stage selection.
 
 Private module: ``kinematics.solve_slots`` and ``planners.dp`` call these. The maths is
 the one in ``kinematics`` (module docstring there); ``kinematics.solve_slot_reference``
-(brentq on (25)) and ``planners.dp.cone_pairs_reference`` (dense numpy) are the slow
+(brentq on (25)), ``planners.dp.cone_pairs_reference`` (dense numpy) and
+``planners.dp.relax_stage_reference`` (numpy over :func:`cone_pairs`' transitions) are the slow
 references they are tested against. They release the GIL (``nogil``), so a team's planners
 can run in threads at once (:mod:`covert_sumo.team.tracker`).
 """
@@ -69,6 +70,91 @@ def solve_many(x: np.ndarray, y: np.ndarray, heading: np.ndarray, x_next: np.nda
 
 
 @numba.njit(cache=True, nogil=True)
+def _buckets(cx: np.ndarray, cy: np.ndarray, cell: float
+             ) -> tuple[float, float, int, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Candidates bucketed in square cells of ``cell`` [m]: (x0, y0 [m], nx, ny, order, sx, sy, start).
+
+    Cell (ix, iy) is number ix * ny + iy; ``order`` lists the candidates by cell, then by index (sx, sy [m] their
+    positions in that order), and cell c holds entries start[c] .. start[c + 1] - 1 of it.
+    """
+    n_c = len(cx)
+    x0, y0 = cx.min(), cy.min()
+    nx = int((cx.max() - x0) / cell) + 1
+    ny = int((cy.max() - y0) / cell) + 1
+    cell_of = np.empty(n_c, dtype=np.int64)
+    for j in range(n_c):
+        cell_of[j] = int((cx[j] - x0) / cell) * ny + int((cy[j] - y0) / cell)
+    order = np.argsort(cell_of, kind="mergesort")
+    start = np.zeros(nx * ny + 1, dtype=np.int64)
+    for j in range(n_c):
+        start[cell_of[j] + 1] += 1
+    for c in range(nx * ny):
+        start[c + 1] += start[c]
+    return x0, y0, nx, ny, order, cx[order], cy[order], start
+
+
+@numba.njit(cache=True, nogil=True)
+def _cone_cells(x: float, y: float, heading: float, half_cone: float, reach: float, x0: float, y0: float,
+                cell: float, nx: int, ny: int) -> tuple[int, int, int, int]:
+    """Cells (ix0, ix1, iy0, iy1), inclusive, under the bounding box of the cone of a label at x, y [m], heading [rad].
+
+    The box holds the apex, both edge ends (``half_cone`` [rad] either side, ``reach`` [m] long) and the arc's points
+    on the axes it crosses.
+    """
+    lo_x = min(x, x + reach * math.cos(heading - half_cone), x + reach * math.cos(heading + half_cone))
+    hi_x = max(x, x + reach * math.cos(heading - half_cone), x + reach * math.cos(heading + half_cone))
+    lo_y = min(y, y + reach * math.sin(heading - half_cone), y + reach * math.sin(heading + half_cone))
+    hi_y = max(y, y + reach * math.sin(heading - half_cone), y + reach * math.sin(heading + half_cone))
+    for quarter in range(4):
+        axis = quarter * math.pi / 2.0
+        off = (axis - heading + math.pi) % (2.0 * math.pi) - math.pi
+        if abs(off) <= half_cone:
+            ax, ay = x + reach * math.cos(axis), y + reach * math.sin(axis)
+            lo_x, hi_x, lo_y, hi_y = min(lo_x, ax), max(hi_x, ax), min(lo_y, ay), max(hi_y, ay)
+    ix0 = max(int(math.floor((lo_x - x0) / cell)), 0)
+    ix1 = min(int(math.floor((hi_x - x0) / cell)), nx - 1)
+    iy0 = max(int(math.floor((lo_y - y0) / cell)), 0)
+    iy1 = min(int(math.floor((hi_y - y0) / cell)), ny - 1)
+    return ix0, ix1, iy0, iy1
+
+
+@numba.njit(cache=True, nogil=True)
+def _label_pairs(x: float, y: float, heading: float, half_cone: float, tan_cut: float, reach: float,
+                 buckets: tuple[float, float, int, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], cell: float,
+                 tan_half: float, v_min: float, v_max: float, w_max: float, v_step: float, tau_grid: np.ndarray,
+                 inv_c_grid: np.ndarray, out_j: np.ndarray, out_speed: np.ndarray, out_heading: np.ndarray) -> int:
+    """Feasible transitions of one label at x, y [m], heading [rad] into the bucketed candidates (:func:`_buckets`).
+
+    Writes candidate index, speed [m/s] and final heading [rad] of each to the front of the ``out_*`` arrays (room for
+    every candidate), ordered by cell, then by candidate index; returns how many. A pair is solved only inside the
+    exact cone (in front, |left| <= tan_cut * ahead, within reach [m]) and kept when v_min <= nu <= v_max.
+    """
+    x0, y0, nx, ny, order, sx, sy, start = buckets
+    ix0, ix1, iy0, iy1 = _cone_cells(x, y, heading, half_cone, reach, x0, y0, cell, nx, ny)
+    ch, sh = math.cos(heading), math.sin(heading)
+    reach2 = reach * reach
+    n = 0
+    for ix in range(ix0, ix1 + 1):
+        for iy in range(iy0, iy1 + 1):
+            c = ix * ny + iy
+            for k in range(start[c], start[c + 1]):
+                dx, dy = sx[k] - x, sy[k] - y
+                ahead = dx * ch + dy * sh
+                if ahead <= 0.0 or dx * dx + dy * dy > reach2:
+                    continue
+                left = dy * ch - dx * sh
+                if abs(left) > tan_cut * ahead:
+                    continue
+                speed, sign, tau = solve_local(ahead, left, tan_half, v_min, v_max, w_max, v_step, tau_grid,
+                                               inv_c_grid)
+                if not speed <= v_max:
+                    continue
+                out_j[n], out_speed[n], out_heading[n] = order[k], speed, heading + sign * tau
+                n += 1
+    return n
+
+
+@numba.njit(cache=True, nogil=True)
 def cone_pairs(px: np.ndarray, py: np.ndarray, ph: np.ndarray, cx: np.ndarray, cy: np.ndarray,
                tan_cut: float, reach: float, tan_half: float, v_min: float, v_max: float, w_max: float,
                v_step: float, tau_grid: np.ndarray, inv_c_grid: np.ndarray
@@ -85,21 +171,9 @@ def cone_pairs(px: np.ndarray, py: np.ndarray, ph: np.ndarray, cx: np.ndarray, c
     if n_c == 0 or n_l == 0:
         return li, li.copy(), np.empty(0), np.empty(0)
     cell = reach / 4.0
-    x0, y0 = cx.min(), cy.min()
-    nx = int((cx.max() - x0) / cell) + 1
-    ny = int((cy.max() - y0) / cell) + 1
-    cell_of = np.empty(n_c, dtype=np.int64)
-    for j in range(n_c):
-        cell_of[j] = int((cx[j] - x0) / cell) * ny + int((cy[j] - y0) / cell)
-    order = np.argsort(cell_of, kind="mergesort")
-    sx, sy = cx[order], cy[order]  # candidates contiguous by cell
-    start = np.zeros(nx * ny + 1, dtype=np.int64)
-    for j in range(n_c):
-        start[cell_of[j] + 1] += 1
-    for c in range(nx * ny):
-        start[c + 1] += start[c]
-    reach2 = reach * reach
+    buckets = _buckets(cx, cy, cell)
     half_cone = math.atan(tan_cut)
+    one_j, one_speed, one_heading = np.empty(n_c, dtype=np.int64), np.empty(n_c), np.empty(n_c)  # one label's
     cap = 1024
     li = np.empty(cap, dtype=np.int64)
     mj = np.empty(cap, dtype=np.int64)
@@ -107,42 +181,16 @@ def cone_pairs(px: np.ndarray, py: np.ndarray, ph: np.ndarray, cx: np.ndarray, c
     fh = np.empty(cap)
     n = 0
     for i in range(n_l):
-        ch, sh = math.cos(ph[i]), math.sin(ph[i])
-        # bounding box of the cone: apex, both edge ends, and the arc's points on the axes it crosses
-        lo_x = min(px[i], px[i] + reach * math.cos(ph[i] - half_cone), px[i] + reach * math.cos(ph[i] + half_cone))
-        hi_x = max(px[i], px[i] + reach * math.cos(ph[i] - half_cone), px[i] + reach * math.cos(ph[i] + half_cone))
-        lo_y = min(py[i], py[i] + reach * math.sin(ph[i] - half_cone), py[i] + reach * math.sin(ph[i] + half_cone))
-        hi_y = max(py[i], py[i] + reach * math.sin(ph[i] - half_cone), py[i] + reach * math.sin(ph[i] + half_cone))
-        for quarter in range(4):
-            axis = quarter * math.pi / 2.0
-            off = (axis - ph[i] + math.pi) % (2.0 * math.pi) - math.pi
-            if abs(off) <= half_cone:
-                ax, ay = px[i] + reach * math.cos(axis), py[i] + reach * math.sin(axis)
-                lo_x, hi_x, lo_y, hi_y = min(lo_x, ax), max(hi_x, ax), min(lo_y, ay), max(hi_y, ay)
-        ix0 = max(int(math.floor((lo_x - x0) / cell)), 0)
-        ix1 = min(int(math.floor((hi_x - x0) / cell)), nx - 1)
-        iy0 = max(int(math.floor((lo_y - y0) / cell)), 0)
-        iy1 = min(int(math.floor((hi_y - y0) / cell)), ny - 1)
-        for ix in range(ix0, ix1 + 1):
-            for iy in range(iy0, iy1 + 1):
-                c = ix * ny + iy
-                for k in range(start[c], start[c + 1]):
-                    dx, dy = sx[k] - px[i], sy[k] - py[i]
-                    ahead = dx * ch + dy * sh
-                    if ahead <= 0.0 or dx * dx + dy * dy > reach2:
-                        continue
-                    left = dy * ch - dx * sh
-                    if abs(left) > tan_cut * ahead:
-                        continue
-                    speed, sign, tau = solve_local(ahead, left, tan_half, v_min, v_max, w_max, v_step, tau_grid,
-                                                   inv_c_grid)
-                    if not speed <= v_max:
-                        continue
-                    if n == cap:
-                        cap *= 2
-                        li, mj, sp, fh = _grow(li, cap), _grow(mj, cap), _grow(sp, cap), _grow(fh, cap)
-                    li[n], mj[n], sp[n], fh[n] = i, order[k], speed, ph[i] + sign * tau
-                    n += 1
+        m = _label_pairs(px[i], py[i], ph[i], half_cone, tan_cut, reach, buckets, cell, tan_half, v_min, v_max,
+                         w_max, v_step, tau_grid, inv_c_grid, one_j, one_speed, one_heading)
+        if n + m > cap:
+            cap = max(2 * cap, n + m)
+            li, mj, sp, fh = _grow(li, cap), _grow(mj, cap), _grow(sp, cap), _grow(fh, cap)
+        li[n:n + m] = i
+        mj[n:n + m] = one_j[:m]
+        sp[n:n + m] = one_speed[:m]
+        fh[n:n + m] = one_heading[:m]
+        n += m
     return li[:n], mj[:n], sp[:n], fh[:n]
 
 
@@ -151,3 +199,100 @@ def _grow(a: np.ndarray, cap: int) -> np.ndarray:
     out = np.empty(cap, dtype=a.dtype)
     out[: len(a)] = a
     return out
+
+
+@numba.njit(cache=True, nogil=True)
+def relax_stage(px: np.ndarray, py: np.ndarray, ph: np.ndarray, prev_cost: np.ndarray, prev_paper: np.ndarray,
+                prev_alpha: np.ndarray, prev_dist: np.ndarray, cx: np.ndarray, cy: np.ndarray, alpha_c: np.ndarray,
+                dist_c: np.ndarray, rows_prev: np.ndarray, rows_cur: np.ndarray, lam_w: np.ndarray, eta: float,
+                length_w: float, slot_s: float, penalty_c: np.ndarray, n_bins: int, bin_scale: float, beam: int,
+                tan_cut: float, reach: float, tan_half: float, v_min: float, v_max: float, w_max: float,
+                v_step: float, tau_grid: np.ndarray, inv_c_grid: np.ndarray
+                ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """One DP stage: :func:`cone_pairs`' transitions, their costs and the ones kept, without storing them all.
+
+    Returns (transitions, then of the kept ones: label index, candidate index, final heading [rad], cost, paper flag).
+    Cost (13) of transition label i -> candidate j: prev_cost[i] + length_w * speed [m/s] * slot_s [s], minus, per
+    branch pair p, lam_w[p] * (eta [m/rad] * wrapped |d alpha| [rad] + |d d| [m]) between row rows_prev[p] of
+    prev_alpha, prev_dist and row rows_cur[p] of alpha_c, dist_c; plus penalty_c[j] when penalty_c is not empty.
+    Kept: the cheapest transition per (candidate, heading bin) (bin floor((final heading + pi) * bin_scale) mod n_bins)
+    and the cheapest per candidate among those from paper labels; ties go to the first transition in
+    :func:`cone_pairs`' order, and a key with a NaN cost keeps none (numpy's ``minimum.at`` semantics). When more
+    than ``beam`` are kept: the ``beam`` cheapest (stable order) and every paper one. Kept ones come out in
+    transition order.
+    """
+    n_l, n_c = len(px), len(cx)
+    if n_c == 0 or n_l == 0:
+        return 0, np.empty(0, dtype=np.int64), np.empty(0, dtype=np.int64), np.empty(0), np.empty(0), \
+            np.empty(0, dtype=np.bool_)
+    cell = reach / 4.0
+    buckets = _buckets(cx, cy, cell)
+    half_cone = math.atan(tan_cut)
+    one_j, one_speed, one_heading = np.empty(n_c, dtype=np.int64), np.empty(n_c), np.empty(n_c)  # one label's
+    two_pi = 2.0 * math.pi
+    soft = len(penalty_c) > 0
+    n_keys = n_c * n_bins
+    # per key (candidate * n_bins + bin) and, for the paper DP, per candidate: the first cheapest transition so far
+    key_t, key_i = np.full(n_keys, -1, dtype=np.int64), np.empty(n_keys, dtype=np.int64)
+    key_cost, key_heading, key_nan = np.empty(n_keys), np.empty(n_keys), np.zeros(n_keys, dtype=np.bool_)
+    pap_t, pap_i = np.full(n_c, -1, dtype=np.int64), np.empty(n_c, dtype=np.int64)
+    pap_cost, pap_heading, pap_nan = np.empty(n_c), np.empty(n_c), np.zeros(n_c, dtype=np.bool_)
+    n = 0
+    for i in range(n_l):
+        m = _label_pairs(px[i], py[i], ph[i], half_cone, tan_cut, reach, buckets, cell, tan_half, v_min, v_max,
+                         w_max, v_step, tau_grid, inv_c_grid, one_j, one_speed, one_heading)
+        for q in range(m):
+            j, heading = one_j[q], one_heading[q]
+            c = prev_cost[i] + length_w * one_speed[q] * slot_s
+            for p in range(len(lam_w)):
+                dalpha = abs(alpha_c[rows_cur[p], j] - prev_alpha[rows_prev[p], i])
+                ddist = abs(dist_c[rows_cur[p], j] - prev_dist[rows_prev[p], i])
+                c = c - lam_w[p] * (eta * min(dalpha, two_pi - dalpha) + ddist)
+            if soft:
+                c = c + penalty_c[j]
+            k = j * n_bins + np.int64(math.floor((heading + math.pi) * bin_scale)) % n_bins
+            if c != c:
+                key_nan[k] = True
+            elif key_t[k] < 0 or c < key_cost[k]:
+                key_t[k], key_i[k], key_cost[k], key_heading[k] = n + q, i, c, heading
+            if prev_paper[i]:
+                if c != c:
+                    pap_nan[j] = True
+                elif pap_t[j] < 0 or c < pap_cost[j]:
+                    pap_t[j], pap_i[j], pap_cost[j], pap_heading[j] = n + q, i, c, heading
+        n += m
+    # the kept transitions: every key's and every candidate's paper winner, merged in transition order
+    n_kept = 0
+    for k in range(n_keys):
+        if key_t[k] >= 0 and not key_nan[k]:
+            n_kept += 1
+    for j in range(n_c):
+        if pap_t[j] >= 0 and not pap_nan[j]:
+            n_kept += 1
+    t_all = np.empty(n_kept, dtype=np.int64)
+    i_all, j_all = np.empty(n_kept, dtype=np.int64), np.empty(n_kept, dtype=np.int64)
+    h_all, c_all, paper_all = np.empty(n_kept), np.empty(n_kept), np.zeros(n_kept, dtype=np.bool_)
+    e = 0
+    for k in range(n_keys):
+        if key_t[k] >= 0 and not key_nan[k]:
+            t_all[e], i_all[e], j_all[e], h_all[e], c_all[e] = key_t[k], key_i[k], k // n_bins, key_heading[k], \
+                key_cost[k]
+            e += 1
+    for j in range(n_c):
+        if pap_t[j] >= 0 and not pap_nan[j]:
+            t_all[e], i_all[e], j_all[e], h_all[e], c_all[e], paper_all[e] = pap_t[j], pap_i[j], j, pap_heading[j], \
+                pap_cost[j], True
+            e += 1
+    by_t = np.argsort(t_all, kind="mergesort")
+    unique = np.ones(n_kept, dtype=np.bool_)  # a transition kept twice (both winners) is one label, a paper one
+    for r in range(1, n_kept):
+        if t_all[by_t[r]] == t_all[by_t[r - 1]]:
+            unique[r] = False
+            paper_all[by_t[r - 1]] = paper_all[by_t[r - 1]] or paper_all[by_t[r]]
+    chosen = by_t[unique]
+    if len(chosen) > beam:
+        order = np.argsort(c_all[chosen], kind="mergesort")
+        cut = paper_all[chosen]
+        cut[order[:beam]] = True
+        chosen = chosen[cut]
+    return n, i_all[chosen], j_all[chosen], h_all[chosen], c_all[chosen], paper_all[chosen]

@@ -103,6 +103,17 @@ def _search_args(bearing_limit_rad: float, limits: UavLimits) -> tuple[float, fl
             limits.v_min * (1.0 + _SPEED_MARGIN), limits.v_max * (1.0 - _SPEED_MARGIN))
 
 
+def _cone_args(total_turn: float, limits: UavLimits, bearing_limit_rad: float | None,
+               ) -> tuple[float, float, float, float, float, float, float, FloatArray, FloatArray]:
+    """Trailing arguments of the compiled transition search: cut-off, reach [m] and solver arguments.
+
+    ``bearing_limit_rad``: as in :func:`cone_pairs` (None: the exact limit T/2).
+    """
+    cut = total_turn / 2.0 if bearing_limit_rad is None else bearing_limit_rad
+    tan_cut, reach, v_floor, v_cap = _search_args(cut, limits)
+    return (tan_cut, reach, *_solver_args(total_turn, v_cap, limits.w_max, v_floor))
+
+
 def cone_pairs(prev: _Labels, cand_x: FloatArray, cand_y: FloatArray, total_turn: float,
                limits: UavLimits, bearing_limit_rad: float | None = None,
                ) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
@@ -111,10 +122,8 @@ def cone_pairs(prev: _Labels, cand_x: FloatArray, cand_y: FloatArray, total_turn
     ``bearing_limit_rad``: the largest bearing a transition may have (default the exact limit T/2;
     a planning margin lowers it, :meth:`~covert_sumo.config.PlannerConfig.bearing_limit_rad`).
     """
-    cut = total_turn / 2.0 if bearing_limit_rad is None else bearing_limit_rad
-    tan_cut, reach, v_floor, v_cap = _search_args(cut, limits)
-    return _kernels.cone_pairs(prev.x, prev.y, prev.heading, cand_x, cand_y, tan_cut, reach,
-                               *_solver_args(total_turn, v_cap, limits.w_max, v_floor))
+    return _kernels.cone_pairs(prev.x, prev.y, prev.heading, cand_x, cand_y,
+                               *_cone_args(total_turn, limits, bearing_limit_rad))
 
 
 def cone_pairs_reference(prev: _Labels, cand_x: FloatArray, cand_y: FloatArray, total_turn: float,
@@ -134,6 +143,70 @@ def cone_pairs_reference(prev: _Labels, cand_x: FloatArray, cand_y: FloatArray, 
                       slot_s=limits.slot_s, v_max=v_cap, w_max=limits.w_max, v_min=v_floor)
     ok = sol.feasible
     return li[ok], mj[ok], sol.speed[ok], sol.final_heading[ok]
+
+
+@dataclass(frozen=True)
+class _StageCost:
+    """What a DP stage's transition cost (13) reads besides the transitions: see :func:`relax_stage`."""
+
+    alpha: FloatArray  # (rows, candidates) [rad]: the stage zone's ``relative`` of the candidates
+    dist: FloatArray  # (rows, candidates) [m]
+    pairs: list[tuple[int, int, float]]  # (row of the previous labels' alpha/dist, row of this stage's, weight)
+    eta: float  # [m/rad]
+    length_w: float  # weight of the path length
+    penalty: FloatArray | None  # per candidate, added in the soft search
+
+
+def relax_stage(prev: _Labels, cand_x: FloatArray, cand_y: FloatArray, stage: _StageCost, bins: int, beam: int,
+                total_turn: float, limits: UavLimits, bearing_limit_rad: float | None = None,
+                ) -> tuple[int, IntArray, IntArray, FloatArray, FloatArray, npt.NDArray[np.bool_]]:
+    """One DP stage (15) over the transitions of :func:`cone_pairs`, compiled, without storing every transition.
+
+    Returns the number of feasible transitions and, of those kept as labels: label index, candidate index, final
+    heading [rad] (not wrapped), cost, paper flag. Cost (13) of transition i -> j: the label's cost plus
+    ``stage.length_w`` * speed [m/s] * slot [s], minus, per ``stage.pairs`` entry, its weight times (eta [m/rad]
+    |d alpha| [rad] + |d d| [m]) between the rows it names; plus ``stage.penalty[j]`` in the soft search. Kept: the
+    cheapest transition per (candidate, heading bin of ``bins``) and the paper DP's cheapest per candidate (ties: the
+    first in :func:`cone_pairs`' order); over ``beam``, the ``beam`` cheapest and every paper label.
+    """
+    rows_prev = np.array([p[0] for p in stage.pairs], dtype=np.int64)
+    rows_cur = np.array([p[1] for p in stage.pairs], dtype=np.int64)
+    lam_w = np.array([p[2] for p in stage.pairs], dtype=np.float64)
+    penalty = np.empty(0) if stage.penalty is None else stage.penalty
+    return _kernels.relax_stage(prev.x, prev.y, prev.heading, prev.cost, prev.paper, prev.alpha, prev.dist,
+                                cand_x, cand_y, stage.alpha, stage.dist, rows_prev, rows_cur, lam_w, stage.eta,
+                                stage.length_w, limits.slot_s, penalty, bins, bins / (2.0 * math.pi), beam,
+                                *_cone_args(total_turn, limits, bearing_limit_rad))
+
+
+def relax_stage_reference(prev: _Labels, cand_x: FloatArray, cand_y: FloatArray, stage: _StageCost, bins: int,
+                          beam: int, total_turn: float, limits: UavLimits, bearing_limit_rad: float | None = None,
+                          ) -> tuple[int, IntArray, IntArray, FloatArray, FloatArray, npt.NDArray[np.bool_]]:
+    """Slow obvious version of :func:`relax_stage`: :func:`cone_pairs`, then numpy and :func:`argmin_per_key`."""
+    li, mj, speed, final_heading = cone_pairs(prev, cand_x, cand_y, total_turn, limits, bearing_limit_rad)
+    cost = prev.cost[li] + stage.length_w * speed * limits.slot_s
+    for row_prev, row_cur, weight in stage.pairs:
+        # both in (-pi, pi]: wrapped |d alpha| = min(x, 2pi - x)
+        dalpha = np.abs(stage.alpha[row_cur, mj] - prev.alpha[row_prev, li])
+        cost = cost - weight * (stage.eta * np.minimum(dalpha, 2.0 * math.pi - dalpha)
+                                + np.abs(stage.dist[row_cur, mj] - prev.dist[row_prev, li]))
+    if stage.penalty is not None:
+        cost = cost + stage.penalty[mj]
+    heading_bin = np.floor((final_heading + math.pi) * (bins / (2.0 * math.pi))).astype(np.int64) % bins
+    best = np.zeros(len(li), dtype=bool)  # the transitions kept: the best per (candidate, heading bin) ...
+    best[argmin_per_key(mj * bins + heading_bin, cost, len(cand_x) * bins)] = True
+    paper_pairs = np.flatnonzero(prev.paper[li])
+    paper = np.zeros(len(li), dtype=bool)  # ... and the paper DP's best per candidate
+    paper[paper_pairs[argmin_per_key(mj[paper_pairs], cost[paper_pairs], len(cand_x))]] = True
+    chosen = np.flatnonzero(best | paper)
+    is_paper = paper[chosen]
+    if len(chosen) > beam:  # keep the cheapest labels, and every paper-chain label
+        order = np.argsort(cost[chosen], kind="stable")
+        keep = np.zeros(len(chosen), dtype=bool)
+        keep[order[:beam]] = True
+        keep |= is_paper
+        chosen, is_paper = chosen[keep], is_paper[keep]
+    return len(li), li[chosen], mj[chosen], final_heading[chosen], cost[chosen], is_paper
 
 
 class ForwardDP:
@@ -158,6 +231,8 @@ class ForwardDP:
         self._bearing_limit = config.bearing_limit_rad(self._total_turn)
         self._arc_limit = arc_for_bearing(self._bearing_limit, self._total_turn)  # T without a bearing margin
         self._bins = config.heading_bins if mode == "heading" else 1
+        self._fan = primitive_fan(self.limits.v_max, self._arc_limit, config.primitive_speeds, config.primitive_arcs,
+                                  v_min=self.limits.v_min)  # motion primitives: speeds [m/s], signed arcs [rad]
 
     @property
     def zones_per_replan(self) -> int:
@@ -250,8 +325,7 @@ class ForwardDP:
         ranks = np.unique(np.linspace(0, len(prev) - 1, n_par).round().astype(int))
         parents = np.argsort(prev.cost, kind="stable")[ranks]  # spread over the cost order, best first
         lim = self.limits
-        speeds, arcs = primitive_fan(lim.v_max, self._arc_limit, cfg.primitive_speeds, cfg.primitive_arcs,
-                                     v_min=lim.v_min)
+        speeds, arcs = self._fan
         px, py, _ = primitive_endpoints(prev.x[parents, None], prev.y[parents, None],
                                         prev.heading[parents, None], speeds[None, :], arcs[None, :],
                                         slot_s=lim.slot_s, w_max=lim.w_max)
@@ -270,42 +344,22 @@ class ForwardDP:
         """
         if len(cand_x) == 0:
             return None
-        lim, cfg = self.limits, self.config
-        li, mj, speed, final_heading = cone_pairs(prev, cand_x, cand_y, self._total_turn, lim, self._bearing_limit)
-        counts["transitions"][0] += len(li)
-        if len(li) == 0:
-            return None
+        cfg = self.config
         prev_zone, zone = zones
         alpha_c, dist_c = zone.relative(cand_x, cand_y)
         lam = self.disguise.lam if tracking else 0.0
-        length_w = 1.0 if tracking else 0.0
-        cost = prev.cost[li] + length_w * speed * lim.slot_s
-        if lam:
-            eta = self.disguise.eta
-            for row_prev, row_cur, weight in branch_pairs(prev_zone, zone):
-                # both in (-pi, pi]: wrapped |d alpha| = min(x, 2pi - x)
-                dalpha = np.abs(alpha_c[row_cur, mj] - prev.alpha[row_prev, li])
-                cost = cost - (lam * weight) * (eta * np.minimum(dalpha, 2.0 * math.pi - dalpha)
-                                                + np.abs(dist_c[row_cur, mj] - prev.dist[row_prev, li]))
-        if soft:
-            cost = cost + cfg.recovery_penalty_per_m * zone.violation_m(cand_x, cand_y)[mj]
-        heading_bin = np.floor((final_heading + math.pi) * (self._bins / (2.0 * math.pi))).astype(np.int64) % self._bins
-        best = np.zeros(len(li), dtype=bool)  # the transitions kept: the best per (candidate, heading bin) ...
-        best[argmin_per_key(mj * self._bins + heading_bin, cost, len(cand_x) * self._bins)] = True
-        paper_pairs = np.flatnonzero(prev.paper[li])
-        paper = np.zeros(len(li), dtype=bool)  # ... and the paper DP's best per candidate
-        paper[paper_pairs[argmin_per_key(mj[paper_pairs], cost[paper_pairs], len(cand_x))]] = True
-        chosen = np.flatnonzero(best | paper)
-        is_paper = paper[chosen]
+        pairs = [(row_prev, row_cur, lam * weight) for row_prev, row_cur, weight in branch_pairs(prev_zone, zone)
+                 ] if lam else []
+        penalty = cfg.recovery_penalty_per_m * zone.violation_m(cand_x, cand_y) if soft else None
+        stage = _StageCost(alpha_c, dist_c, pairs, self.disguise.eta, 1.0 if tracking else 0.0, penalty)
         beam = cfg.beam if tracking else max(cfg.beam // 4, 1)  # look-ahead only has to stay viable
-        if len(chosen) > beam:  # keep the cheapest labels, and every paper-chain label
-            order = np.argsort(cost[chosen], kind="stable")
-            keep = np.zeros(len(chosen), dtype=bool)
-            keep[order[:beam]] = True
-            keep |= is_paper
-            chosen, is_paper = chosen[keep], is_paper[keep]
-        return _Labels(cand_x[mj[chosen]], cand_y[mj[chosen]], wrap_angle(final_heading[chosen]), cost[chosen],
-                       alpha_c[:, mj[chosen]], dist_c[:, mj[chosen]], li[chosen], is_paper)
+        n, li, mj, final_heading, cost, is_paper = relax_stage(prev, cand_x, cand_y, stage, self._bins, beam,
+                                                               self._total_turn, self.limits, self._bearing_limit)
+        counts["transitions"][0] += n
+        if n == 0:
+            return None
+        return _Labels(cand_x[mj], cand_y[mj], wrap_angle(final_heading), cost, alpha_c[:, mj], dist_c[:, mj], li,
+                       is_paper)
 
     @staticmethod
     def _backtrack(stages: list[_Labels]) -> tuple[FloatArray, FloatArray, FloatArray]:
