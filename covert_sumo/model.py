@@ -269,12 +269,14 @@ class Mission(Section):
         params = self.prediction.params
         if isinstance(params, UncertaintyParams):
             params.check_zone(self.zone)
-        for n, limits in enumerate(self.team_limits()):  # every UAV of a team: its own limits
+        # every UAV's limits, flown or not (one fleet across a grid over team.uavs)
+        for n in range(max(self.team.uavs, len(self.team.uav) + 1)):
+            limits, key = self.uav_limits(n), "v_max" if n else "uav.v_max"  # an entry's errors are prefixed
             try:
-                self.wind.check_wind(limits.v_max)
+                self.wind.check_wind(limits.v_max, key)
                 if isinstance(self.planner.params, PlannerConfig):
                     self.planner.params.planning_limits(limits)  # the margins leave a speed band
-                self._check_reach(limits)
+                self._check_reach(limits, key)
             except ConfigError as exc:
                 raise ConfigError(f"[[team.uav]] #{n}: {exc}" if n else str(exc)) from None
         self.control.check_with(self.wind)
@@ -286,6 +288,9 @@ class Mission(Section):
         (:mod:`covert_sumo.team.separation`).
         """
         team = self.team
+        if team.routes and self.sim is None:
+            raise ConfigError(f"team.routes = {list(team.routes)!r} on a synthetic road: the routes are a SUMO "
+                              "network's; accepted is no team.routes here, or a SUMO mission ([sim] section)")
         if team.targets > 1 and self.sim is None:
             raise ConfigError(f"team.targets = {team.targets} on a synthetic road: several targets are SUMO vehicles; "
                               "accepted is team.targets = 1 here, or a SUMO mission ([sim] section)")
@@ -312,18 +317,20 @@ class Mission(Section):
         fastest = max(limits.v_max for limits in self.team_limits())
         least = team.separation_m + fastest * self.uav.slot_s
         offsets = team.start_offsets_m()
+        placed = {n for n, e in enumerate(team.uav, start=1) if e.start_left_m is not None or e.start_forward_m}
         for a, b in itertools.combinations(range(team.uavs), 2):
             gap = math.dist(offsets[a][:2], offsets[b][:2])
             if gap >= least:
                 continue
-            if not any(e.start_left_m is not None or e.start_forward_m for e in team.uav[:b]):
+            if not {a, b} & placed:
                 raise ConfigError(f"team.start_spacing_m = {team.start_spacing_m:g} m with team.separation_m = "
                                   f"{team.separation_m:g} m: the UAVs would start closer than the separation their "
                                   "plans keep; accepted is start_spacing_m >= separation_m + v_max * uav.slot_s = "
                                   f"{least:g} m (v_max the team's largest)")
-            raise ConfigError(f"[[team.uav]] #{b}: starts {gap:.3g} m from UAV {a} (start_forward_m, start_left_m); "
-                              f"accepted is at least team.separation_m + v_max * uav.slot_s = {least:g} m apart "
-                              "(v_max the team's largest)")
+            moved, other = (b, a) if b in placed else (a, b)
+            raise ConfigError(f"[[team.uav]] #{moved}: starts {gap:.3g} m from UAV {other} (start_forward_m, "
+                              f"start_left_m); accepted is at least team.separation_m + v_max * uav.slot_s = "
+                              f"{least:g} m apart (v_max the team's largest)")
 
     def uav_limits(self, n: int = 0) -> UavLimits:
         """UAV n's limits: ``[uav]`` for UAV 0 and the UAVs past ``[[team.uav]]``, else that entry's over them.
@@ -345,13 +352,13 @@ class Mission(Section):
         """Every UAV's limits (UAV 0 first; one entry without a team)."""
         return [self.uav_limits(n) for n in range(self.team.uavs)]
 
-    def _check_reach(self, limits: UavLimits) -> None:
+    def _check_reach(self, limits: UavLimits, v_max_key: str = "uav.v_max") -> None:
         """The zone is at most :data:`MAX_ZONE_TO_REACH` one-slot reaches across (the DP's search grid fits)."""
         reach_m = limits.v_max * limits.slot_s
         if self.zone.r2_m > MAX_ZONE_TO_REACH * reach_m:
             slot_s = self.zone.r2_m / (MAX_ZONE_TO_REACH * limits.v_max)
             raise ConfigError(
-                f"zone.r2_m = {self.zone.r2_m:g} m with uav.v_max * uav.slot_s = {reach_m:g} m flown per slot: the "
+                f"zone.r2_m = {self.zone.r2_m:g} m with {v_max_key} * uav.slot_s = {reach_m:g} m flown per slot: the "
                 f"planner's search grid (cells of a quarter of that) would not fit in memory; accepted is r2_m <= "
                 f"{MAX_ZONE_TO_REACH} * v_max * slot_s, here slot_s >= {slot_s:.3g} s or r2_m <= "
                 f"{MAX_ZONE_TO_REACH * reach_m:g} m")

@@ -270,7 +270,8 @@ def build(cls: type[S], data: Mapping[str, Any], where: str) -> S:
         info = infos[key]
         section_type = info.section_type
         if info.kind == "sections" and not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{where}: key {key!r} = {value!r}: accepted is a list of tables [[{key}]]")
+            table = _where(where, key).rpartition(" [")[2]  # "team.uav]" for key uav of [team]
+            raise ConfigError(f"{where}: key {key!r} = {value!r}: accepted is a list of tables [[{table}]")
         if info.kind == "sections" and section_type is not None:
             value = tuple(v if isinstance(v, section_type) else
                           section_type.from_mapping(v, _entry_where(where, key, n)) for n, v in enumerate(value, 1))

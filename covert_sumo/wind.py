@@ -104,11 +104,11 @@ class Wind(Section):
         """No steady wind and no turbulence."""
         return self.speed_mps == 0.0 and self.turbulence == "none"
 
-    def check_wind(self, v_max: float) -> None:
-        """Refuse a steady wind of Vmax or more (the UAV could not hold its ground); ConfigError naming the key."""
+    def check_wind(self, v_max: float, v_max_key: str = "uav.v_max") -> None:
+        """Refuse a steady wind of Vmax or more (the UAV could not hold its ground); ConfigError naming the keys."""
         if self.speed_mps >= v_max:
             raise ConfigError(f"wind.speed_mps = {self.speed_mps!r}: accepted is a wind below the UAV's "
-                              f"uav.v_max = {v_max:g} m/s (at Vmax or more it cannot hold its position over the "
+                              f"{v_max_key} = {v_max:g} m/s (at Vmax or more it cannot hold its position over the "
                               "ground)")
 
 

@@ -401,8 +401,8 @@ class SumoSession:
                     break
                 k = len(drive.poses)
                 obs = self.observe(k)
+                seen = [obs, *(self.observe(k, c) for c in self.target_ids[1:])]  # every target before any is kept
                 self._record(drive, obs)
-                seen = [obs, *(self.observe(k, c) for c in self.target_ids[1:])]
                 drive.others = [[*past, o] for past, o in zip(drive.others or [[] for _ in seen[1:]], seen[1:],
                                                               strict=True)]
                 if k >= sim.max_slots:

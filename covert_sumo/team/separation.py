@@ -7,8 +7,9 @@ its motion-primitive successors and its warm start all keep that distance (the D
 only through :class:`~covert_sumo.zones.FlightZone`: ``contains``, ``polar_grid``,
 ``violation_m``, ``relative``, ``rows``, ``weights``, ``nominal``, ``empty``).
 
-The disc radius is ``D = separation_m + v_max * slot_s`` (:func:`planning_radius_m`): if two
-UAVs are at least D apart at both ends of a slot, each flying at most Vmax, then at any time t
+The disc radius is ``D = separation_m + v_max * slot_s`` (:func:`planning_radius_m`; v_max the
+team's largest, with UAVs of different limits): if two UAVs are at least D apart at both ends of
+a slot, each flying at most Vmax, then at any time t
 of the slot their distance is at least D - (t_to_nearer_end) * 2 Vmax >= D - Vmax delta =
 separation_m (triangle inequality from the nearer end, which is at most delta / 2 away). So the
 planned waypoints being D apart gives the separation over the whole flown slot, not only at the

@@ -85,11 +85,15 @@ def test_a_fixed_wing_beside_a_multicopter_keeps_its_own_limits_and_the_separati
     ({"team.uavs": 2, "team.uav": [{"model": "fixed-wing", "v_min": 0.0}]}, ["[[team.uav]] #1", "cannot hover"]),
     ({"team.uavs": 2, "team.uav": [{"model": "glider"}]}, ["[[team.uav]] #1", "model = 'glider'", "fixed-wing"]),
     ({"team.uavs": 2, "team.uav": [{"speed": 3.0}]}, ["[[team.uav]] #1", "unknown key 'speed'", "v_max"]),
-    ({"team.uavs": 2, "team.uav": {"v_max": 3.0}}, ["'uav'", "list of tables [[uav]]"]),
+    ({"team.uavs": 2, "team.uav": {"v_max": 3.0}}, ["'uav'", "list of tables [[team.uav]]"]),
     ({"team.uavs": 3, "team.uav": [{}, {"start_left_m": 50.0}]}, ["[[team.uav]] #2", "from UAV 1", "30 m"]),
     ({"team.uavs": 2, "team.start_spacing_m": 35.0, "team.uav": [{"model": "fixed-wing"}]},
      ["start_spacing_m = 35 m", "= 40 m"]),  # the fixed-wing's Vmax, 30 m/s: 10 + 30 m
-    ({"team.uavs": 2, "team.uav": [{"v_max": 5.0}], "wind.speed_mps": 8.0}, ["[[team.uav]] #1", "wind"]),
+    ({"team.uavs": 2, "team.uav": [{"v_max": 5.0}], "wind.speed_mps": 8.0},
+     ["[[team.uav]] #1", "wind.speed_mps = 8.0", "v_max = 5 m/s"]),
+    ({"team.uavs": 1, "team.uav": [{"v_min": 25.0, "v_max": 15.0}]}, ["[[team.uav]] #1", "v_min = 25"]),  # not flown
+    ({"team.uavs": 3, "team.uav": [{"start_left_m": 80.0}]}, ["[[team.uav]] #1", "0 m from UAV 2"]),  # the moved one
+    ({"team.routes": ("W2C C2E",)}, ["team.routes", "synthetic road"]),
 ])
 def test_bad_entries_are_refused_in_one_line_naming_the_entry(values: dict[str, object], needles: list[str]) -> None:
     with pytest.raises(ConfigError) as caught:

@@ -1,9 +1,9 @@
 """The REPORT's team sections (issue 14): 1-3 UAVs, two targets that part, relays, altitude layers, a mixed team.
 
 From the batches of ``scenarios/team.toml``, ``team-split.toml``, ``team-relay.toml``, ``team-layers.toml``,
-``team-ahead.toml`` and ``team-mixed.toml``; each table is recomputed from the runs' ``summary.json``
-(``metrics.team``, :mod:`covert_sumo.team.metrics`), and the issue's targets are stated beside the
-numbers with a verdict computed from them.
+``team-ahead.toml``, ``team-mixed.toml`` and ``team-turn-ahead.toml``; each table is recomputed
+from the runs' ``summary.json`` (``metrics.team``, :mod:`covert_sumo.team.metrics`), and the
+issue's targets are stated beside the numbers with a verdict computed from them.
 """
 
 from __future__ import annotations
@@ -282,4 +282,35 @@ def section_team_mixed(b: Batch | None, same: Batch | None) -> tuple[list[str], 
         pooled = [f"{100 * _pooled(x):.2f} % ({len(x)})" if x else "–" for x in (two_ms, one_ms)]
         out.append(f"| {name} | {len(ms)} | {100 * _pooled(ms):.2f} % | {100 * assigned:.0f} % | {energy:.1f} kJ | "
                    f"{pooled[0]} | {pooled[1]} | {better} of {len(two_ms)} | {least} | {below} |")
+    return out + [""], []
+
+
+def section_team_turn_ahead(b: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return the relay's look along the road for the next sharp turn (``[team] relay_turn_ahead_m``), off and on."""
+    out = _head("a relay that looks along the road for the next sharp turn", "team-turn-ahead", b)
+    if b is None:
+        return out, []
+    out += [
+            "Two UAVs, one target, the route known (route-aware, which knows the road). With `relay_turn_ahead_m` "
+            "the relay also looks that far along the target's road for a turn sharper than `relay_turn_rad` that "
+            "the prediction does not reach (a target stopped at a light before a turn) and waits in the zone past "
+            "it. Coverage pooled; 'on ≥ off': seeds whose coverage with the look-ahead is at least that without.",
+            "", "| routes | look-ahead | runs | coverage | hand-offs / run | exposure | on ≥ off | slots below "
+                "separation |", "|---|---|---|---|---|---|---|---|"]
+    for name, members in _route_groups([str(r) for r in b.values("route")]):
+        share = {float(a): {(r["labels"]["route"], r["labels"]["seed"]): _share(_covered(r["metrics"]))
+                            for r in b.finished_rows(**{"team.relay_turn_ahead_m": a})
+                            if r["labels"]["route"] in members}
+                 for a in b.values("team.relay_turn_ahead_m")}
+        off = share.get(0.0, {})
+        for ahead in b.values("team.relay_turn_ahead_m"):
+            ms = [r["metrics"] for r in b.finished_rows(**{"team.relay_turn_ahead_m": ahead})
+                  if r["labels"]["route"] in members]
+            if not ms:
+                continue
+            mine = share[float(ahead)]
+            paired = [k for k in mine if k in off]
+            better = f"{sum(mine[k] >= off[k] for k in paired)} of {len(paired)}" if float(ahead) else "–"
+            out.append(f"| {name} | {float(ahead):g} m | {len(ms)} | {100 * _pooled(ms):.2f} % | "
+                       f"{_hand_offs(ms):.1f} | {_exposure(ms)} | {better} | {_separation(ms)[1]} |")
     return out + [""], []
