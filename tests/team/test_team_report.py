@@ -9,8 +9,10 @@ from covert_sumo.studies.report.team import (
     section_team,
     section_team_ahead,
     section_team_layers,
+    section_team_mixed,
     section_team_relay,
     section_team_split,
+    section_team_turn_ahead,
 )
 
 
@@ -73,12 +75,37 @@ def test_the_layers_section_sets_layered_runs_beside_one_altitude(tmp_path) -> N
     assert section_team_layers(None, None)[0][2].startswith("Not measured")
 
 
-def test_the_ahead_section_pairs_the_seeds_with_and_without_the_rule(tmp_path) -> None:
-    results = t_junction_batch(tmp_path, "team-ahead", ["route", "team.relay_ahead"],
-                               'seed = [1]\n"team.uavs" = [2]\n"team.relay_ahead" = [false, true]', max_slots=20)
-    lines, _ = section_team_ahead(load_batch(results, "team-ahead"))
-    rows = {line.split(" | ")[0]: line.split(" | ") for line in lines if line.startswith(("| on |", "| off |"))}
-    assert set(rows) == {"| on", "| off"} and rows["| off"][1] == rows["| on"][1] == "1"
-    on, off = (float(rows[k][2].rstrip(" %")) for k in ("| on", "| off"))
-    assert rows["| on"][5] == ("1 of 1 |" if on >= off else "0 of 1 |") and rows["| off"][5] == "– |"
-    assert section_team_ahead(None)[0][2].startswith("Not measured")
+def _rows(lines: list[str]) -> dict[str, list[str]]:
+    """The rows of a team section's table for the T junction's route, by their second cell."""
+    rows = [line.split(" | ") for line in lines if line.startswith("| five routes |")]
+    return {row[1]: row for row in rows}
+
+
+def test_the_ahead_sections_pair_the_seeds_with_and_without_the_rule(tmp_path) -> None:
+    for name, section, grid, labels in (
+            ("team-ahead", section_team_ahead, '"team.relay_ahead" = [false, true]', ("off", "on")),
+            ("team-turn-ahead", section_team_turn_ahead, '"team.relay_turn_ahead_m" = [0.0, 80.0]', ("0 m", "80 m"))):
+        key = grid.split(" = ")[0].strip('"')
+        results = t_junction_batch(tmp_path / name, name, ["route", key], f'seed = [1]\n"team.uavs" = [2]\n{grid}',
+                                   max_slots=20)
+        rows = _rows(section(load_batch(results, name))[0])
+        off, on = labels
+        assert set(rows) == {off, on} and rows[off][2] == rows[on][2] == "1"
+        covered = {k: float(rows[k][3].rstrip(" %")) for k in labels}
+        assert rows[on][6] == ("1 of 1" if covered[on] >= covered[off] else "0 of 1") and rows[off][6] == "–"
+        assert rows[on][7] == rows[off][7] == "0 |"  # no slot below the separation
+        assert section(None)[0][2].startswith("Not measured")
+
+
+def test_the_mixed_section_sets_a_fixed_wing_beside_the_multicopter_teams(tmp_path) -> None:
+    mixed = t_junction_batch(tmp_path / "mixed", "team-mixed", ["route"],
+                             'seed = [1]\n"team.uavs" = [2]\n"team.uav" = [[{model = "fixed-wing"}]]', max_slots=25)
+    same = t_junction_batch(tmp_path / "same", "team", ["route", "predictor", "team.uavs"],
+                            'seed = [1]\npredictor = ["route-aware"]\n"team.uavs" = [1, 2]', max_slots=25)
+    lines, _ = section_team_mixed(load_batch(mixed, "team-mixed"), load_batch(same, "team"))
+    row = next(line.split(" | ") for line in lines if line.startswith("| five routes |"))
+    assert row[1] == "1" and 0.0 < float(row[2].rstrip(" %")) <= 100.0
+    assert 0 <= int(row[3].rstrip(" %")) <= 100  # the fixed-wing's share of the assigned slots
+    assert row[5].endswith("(1)") and row[6].endswith("(1)") and row[7] in ("0 of 1", "1 of 1")
+    assert row[9] == "0 |"
+    assert section_team_mixed(None, None)[0][2].startswith("Not measured")

@@ -9,6 +9,7 @@ issue's targets are stated beside the numbers with a verdict computed from them.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -227,20 +228,8 @@ def section_team_ahead(b: Batch | None) -> tuple[list[str], list[Claim]]:
             "Two UAVs on the scenario's route and seeds, route known. With `relay_ahead` the relay, when no branch "
             "or turn needs it, waits in the zone of the last predicted pose while the target is predicted faster "
             "than Vmax. Coverage pooled; hand-offs and exposure per run (mean); 'on ≥ off': seeds whose coverage "
-            "with the rule is at least that without.", "",
-            "| relay ahead | runs | coverage | hand-offs / run | exposure | on ≥ off |", "|---|---|---|---|---|---|"]
-    share = {bool(on): {r["labels"]["seed"]: _share(_covered(r["metrics"]))
-                        for r in b.finished_rows(**{"team.relay_ahead": on})} for on in b.values("team.relay_ahead")}
-    for on in b.values("team.relay_ahead"):
-        ms = [r["metrics"] for r in b.finished_rows(**{"team.relay_ahead": on})]
-        if not ms:
-            continue
-        paired = [seed for seed in share.get(True, {}) if seed in share.get(False, {})]
-        better = sum(share[True][s] >= share[False][s] for s in paired)
-        out.append(f"| {'on' if on else 'off'} | {len(ms)} | {100 * _pooled(ms):.2f} % | "
-                   f"{_hand_offs(ms):.1f} | {_exposure(ms)} | "
-                   f"{f'{better} of {len(paired)}' if on else '–'} |")
-    return out + [""], []
+            "with the rule is at least that without.", ""]
+    return out + _off_on(b, "team.relay_ahead", "relay ahead", lambda on: "on" if on else "off") + [""], []
 
 
 def section_team_mixed(b: Batch | None, same: Batch | None) -> tuple[list[str], list[Claim]]:
@@ -295,22 +284,28 @@ def section_team_turn_ahead(b: Batch | None) -> tuple[list[str], list[Claim]]:
             "the relay also looks that far along the target's road for a turn sharper than `relay_turn_rad` that "
             "the prediction does not reach (a target stopped at a light before a turn) and waits in the zone past "
             "it. Coverage pooled; 'on ≥ off': seeds whose coverage with the look-ahead is at least that without.",
-            "", "| routes | look-ahead | runs | coverage | hand-offs / run | exposure | on ≥ off | slots below "
-                "separation |", "|---|---|---|---|---|---|---|---|"]
+            ""]
+    return out + _off_on(b, "team.relay_turn_ahead_m", "look-ahead", lambda m: f"{float(m):g} m") + [""], []
+
+
+def _off_on(b: Batch, key: str, title: str, label: Callable[[Any], str]) -> list[str]:
+    """A table per route group and value of ``key``: coverage, hand-offs, exposure, and runs at least as covered as off.
+
+    'Off' is the value that is false or 0; 'on ≥ off' pairs each run with the off run of the same route and seed.
+    """
+    out = [f"| routes | {title} | runs | coverage | hand-offs / run | exposure | on ≥ off | slots below separation |",
+           "|---|---|---|---|---|---|---|---|"]
     for name, members in _route_groups([str(r) for r in b.values("route")]):
-        share = {float(a): {(r["labels"]["route"], r["labels"]["seed"]): _share(_covered(r["metrics"]))
-                            for r in b.finished_rows(**{"team.relay_turn_ahead_m": a})
-                            if r["labels"]["route"] in members}
-                 for a in b.values("team.relay_turn_ahead_m")}
-        off = share.get(0.0, {})
-        for ahead in b.values("team.relay_turn_ahead_m"):
-            ms = [r["metrics"] for r in b.finished_rows(**{"team.relay_turn_ahead_m": ahead})
-                  if r["labels"]["route"] in members]
+        share = {value: {(r["labels"]["route"], r["labels"]["seed"]): _share(_covered(r["metrics"]))
+                         for r in b.finished_rows(**{key: value}) if r["labels"]["route"] in members}
+                 for value in b.values(key)}
+        off = next((runs for value, runs in share.items() if not value), {})
+        for value in b.values(key):
+            ms = [r["metrics"] for r in b.finished_rows(**{key: value}) if r["labels"]["route"] in members]
             if not ms:
                 continue
-            mine = share[float(ahead)]
-            paired = [k for k in mine if k in off]
-            better = f"{sum(mine[k] >= off[k] for k in paired)} of {len(paired)}" if float(ahead) else "–"
-            out.append(f"| {name} | {float(ahead):g} m | {len(ms)} | {100 * _pooled(ms):.2f} % | "
-                       f"{_hand_offs(ms):.1f} | {_exposure(ms)} | {better} | {_separation(ms)[1]} |")
-    return out + [""], []
+            paired = [k for k in share[value] if k in off]
+            better = f"{sum(share[value][k] >= off[k] for k in paired)} of {len(paired)}" if value else "–"
+            out.append(f"| {name} | {label(value)} | {len(ms)} | {100 * _pooled(ms):.2f} % | {_hand_offs(ms):.1f} | "
+                       f"{_exposure(ms)} | {better} | {_separation(ms)[1]} |")
+    return out
