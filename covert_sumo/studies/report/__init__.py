@@ -2,7 +2,7 @@
 
 Reads the batch folders ``<results>/batch/{paper-fig6, paper-fig8, turns, real-roads, planners,
 co-sim-seeds, junctions, city-sample, vehicles, team, team-split, team-relay, team-layers, team-ahead,
-team-mixed, team-turn-ahead}`` (whichever exist), recomputes their group tables from the run folders
+team-mixed, team-turn-ahead, team-best}`` (whichever exist), recomputes their group tables from the run folders
 (:mod:`covert_sumo.batch.aggregate`), draws their figures (:mod:`covert_sumo.studies.plots`) into each
 batch's ``figures/`` and writes one Markdown file: our Table II and Fig. 8 numbers beside the
 paper's, each of the paper's claims with the comparison that decides it and a verdict computed
@@ -46,6 +46,7 @@ from covert_sumo.studies.report.sections import (
 from covert_sumo.studies.report.team import (
     section_team,
     section_team_ahead,
+    section_team_best,
     section_team_layers,
     section_team_mixed,
     section_team_relay,
@@ -74,7 +75,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
     batches = {name: load_batch(results, name)
                for name in ("paper-fig6", "paper-fig8", "turns", "real-roads", "planners", "co-sim-seeds", "junctions",
                             "city-sample", "vehicles", "team", "team-split", "team-relay", "team-layers", "team-ahead",
-                            "team-mixed", "team-turn-ahead")}
+                            "team-mixed", "team-turn-ahead", "team-best")}
     if not any(batches.values()) and not (results / "terrain" / "terrain.json").is_file():
         raise InputFileError(f"{results / 'batch'}: no batch folders (nor {results / 'terrain' / 'terrain.json'}); run "
                              "e.g. `covert-sumo batch scenarios/paper-fig8.toml` or `covert-sumo terrain` first")
@@ -83,7 +84,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
     uses = (("paper-fig6",), ("paper-fig8", "planners"), ("turns",), ("real-roads",), ("planners",), ("co-sim-seeds",),
             ("junctions",), ("city-sample",), ("vehicles",), ("team",), ("team-split",), ("team-relay",),
             ("team-layers", "team"), ("team-ahead",), ("team-mixed", "team"),
-            ("team-turn-ahead",))
+            ("team-turn-ahead",), ("team-best", "team"))
     for names, part in zip(uses, (section_fig6(batches["paper-fig6"], report_dir),
                  section_fig8(batches["paper-fig8"], report_dir, batches["planners"]),
                  section_turns(batches["turns"], report_dir, "## Figs. 9–10: hand-made roads with large turns "
@@ -101,7 +102,8 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                  section_team_layers(batches["team-layers"], batches["team"]),
                  section_team_ahead(batches["team-ahead"]),
                  section_team_mixed(batches["team-mixed"], batches["team"]),
-                 section_team_turn_ahead(batches["team-turn-ahead"])), strict=True):
+                 section_team_turn_ahead(batches["team-turn-ahead"]),
+                 section_team_best(batches["team-best"], batches["team"])), strict=True):
         incomplete = [batch for batch in (batches[name] for name in names) if batch is not None and not batch.complete]
         if not incomplete:
             sections.append(part[0])

@@ -1,15 +1,16 @@
 """The REPORT's team sections (issue 14): 1-3 UAVs, two targets that part, relays, altitude layers, a mixed team.
 
 From the batches of ``scenarios/team.toml``, ``team-split.toml``, ``team-relay.toml``, ``team-layers.toml``,
-``team-ahead.toml``, ``team-mixed.toml`` and ``team-turn-ahead.toml``; each table is recomputed
-from the runs' ``summary.json`` (``metrics.team``, :mod:`covert_sumo.team.metrics`), and the
-issue's targets are stated beside the numbers with a verdict computed from them.
+``team-ahead.toml``, ``team-mixed.toml``, ``team-turn-ahead.toml`` and ``team-best.toml``; each table
+is recomputed from the runs' ``summary.json`` (``metrics.team``, :mod:`covert_sumo.team.metrics`),
+and the issue's targets are stated beside the numbers with a verdict computed from them.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -248,11 +249,65 @@ def section_team_mixed(b: Batch | None, same: Batch | None) -> tuple[list[str], 
             "| one multicopter: coverage | mixed ≥ two multicopters | least distance | slots below separation |",
             "|---|---|---|---|---|---|---|---|---|---|"]
 
+    for name, ms, paired in _beside_team(b, same):
+        slots = [(u["slots_assigned"], sum(v["slots_assigned"] for v in m["team"]["uav_metrics"]))
+                 for m in ms for u in m["team"]["uav_metrics"] if u["model"] == "fixed-wing"]
+        assigned = sum(s for s, _ in slots) / max(sum(t for _, t in slots), 1)
+        energy = float(np.mean([float(m["team_energy_j"]) for m in ms])) / 1e3
+        least, below = _separation(ms)
+        out.append(f"| {name} | {len(ms)} | {100 * _pooled(ms):.2f} % | {100 * assigned:.0f} % | {energy:.1f} kJ | "
+                   f"{paired.cells} | {least} | {below} |")
+    return out + [""], []
+
+
+def section_team_best(b: Batch | None, same: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return two UAVs with altitude layers and the road look-ahead together, beside the defaults (``team``)."""
+    out = _head("layers and the road look-ahead together", "team-best", b)
+    if b is None:
+        return out, []
+    out += [
+            "Two UAVs, one target, the route known, with the two options that each raised coverage in their own "
+            "batch: 10 m altitude layers and the relay's 80 m look along the road. Beside them the `team` batch's "
+            "runs of the same routes and seeds with two UAVs at the defaults and with one. Coverage pooled; "
+            "'≥ defaults': seeds whose coverage is at least that of two UAVs at the defaults.", "",
+            "| routes | runs | coverage | exposure | two UAVs, defaults: coverage | one UAV: coverage | ≥ defaults | "
+            "least distance | slots below separation |", "|---|---|---|---|---|---|---|---|---|"]
+    verdict = ""
+    for name, ms, paired in _beside_team(b, same):
+        least, below = _separation(ms)
+        out.append(f"| {name} | {len(ms)} | {100 * _pooled(ms):.2f} % | {_exposure(ms)} | {paired.cells} | "
+                   f"{least} | {below} |")
+        if name == "five routes":
+            met = "met" if _pooled(ms) >= COVERAGE_TARGET else "not met"
+            verdict = f"The issue's target, ≥ {100 * COVERAGE_TARGET:.1f} % over the five routes: " \
+                      f"{100 * _pooled(ms):.2f} % ({met})."
+    return out + ([""] + [verdict] if verdict else []) + [""], []
+
+
+@dataclass(frozen=True)
+class _Paired:
+    """A group's runs set beside the ``team`` batch's of the same routes and seeds (route known)."""
+
+    two: list[dict[str, Any]]  # the two-UAV runs' metrics
+    one: list[dict[str, Any]]  # the one-UAV runs'
+    better: int  # runs at least as covered as their two-UAV twin
+
+    @property
+    def cells(self) -> str:
+        """'two-UAV coverage (runs) | one-UAV coverage (runs) | better of pairs' table cells."""
+        pooled = [f"{100 * _pooled(x):.2f} % ({len(x)})" if x else "–" for x in (self.two, self.one)]
+        return f"{pooled[0]} | {pooled[1]} | {self.better} of {len(self.two)}"
+
+
+def _beside_team(b: Batch, same: Batch | None) -> list[tuple[str, list[dict[str, Any]], _Paired]]:
+    """Per route group of ``b``: (name, its runs' metrics, the ``team`` batch's route-known runs of its seeds)."""
+
     def by_seed(uavs: int, members: list[str]) -> dict[tuple[str, int], dict[str, Any]]:
         rows = same.finished_rows(predictor="route-aware", **{"team.uavs": uavs}) if same is not None else []
         return {(r["labels"]["route"], r["labels"]["seed"]): r["metrics"] for r in rows
                 if r["labels"]["route"] in members}
 
+    out = []
     for name, members in _route_groups([str(r) for r in b.values("route")]):
         runs = [r for r in b.finished_rows() if r["labels"]["route"] in members]
         if not runs:
@@ -260,18 +315,11 @@ def section_team_mixed(b: Batch | None, same: Batch | None) -> tuple[list[str], 
         ms = [r["metrics"] for r in runs]
         keys = [(r["labels"]["route"], r["labels"]["seed"]) for r in runs]
         two, one = by_seed(2, members), by_seed(1, members)
-        two_ms, one_ms = [two[k] for k in keys if k in two], [one[k] for k in keys if k in one]
         better = sum(_share(_covered(m)) >= _share(_covered(two[k])) for m, k in zip(ms, keys, strict=True)
                      if k in two)
-        slots = [(u["slots_assigned"], sum(v["slots_assigned"] for v in m["team"]["uav_metrics"]))
-                 for m in ms for u in m["team"]["uav_metrics"] if u["model"] == "fixed-wing"]
-        assigned = sum(s for s, _ in slots) / max(sum(t for _, t in slots), 1)
-        energy = float(np.mean([float(m["team_energy_j"]) for m in ms])) / 1e3
-        least, below = _separation(ms)
-        pooled = [f"{100 * _pooled(x):.2f} % ({len(x)})" if x else "–" for x in (two_ms, one_ms)]
-        out.append(f"| {name} | {len(ms)} | {100 * _pooled(ms):.2f} % | {100 * assigned:.0f} % | {energy:.1f} kJ | "
-                   f"{pooled[0]} | {pooled[1]} | {better} of {len(two_ms)} | {least} | {below} |")
-    return out + [""], []
+        out.append((name, ms, _Paired([two[k] for k in keys if k in two], [one[k] for k in keys if k in one],
+                                      better)))
+    return out
 
 
 def section_team_turn_ahead(b: Batch | None) -> tuple[list[str], list[Claim]]:
