@@ -8,6 +8,7 @@ from covert_sumo.studies.report.analysis import load_batch
 from covert_sumo.studies.report.team import (
     section_team,
     section_team_ahead,
+    section_team_best,
     section_team_layers,
     section_team_mixed,
     section_team_relay,
@@ -97,7 +98,7 @@ def test_the_ahead_sections_pair_the_seeds_with_and_without_the_rule(tmp_path) -
         assert section(None)[0][2].startswith("Not measured")
 
 
-def test_the_mixed_section_sets_a_fixed_wing_beside_the_multicopter_teams(tmp_path) -> None:
+def test_the_mixed_and_best_sections_set_their_runs_beside_the_team_batch(tmp_path) -> None:
     mixed = t_junction_batch(tmp_path / "mixed", "team-mixed", ["route"],
                              'seed = [1]\n"team.uavs" = [2]\n"team.uav" = [[{model = "fixed-wing"}]]', max_slots=25)
     same = t_junction_batch(tmp_path / "same", "team", ["route", "predictor", "team.uavs"],
@@ -109,3 +110,12 @@ def test_the_mixed_section_sets_a_fixed_wing_beside_the_multicopter_teams(tmp_pa
     assert row[5].endswith("(1)") and row[6].endswith("(1)") and row[7] in ("0 of 1", "1 of 1")
     assert row[9] == "0 |"
     assert section_team_mixed(None, None)[0][2].startswith("Not measured")
+    best = t_junction_batch(tmp_path / "best", "team-best", ["route"],
+                            'seed = [1]\n"team.uavs" = [2]\n"team.layer_spacing_m" = [10.0]\n'
+                            '"team.relay_turn_ahead_m" = [80.0]', max_slots=25)
+    lines, _ = section_team_best(load_batch(best, "team-best"), load_batch(same, "team"))
+    row = next(line.split(" | ") for line in lines if line.startswith("| five routes |"))
+    coverage = float(row[2].rstrip(" %"))
+    assert row[1] == "1" and 0.0 < coverage <= 100.0 and row[4].endswith("(1)") and row[8] == "0 |"
+    verdict = next(line for line in lines if line.startswith("The issue's target"))
+    assert f"{coverage:.2f} % ({'met' if coverage >= 99.5 else 'not met'})" in verdict
