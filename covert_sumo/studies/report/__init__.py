@@ -1,18 +1,18 @@
 """``covert-sumo report``: ``results/REPORT.md`` from the batch outputs, next to the paper's numbers (SPEC §7).
 
 Reads the batch folders ``<results>/batch/{paper-fig6, paper-fig8, turns, real-roads, planners,
-co-sim-seeds, junctions, city-sample, vehicles, team, team-split, team-relay, team-layers, team-ahead,
-team-mixed, team-turn-ahead, team-best}`` (whichever exist), recomputes their group tables from the run folders
-(:mod:`covert_sumo.batch.aggregate`), draws their figures (:mod:`covert_sumo.studies.plots`) into each
-batch's ``figures/`` and writes one Markdown file: our Table II and Fig. 8 numbers beside the
-paper's, each of the paper's claims with the comparison that decides it and a verdict computed
-from the numbers (never typed in), the batches' wall times from their session logs, and the
-figures. A claim whose batch is missing is reported as not measured; one whose batch has runs
-that are not finished (failed, missing, or damaged: a ``summary.json`` or ``steps.csv`` that does
-not read back) gets its verdict marked as from incomplete data, and the section and a warning on
-stderr name the runs left out. The terrain
-claim (Figs. 13-14) is read from ``<results>/terrain/terrain.json`` (``covert-sumo terrain``), the wind
-tables from ``<results>/wind/wind.md`` (``python -m covert_sumo.studies.wind_study``).
+co-sim-seeds, junctions, city-sample, vehicles, team, team-split, team-relay, team-layers,
+team-ahead, team-mixed, team-turn-ahead, team-best, team-split-best}`` (whichever exist), recomputes
+their group tables from the run folders (:mod:`covert_sumo.batch.aggregate`), draws their figures
+(:mod:`covert_sumo.studies.plots`) into each batch's ``figures/`` and writes one Markdown file: our
+Table II and Fig. 8 numbers beside the paper's, each of the paper's claims with the comparison that
+decides it and a verdict computed from the numbers (never typed in), the batches' wall times from
+their session logs, and the figures. A claim whose batch is missing is reported as not measured; one
+whose batch has runs that are not finished (failed, missing, or damaged: a ``summary.json`` or
+``steps.csv`` that does not read back) gets its verdict marked as from incomplete data, and the
+section and a warning on stderr name the runs left out. The terrain claim (Figs. 13-14) is read from
+``<results>/terrain/terrain.json`` (``covert-sumo terrain``), the wind tables from
+``<results>/wind/wind.md`` (``python -m covert_sumo.studies.wind_study``).
 
 The data and numbers live in :mod:`~covert_sumo.studies.report.analysis`, the Markdown of each
 section in :mod:`~covert_sumo.studies.report.sections` (the team's in
@@ -75,7 +75,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
     batches = {name: load_batch(results, name)
                for name in ("paper-fig6", "paper-fig8", "turns", "real-roads", "planners", "co-sim-seeds", "junctions",
                             "city-sample", "vehicles", "team", "team-split", "team-relay", "team-layers", "team-ahead",
-                            "team-mixed", "team-turn-ahead", "team-best")}
+                            "team-mixed", "team-turn-ahead", "team-best", "team-split-best")}
     if not any(batches.values()) and not (results / "terrain" / "terrain.json").is_file():
         raise InputFileError(f"{results / 'batch'}: no batch folders (nor {results / 'terrain' / 'terrain.json'}); run "
                              "e.g. `covert-sumo batch scenarios/paper-fig8.toml` or `covert-sumo terrain` first")
@@ -84,7 +84,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
     uses = (("paper-fig6",), ("paper-fig8", "planners"), ("turns",), ("real-roads",), ("planners",), ("co-sim-seeds",),
             ("junctions",), ("city-sample",), ("vehicles",), ("team",), ("team-split",), ("team-relay",),
             ("team-layers", "team"), ("team-ahead",), ("team-mixed", "team"),
-            ("team-turn-ahead",), ("team-best", "team"))
+            ("team-turn-ahead",), ("team-best", "team"), ("team-split-best",))
     for names, part in zip(uses, (section_fig6(batches["paper-fig6"], report_dir),
                  section_fig8(batches["paper-fig8"], report_dir, batches["planners"]),
                  section_turns(batches["turns"], report_dir, "## Figs. 9–10: hand-made roads with large turns "
@@ -103,7 +103,10 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                  section_team_ahead(batches["team-ahead"]),
                  section_team_mixed(batches["team-mixed"], batches["team"]),
                  section_team_turn_ahead(batches["team-turn-ahead"]),
-                 section_team_best(batches["team-best"], batches["team"])), strict=True):
+                 section_team_best(batches["team-best"], batches["team"]),
+                 section_team_split(batches["team-split-best"], "team-split-best",
+                                    "The UAVs fly in 10 m altitude layers and the relays look 80 m along the road "
+                                    "(`scenarios/team-split-best.toml`). ")), strict=True):
         incomplete = [batch for batch in (batches[name] for name in names) if batch is not None and not batch.complete]
         if not incomplete:
             sections.append(part[0])

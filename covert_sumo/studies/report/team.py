@@ -122,13 +122,18 @@ def section_team(b: Batch | None) -> tuple[list[str], list[Claim]]:
     return out + [""], []
 
 
-def section_team_split(b: Batch | None) -> tuple[list[str], list[Claim]]:
-    """Return two targets that part at an intersection, followed by 2 and 3 UAVs: coverage after the split."""
-    out = _head("two targets that part at an intersection", "team-split", b)
+def section_team_split(b: Batch | None, scenario: str = "team-split", flown: str = "") -> tuple[list[str],
+                                                                                            list[Claim]]:
+    """Return two targets that part at an intersection, followed by 2 and 3 UAVs: coverage after the split.
+
+    ``scenario``: the batch's name; ``flown``: how its team flies, when not at the defaults (a sentence).
+    """
+    title = "two targets that part at an intersection" + (", with layers and the road look-ahead" if flown else "")
+    out = _head(title, scenario, b)
     if b is None:
         return out, []
     out += [
-            "Target 1 leaves with target 0 on the known route and parts from it at a seeded junction "
+            f"{flown}Target 1 leaves with target 0 on the known route and parts from it at a seeded junction "
             "(`covert_sumo.sim.split`); both routes known to the team (route-aware). After the split: the slots "
             "from the one that ends at the first observation past the parting to the end, tracked or not. 'Lesser "
             "target': per run the lower of the two targets' coverage after the split (mean and least over runs); "
