@@ -67,7 +67,6 @@ def rgba(colour: str, alpha: int = 255) -> tuple[int, int, int, int]:
 
 
 TARGET_RGBA = rgba(TARGET_COLOUR)  # tab:red
-UAV_RGBA = rgba(UAV_COLOUR)  # tab:blue
 ZONE_RGBA = rgba(ZONE_COLOUR)  # tab:green
 PLAN_RGBA = rgba(UAV_COLOUR, 140)  # the UAV's colour, lighter: where it will fly
 PREDICTED_ZONE_RGBA = rgba(ZONE_COLOUR, 110)  # the zone's colour, lighter: where the target is predicted to take it

@@ -39,7 +39,7 @@ def _rgb(colour: str) -> tuple[int, int, int]:
 
 def test_gui_colours_are_the_exports_colours() -> None:
     assert session.TARGET_RGBA[:3] == _rgb(TARGET_COLOUR)
-    assert session.UAV_RGBA[:3] == _rgb(UAV_COLOUR)
+    assert session.rgba(UAV_COLOUR)[:3] == _rgb(UAV_COLOUR)
     assert session.ZONE_RGBA[:3] == _rgb(ZONE_COLOUR)
 
 
