@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -41,6 +42,17 @@ def one_error(result: tuple[int, list[str], list[str]], *needles: str) -> str:
     for needle in needles:
         assert needle in err[0], (needle, err[0])
     return err[0]
+
+
+def sumo_tool(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
+    """Run one of SUMO's Python tools (``args[0]``, a path under ``SUMO_HOME/tools``) and check it exits 0."""
+    from covert_sumo.sim.network import SUMO_HOME
+
+    env = dict(os.environ, SUMO_HOME=str(SUMO_HOME), MPLBACKEND="Agg")
+    result = subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, cwd=cwd, timeout=120,
+                            check=False)
+    assert result.returncode == 0, result.stderr[-2000:]
+    return result
 
 
 def refused_run(tmp_path: Path, *flags: str) -> str:

@@ -26,6 +26,7 @@ import numpy as np
 import pyogrio
 import pyproj
 import pytest
+from cli_helpers import sumo_tool
 from lxml import etree
 
 from covert_sumo import export
@@ -314,3 +315,21 @@ def test_every_targets_z_reaches_the_exports(two_targets: Path, tmp_path: Path) 
     track = next(t for t in gpx.findall("g:trk", GPX) if t.findtext("g:name", namespaces=GPX) == "target1")
     assert [float(p.findtext("g:ele", namespaces=GPX)) for p in track.findall(".//g:trkpt", GPX)] == \
         pytest.approx(want)
+
+
+def test_sumos_tools_read_every_vehicle_of_a_team(team_run: Path, two_targets: Path, tmp_path: Path) -> None:
+    """plot_trajectories.py draws every UAV and the target of uav_fcd.xml; traceExporter.py keeps every vehicle."""
+    tools = Path(SUMO_HOME) / "tools"
+    sumo_tool(str(tools / "plot_trajectories.py"), "-t", "xy", "-o", str(tmp_path / "xy.png"),
+              "--csv-output", str(tmp_path / "xy.csv"), str(team_run / "uav_fcd.xml"), cwd=tmp_path)
+    blocks = (tmp_path / "xy.csv").read_text(encoding="utf-8").strip().split("\n\n")
+    drawn = {block.splitlines()[0].strip('"'): block.splitlines()[1:] for block in blocks}
+    assert set(drawn) == {"target", "uav", "uav1"} and all(len(p) == SLOTS + 1 for p in drawn.values())
+    team = {(int(r["slot"]), int(r["uav"])): r for r in _rows(team_run / TEAM_CSV)}
+    x, y = (float(v) for v in drawn["uav1"][7].split()[-2:])  # a row: time, speed, distance, ..., x, y
+    assert (x, y) == pytest.approx((float(team[7, 1]["uav_x"]), float(team[7, 1]["uav_y"])), abs=1e-3)
+    sumo_tool(str(tools / "traceExporter.py"), "--fcd-input", str(two_targets / export.GEO_FCD_FILE),
+              "--gpx-output", str(tmp_path / "x.gpx"), cwd=tmp_path)
+    gpx = ET.parse(tmp_path / "x.gpx").getroot()
+    tracks = {t.findtext("name"): t.findall(".//trkpt") for t in gpx.iter("trk")}  # traceExporter's GPX: no namespace
+    assert sorted(tracks) == IDS and all(len(points) == SLOTS + 1 for points in tracks.values())

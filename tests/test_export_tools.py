@@ -19,14 +19,13 @@ import datetime as dt
 import json
 import os
 import shutil
-import subprocess
-import sys
 import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pyogrio
 import pytest
+from cli_helpers import sumo_tool
 from lxml import etree
 
 from covert_sumo import export
@@ -64,14 +63,6 @@ def run(tmp_path_factory) -> Path:
     return run_dir
 
 
-def _sumo_tool(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    env = dict(os.environ, SUMO_HOME=str(SUMO_HOME), MPLBACKEND="Agg")
-    result = subprocess.run([sys.executable, *args], capture_output=True, text=True, env=env, cwd=cwd, timeout=120,
-                            check=False)
-    assert result.returncode == 0, result.stderr[-2000:]
-    return result
-
-
 def _in_range(lon: float, lat: float) -> bool:
     return LON_RANGE[0] < lon < LON_RANGE[1] and LAT_RANGE[0] < lat < LAT_RANGE[1]
 
@@ -99,7 +90,7 @@ def test_fcd_files_are_valid_against_sumo_schema(run) -> None:
 
 
 def test_plot_trajectories_draws_target_and_uav(run, tmp_path) -> None:
-    _sumo_tool(str(TOOLS / "plot_trajectories.py"), "-t", "xy", "-o", str(tmp_path / "xy.png"),
+    sumo_tool(str(TOOLS / "plot_trajectories.py"), "-t", "xy", "-o", str(tmp_path / "xy.png"),
                "--csv-output", str(tmp_path / "xy.csv"), str(run / "uav_fcd.xml"), cwd=tmp_path)
     assert (tmp_path / "xy.png").stat().st_size > 0
     blocks = (tmp_path / "xy.csv").read_text(encoding="utf-8").strip().split("\n\n")
@@ -110,7 +101,7 @@ def test_plot_trajectories_draws_target_and_uav(run, tmp_path) -> None:
 
 def test_trace_exporter_converts_the_geo_fcd(run, tmp_path) -> None:
     rows = export.read_run(run).rows
-    _sumo_tool(str(TOOLS / "traceExporter.py"), "--fcd-input", str(run / export.GEO_FCD_FILE),
+    sumo_tool(str(TOOLS / "traceExporter.py"), "--fcd-input", str(run / export.GEO_FCD_FILE),
                "--gpx-output", str(tmp_path / "x.gpx"), "--kml-output", str(tmp_path / "x.kml"), cwd=tmp_path)
     gpx = ET.parse(tmp_path / "x.gpx").getroot()
     tracks = {t.findtext("name"): t.findall(".//trkpt") for t in gpx.iter("trk")}
@@ -168,7 +159,7 @@ def test_kml_is_valid_ogc_kml_with_folders_colours_time_and_zones(run, tmp_path)
     ring = zones[0].findtext(f".//{KML}coordinates").split()
     assert len(ring) == 2 * export.ARC_POINTS + 1 and all(_in_range(*map(float, p.split(","))) for p in ring)
     # negative control: SUMO's own traceExporter KML (the export of earlier versions) fails the schema
-    _sumo_tool(str(TOOLS / "traceExporter.py"), "--fcd-input", str(run / export.GEO_FCD_FILE),
+    sumo_tool(str(TOOLS / "traceExporter.py"), "--fcd-input", str(run / export.GEO_FCD_FILE),
                "--kml-output", str(tmp_path / "sumo.kml"), cwd=tmp_path)
     text = (tmp_path / "sumo.kml").read_text(encoding="utf-8")
     text = text.replace('<kml xmlns="http://www.opengis.net/kml/2.2">',
