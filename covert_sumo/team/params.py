@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass
 
 from ..config import MAX_V_MAX, MIN_V_MAX, MIN_W_MAX
+from ..control import MAX_ZONE_MARGIN_M
 from ..errors import ConfigError
 from ..params import Section, param
 from ..vehicles import vehicle_names
@@ -100,6 +101,9 @@ class Team(Section):
                                            "this far along the target's road for a turn sharper than relay_turn_rad "
                                            "that the prediction does not reach (a target stopped before a turn) and "
                                            "waits in the zone past it (0: only the prediction)")
+    relay_margin_m: float = param(0.0, unit="m", ge=0.0, le=MAX_ZONE_MARGIN_M,
+                                  help="a relay plans in its zones shrunk by this much more (added to the "
+                                       "prediction's radius e), so it waits inside them rather than on their edge")
     relay_turn_rad: float = param(math.pi / 4.0, unit="rad", ge=0.0, le=math.pi,
                                   help="a relay without a branch to cover waits behind the road after a coming turn "
                                        "sharper than this (the predicted heading change over the horizon; pi: never)")

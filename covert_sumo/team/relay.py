@@ -40,7 +40,7 @@ import numpy as np
 
 from ..geometry import wrap_angle
 from ..mission import CovertTracker
-from ..prediction import FloatArray, Prediction, TargetObservation
+from ..prediction import FloatArray, PredictedBranch, Prediction, TargetObservation
 from ..zones import FlightZone
 
 
@@ -133,30 +133,39 @@ def relay_rule(observation: TargetObservation, prediction: Prediction, rank: int
     return OFFSET
 
 
+def widened(prediction: Prediction | PredictedBranch, margin_m: float) -> Prediction:
+    """``prediction``'s heaviest branch alone, its radius e grown by ``margin_m`` [m] (the relay's zones shrink)."""
+    return Prediction(prediction.poses, prediction.uncertainty_m + margin_m, prediction.heading_uncertainty_rad)
+
+
 def relay_zones(tracker: CovertTracker, observation: TargetObservation, prediction: Prediction, rank: int,
                 offset_m: float, turn_rad: float = math.pi, ahead_mps: float = math.inf, slot_s: float = 1.0,
-                wind_mps: tuple[float, float] = (0.0, 0.0), road: FloatArray | None = None) -> list[FlightZone]:
+                wind_mps: tuple[float, float] = (0.0, 0.0), road: FloatArray | None = None,
+                margin_m: float = 0.0) -> list[FlightZone]:
     """The zones relay of ``rank`` (>= 1) plans in for its target's ``prediction`` (the rule in the docstring).
 
     ``offset_m`` [m] and ``turn_rad`` [rad] are the ``[team]`` section's ``relay_offset_m`` and ``relay_turn_rad``;
     ``ahead_mps`` [m/s] the predicted speed above which the relay waits ahead (``relay_ahead``: the UAV's Vmax);
     ``wind_mps`` [m/s] the air mass ``prediction`` is in (:func:`after_turn`); ``road`` the poses ahead on
-    the target's road (:func:`relay_rule`).
+    the target's road (:func:`relay_rule`); ``margin_m`` [m] (``relay_margin_m``) is added to every predicted
+    zone's radius e, so the relay plans inside its zones, not on their edge.
     """
     rule = relay_rule(observation, prediction, rank, turn_rad, ahead_mps, slot_s, road)
+    pred: Prediction | PredictedBranch
     if rule == BRANCH:
-        b = prediction.branches[rank]
-        return tracker.zones_for(observation, Prediction(b.poses, b.uncertainty_m, b.heading_uncertainty_rad))
-    if rule == TURN:
+        obs, pred = observation, prediction.branches[rank]
+    elif rule == TURN:
         turn = turn_slot(observation, prediction, turn_rad)
         assert turn is not None
-        return tracker.zones_for(*after_turn(observation, prediction, turn, wind_mps, slot_s))
-    if rule == ROAD_TURN:
+        obs, pred = after_turn(observation, prediction, turn, wind_mps, slot_s)
+    elif rule == ROAD_TURN:
         past = road_turn(observation, road, turn_rad)
         assert past is not None
-        return tracker.zones_for(*held_at(observation, prediction, past, wind_mps, slot_s))
-    if rule == AHEAD:
-        return tracker.zones_for(*after_turn(observation, prediction, len(prediction.poses) - 1, wind_mps, slot_s))
-    virtual = dataclasses.replace(observation, x=observation.x + offset_m * math.cos(observation.heading),
+        obs, pred = held_at(observation, prediction, past, wind_mps, slot_s)
+    elif rule == AHEAD:
+        obs, pred = after_turn(observation, prediction, len(prediction.poses) - 1, wind_mps, slot_s)
+    else:
+        obs = dataclasses.replace(observation, x=observation.x + offset_m * math.cos(observation.heading),
                                   y=observation.y + offset_m * math.sin(observation.heading))
-    return tracker.zones_for(virtual, offset_prediction(prediction, offset_m))
+        pred = offset_prediction(prediction, offset_m)
+    return tracker.zones_for(obs, widened(pred, margin_m))

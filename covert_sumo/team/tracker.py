@@ -84,6 +84,7 @@ class Seat:
     ahead_mps: float  # a relay waits ahead of a target predicted faster than this [m/s] (inf: never)
     slot_s: float  # [s]
     turn_ahead_m: float = 0.0  # a relay also looks this far along the target's road for a sharp turn [m] (0: not)
+    margin_m: float = 0.0  # a relay's zones shrink by this much more [m] (added to e)
     target: int = 0
     rank: int = 0  # 0: assigned to ``target``; r >= 1: relay of rank r (covert_sumo.team.relay)
     others: list[tuple[FloatArray, FloatArray]] = field(default_factory=list)  # other plans' points per stage
@@ -100,7 +101,8 @@ class Seat:
         if self.rank == 0:
             return tracker.zones_for(observation, prediction)
         return relay_zones(tracker, observation, prediction, self.rank, self.offset_m, self.turn_rad,
-                           self.ahead_mps, self.slot_s, tracker.plan_wind_mps, self.road(tracker, observation))
+                           self.ahead_mps, self.slot_s, tracker.plan_wind_mps, self.road(tracker, observation),
+                           self.margin_m)
 
     def constrain(self, zones: list[FlightZone]) -> list[FlightZone]:
         """The zones less the discs around the other members' planned points."""
@@ -197,7 +199,8 @@ class TeamTracker:
         # one disc radius for every pair: the separation plus a slot at the team's largest Vmax (separation module)
         radius = planning_radius_m(self.team.separation_m, max(lim.v_max for lim in self.member_limits), self.slot_s)
         self.seats = [Seat(radius, self.team.relay_offset_m, self.team.relay_turn_rad,
-                           lim.v_max if self.team.relay_ahead else math.inf, self.slot_s, self.team.relay_turn_ahead_m)
+                           lim.v_max if self.team.relay_ahead else math.inf, self.slot_s, self.team.relay_turn_ahead_m,
+                           self.team.relay_margin_m)
                       for lim in self.member_limits]
         self._probed = [_Probed(m.planner) for m in self.members]
         for member, seat, probed in zip(self.members, self.seats, self._probed, strict=True):
