@@ -101,6 +101,8 @@ class Team(Section):
                                            "this far along the target's road for a turn sharper than relay_turn_rad "
                                            "that the prediction does not reach (a target stopped before a turn) and "
                                            "waits in the zone past it (0: only the prediction)")
+    relay_fill_gaps: bool = param(False, help="a relay plans in its target's own zones while the UAV assigned to it "
+                                              "plans to end the coming slot outside them (a recovery)")
     relay_margin_m: float = param(0.0, unit="m", ge=0.0, le=MAX_ZONE_MARGIN_M,
                                   help="a relay plans in its zones shrunk by this much more (added to the "
                                        "prediction's radius e), so it waits inside them rather than on their edge")

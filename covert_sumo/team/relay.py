@@ -3,6 +3,13 @@
 At every team replan the UAVs that no target was assigned to are relays, numbered r = 0, 1, ...
 in UAV order; relay r serves target r mod M (M targets) with rank ``r // M + 1``. It plans in:
 
+0. **the target's coming zone, while the UAV assigned to it misses it** (with ``[team]
+   relay_fill_gaps``): when the assigned UAV's plan, made before the relay's this slot, ends the
+   coming slot outside the target's predicted zone (a recovery: the zone swings faster than it
+   can follow, or it is coming back from a hand-off), the zone of the target's predicted pose at
+   the coming slot, held for every slot, so that a relay near it covers that slot (a plan in the
+   moving zones would trade it for the later slots it cannot reach either). The relay replans
+   every slot the gap lasts, and when it closes;
 1. **the branch its rank names**, when the target's prediction is a mixture over routes
    (:meth:`~covert_sumo.prediction.Prediction.mixture`, a road-network predictor) that keeps more
    branches than that rank: the zones of ``prediction.branches[rank]`` alone. The branches are
@@ -105,7 +112,7 @@ def predicted_speed_mps(observation: TargetObservation, prediction: Prediction, 
     return float(np.hypot(*np.diff(xy, axis=0).T).sum()) / (len(prediction.poses) * slot_s)
 
 
-BRANCH, TURN, ROAD_TURN, AHEAD, OFFSET = "branch", "turn", "road-turn", "ahead", "offset"  # the docstring's rules
+GAP, BRANCH, TURN, ROAD_TURN, AHEAD, OFFSET = "gap", "branch", "turn", "road-turn", "ahead", "offset"  # the docstring's
 
 
 def road_turn(observation: TargetObservation, road: FloatArray | None, turn_rad: float) -> FloatArray | None:
@@ -117,11 +124,15 @@ def road_turn(observation: TargetObservation, road: FloatArray | None, turn_rad:
 
 
 def relay_rule(observation: TargetObservation, prediction: Prediction, rank: int, turn_rad: float = math.pi,
-               ahead_mps: float = math.inf, slot_s: float = 1.0, road: FloatArray | None = None) -> str:
-    """Which rule of the module docstring a relay of ``rank`` follows (:data:`BRANCH`, ...).
+               ahead_mps: float = math.inf, slot_s: float = 1.0, road: FloatArray | None = None,
+               gap: bool = False) -> str:
+    """Which rule of the module docstring a relay of ``rank`` follows (:data:`GAP`, :data:`BRANCH`, ...).
 
-    ``road``: poses ahead on the target's road (:class:`~covert_sumo.prediction.RoadAheadPredictor`), or None.
+    ``road``: poses ahead on the target's road (:class:`~covert_sumo.prediction.RoadAheadPredictor`), or None;
+    ``gap``: the assigned UAV's plan misses the target's coming zone (and the team fills gaps).
     """
+    if gap:
+        return GAP
     if len(prediction.branches) > rank:
         return BRANCH
     if turn_rad < math.pi and turn_slot(observation, prediction, turn_rad) is not None:
@@ -141,18 +152,23 @@ def widened(prediction: Prediction | PredictedBranch, margin_m: float) -> Predic
 def relay_zones(tracker: CovertTracker, observation: TargetObservation, prediction: Prediction, rank: int,
                 offset_m: float, turn_rad: float = math.pi, ahead_mps: float = math.inf, slot_s: float = 1.0,
                 wind_mps: tuple[float, float] = (0.0, 0.0), road: FloatArray | None = None,
-                margin_m: float = 0.0) -> list[FlightZone]:
+                margin_m: float = 0.0, gap: bool = False) -> list[FlightZone]:
     """The zones relay of ``rank`` (>= 1) plans in for its target's ``prediction`` (the rule in the docstring).
 
     ``offset_m`` [m] and ``turn_rad`` [rad] are the ``[team]`` section's ``relay_offset_m`` and ``relay_turn_rad``;
     ``ahead_mps`` [m/s] the predicted speed above which the relay waits ahead (``relay_ahead``: the UAV's Vmax);
     ``wind_mps`` [m/s] the air mass ``prediction`` is in (:func:`after_turn`); ``road`` the poses ahead on
-    the target's road (:func:`relay_rule`); ``margin_m`` [m] (``relay_margin_m``) is added to every predicted
-    zone's radius e, so the relay plans inside its zones, not on their edge.
+    the target's road and ``gap`` whether the assigned UAV misses the coming zone (:func:`relay_rule`);
+    ``margin_m`` [m] (``relay_margin_m``) is added to every predicted zone's radius e, so the relay plans
+    inside its zones, not on their edge.
     """
-    rule = relay_rule(observation, prediction, rank, turn_rad, ahead_mps, slot_s, road)
+    rule = relay_rule(observation, prediction, rank, turn_rad, ahead_mps, slot_s, road, gap)
     pred: Prediction | PredictedBranch
-    if rule == BRANCH:
+    if rule == GAP:
+        coming = prediction.poses[0].copy()  # in the air-mass frame of slot 1: the ground pose less w delta
+        coming[:2] += np.asarray(wind_mps) * slot_s
+        obs, pred = held_at(observation, prediction, coming, wind_mps, slot_s)
+    elif rule == BRANCH:
         obs, pred = observation, prediction.branches[rank]
     elif rule == TURN:
         turn = turn_slot(observation, prediction, turn_rad)

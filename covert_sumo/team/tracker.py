@@ -53,7 +53,7 @@ from ..control import make_flight
 from ..mission import PAPER_START, CovertTracker, MissionResult, SlotDecision, finish_mission, planning_w_max
 from ..model import Mission
 from ..planners import make_planner
-from ..planners.plan import Plan, Planner, UavState, WarmStart
+from ..planners.plan import TRACK, Plan, Planner, UavState, WarmStart
 from ..prediction import PREDICTORS, Prediction, PredictionContext, Predictor, RoadAheadPredictor, TargetObservation
 from ..roads import Polyline, constant_speed_track
 from ..zones import FlightZone, ZoneShape
@@ -85,6 +85,7 @@ class Seat:
     slot_s: float  # [s]
     turn_ahead_m: float = 0.0  # a relay also looks this far along the target's road for a sharp turn [m] (0: not)
     margin_m: float = 0.0  # a relay's zones shrink by this much more [m] (added to e)
+    gap: bool = False  # a relay: its target's assigned UAV plans to miss the coming zone (relay_fill_gaps)
     target: int = 0
     rank: int = 0  # 0: assigned to ``target``; r >= 1: relay of rank r (covert_sumo.team.relay)
     others: list[tuple[FloatArray, FloatArray]] = field(default_factory=list)  # other plans' points per stage
@@ -102,7 +103,7 @@ class Seat:
             return tracker.zones_for(observation, prediction)
         return relay_zones(tracker, observation, prediction, self.rank, self.offset_m, self.turn_rad,
                            self.ahead_mps, self.slot_s, tracker.plan_wind_mps, self.road(tracker, observation),
-                           self.margin_m)
+                           self.margin_m, self.gap)
 
     def constrain(self, zones: list[FlightZone]) -> list[FlightZone]:
         """The zones less the discs around the other members' planned points."""
@@ -329,6 +330,8 @@ class TeamTracker:
             if ready is not None and seat.others and not (ready.diagnostics.feasible and clear_of(
                     _own_points(ready, member.planner.zones_per_replan), seat.others, seat.radius_m)):
                 self._probed[i].ready = None  # with discs to keep: only an in-zone probe clear of them is the plan
+            if seat.rank and self.team.relay_fill_gaps:
+                self._watch_gap(i, reasons[i])
             decision = member.step(seen[seat.target])
             self._probed[i].ready = None
             self.decisions[i].append(decision)
@@ -336,6 +339,18 @@ class TeamTracker:
             earlier.append(i)
         self.step_ms.append((time.perf_counter() - t0) * 1e3)
         return self.decisions[0][-1]
+
+    def _watch_gap(self, i: int, reason: str) -> None:
+        """Relay ``i``: whether its target's assigned UAV, stepped already this slot, misses the coming zone.
+
+        A relay replans (``team``) every slot of a gap and when it closes (the gap rule holds one slot's zone).
+        """
+        seat = self.seats[i]
+        uav = self.assignment[seat.target] if self.assignment else None
+        gap = uav is not None and self.decisions[uav][-1].phase != TRACK
+        if (gap or seat.gap) and not reason:
+            self.members[i].force_replan(TEAM_REPLAN)
+        seat.gap = gap
 
     def _points(self, i: int, members: Sequence[int], now: int) -> list[tuple[FloatArray, FloatArray]]:
         """The planned points of ``members``' plans in force, in the air-mass frame member ``i`` plans in."""
