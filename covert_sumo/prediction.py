@@ -178,7 +178,10 @@ class BranchingPredictor(Protocol):
 
 @runtime_checkable
 class RoadAheadPredictor(Protocol):
-    """A predictor that knows the road the target will drive, whatever its speed (a route-aware one)."""
+    """A predictor that knows the road the target will drive, whatever its speed.
+
+    The route-aware one drives the target's route; the road-network one its most probable branch.
+    """
 
     def road_ahead(self, observation: TargetObservation, distances_m: FloatArray) -> FloatArray | None:
         """Poses (n, 3) [m, m, rad] the target will have at ``distances_m`` [m] driven from now (None: unknown)."""

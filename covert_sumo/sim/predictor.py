@@ -141,6 +141,15 @@ def spread_cap_rad(shape: ZoneShape, e: FloatArray, heading_uncertainty_rad: flo
     return np.asarray(np.maximum(room - MIN_HALF_WIDTH_RAD, 0.0), dtype=float)
 
 
+def body_poses(path: RoutePath, s: FloatArray, length_m: float) -> FloatArray:
+    """Poses (n, 3) x [m], y [m], heading [rad] of a target whose front is at driving distances ``s`` [m] on ``path``.
+
+    The heading is the body's: the back-to-front chord over ``length_m`` [m] (:meth:`RoutePath.body_heading`).
+    """
+    x, y, _ = path.at(s)
+    return np.stack([x, y, path.body_heading(s, length_m)], axis=1)
+
+
 def poses_along(path: RoutePath, s: FloatArray, length_m: float, base_m: float, growth_m_per_slot: float,
                 heading_uncertainty_rad: float, heading_spread: bool, shape: ZoneShape | None) -> Prediction:
     """The prediction of a target at driving distances ``s`` [m] on ``path``: poses and bounded uncertainty.
@@ -150,8 +159,8 @@ def poses_along(path: RoutePath, s: FloatArray, length_m: float, base_m: float, 
     within e_k along the road (capped by :func:`spread_cap_rad` for ``shape``).
     """
     horizon = len(s)
-    x, y, _ = path.at(s)
-    heading = path.body_heading(s, length_m)
+    poses = body_poses(path, s, length_m)
+    heading = poses[:, 2]
     e = growing_uncertainty(horizon, base_m, growth_m_per_slot)
     sigma = np.full(horizon, heading_uncertainty_rad)
     if heading_spread:
@@ -159,7 +168,7 @@ def poses_along(path: RoutePath, s: FloatArray, length_m: float, base_m: float, 
         if shape is not None:
             spread = np.minimum(spread, spread_cap_rad(shape, e, heading_uncertainty_rad))
         sigma = sigma + spread
-    return Prediction(np.stack([x, y, heading], axis=1), e, sigma)
+    return Prediction(poses, e, sigma)
 
 
 class RouteAwarePredictor:
@@ -238,9 +247,8 @@ class RouteAwarePredictor:
             return None
         (path, s0), road = found, observation.road
         assert road is not None
-        s = s0 + np.asarray(distances_m, dtype=float)
-        x, y, _ = path.at(s)
-        return np.stack([x, y, path.body_heading(s, float(road.vehicle_length_m or self.vehicle_length_m))], axis=1)
+        return body_poses(path, s0 + np.asarray(distances_m, dtype=float),
+                          float(road.vehicle_length_m or self.vehicle_length_m))
 
     def predict(self, observation: TargetObservation, horizon: int) -> Prediction:
         """Poses for slots k+1..k+H along the route; e_k = base + growth * k."""

@@ -55,12 +55,18 @@ the online loop plans under (:mod:`covert_sumo.zones`, :class:`~covert_sumo.zone
 :meth:`RoadNetworkPredictor.branches` the same at the lane level. Observations without a road
 observation, or on a lane unknown to the network, fall back to constant-velocity extrapolation
 (counted in ``fallbacks``).
+
+:meth:`RoadNetworkPredictor.road_ahead` (a :class:`~covert_sumo.prediction.RoadAheadPredictor`, what a
+team relay reads to see a sharp turn the prediction does not reach yet) gives the poses at given driving
+distances along the most probable branch whatever the speed: the hypotheses a prediction would start
+from, extended through the lane connections as above until they cover the largest distance, weighted by
+the choice weights and the blinker, the heaviest taken; the kept set is not changed.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -83,7 +89,7 @@ from covert_sumo.prediction import (
 )
 from covert_sumo.sim.driver import estimate_driver, red_light_stop_m, simulate_driver
 from covert_sumo.sim.lanes import RoutePath, _lane_geometry
-from covert_sumo.sim.predictor import DEFAULT_VEHICLE_LENGTH_M, SumoPredictionContext, poses_along
+from covert_sumo.sim.predictor import DEFAULT_VEHICLE_LENGTH_M, SumoPredictionContext, body_poses, poses_along
 from covert_sumo.zones import ZoneShape
 
 FloatArray = npt.NDArray[np.float64]
@@ -327,31 +333,31 @@ class RoadNetworkPredictor:
                 return False
         return True
 
-    def _expand(self, observation: TargetObservation, hyps: list[_Hypothesis], horizon: int,
-                ) -> list[tuple[_Hypothesis, FloatArray, bool]]:
-        """Extend each hypothesis through the lane connections until its driver's reach is covered.
+    def _expand(self, hyps: list[_Hypothesis], vehicle_class: str,
+                covered: Callable[[tuple[str, ...], RoutePath, bool], bool]) -> list[_Hypothesis]:
+        """Extend each hypothesis through the lane connections until ``covered(lanes, path, dead end)`` holds.
 
-        Returns (hypothesis, travel (H,), dead end) per leaf; a child whose weight cannot reach
-        ``prune_weight`` even with the blinker's factor is not kept.
+        Returns the leaves (a dead end ends its branch); a child whose weight cannot reach
+        ``prune_weight`` even with the blinker's factor is not kept, unless that would keep no leaf
+        at all (every connection of a junction under the floor): then every child is kept.
         """
-        road = observation.road
-        assert road is not None
-        vclass = road.vehicle_class
         p = self.params
         floor = p.prune_weight / p.blinker_weight
-        extra = self._lookahead_m(observation, horizon)
+        return self._grow(hyps, vehicle_class, covered, floor) or self._grow(hyps, vehicle_class, covered, 0.0)
+
+    def _grow(self, hyps: list[_Hypothesis], vehicle_class: str,
+              covered: Callable[[tuple[str, ...], RoutePath, bool], bool], floor: float) -> list[_Hypothesis]:
+        """:meth:`_expand`'s search with the children under ``floor`` (a weight) dropped."""
         stack = list(hyps)
-        leaves: list[tuple[_Hypothesis, FloatArray, bool]] = []
+        leaves: list[_Hypothesis] = []
         evaluations = 0
         while stack:
             h = stack.pop()
             evaluations += 1
-            succ = self.successors(h.lanes[-1], vclass)
-            path = self.path(h.lanes)
-            travel = self.travel_m(observation, path, not succ, horizon)
-            need = float(road.lane_pos_m) + float(travel[-1]) + extra
-            if not succ or need <= path.length_m or evaluations >= MAX_EXPANSIONS:
-                leaves.append((h, travel, not succ))
+            succ = self.successors(h.lanes[-1], vehicle_class)
+            reached = covered(h.lanes, self.path(h.lanes), not succ)
+            if not succ or reached or evaluations >= MAX_EXPANSIONS:
+                leaves.append(h)
                 continue
             for nxt, w, side in succ:
                 weight = h.weight * w
@@ -361,10 +367,28 @@ class RoadNetworkPredictor:
                 stack.append(_Hypothesis(h.lanes + (nxt,), weight, choices))
         return leaves
 
+    def _start(self, road: RoadObservation, slot: int) -> tuple[list[_Hypothesis], bool]:
+        """The hypotheses a call starts from, weights normalised, and whether they are enumerated afresh (none kept)."""
+        hyps = self._condition(road, slot)
+        fresh = not hyps
+        if fresh:
+            hyps = [_Hypothesis((road.lane_id,), 1.0)]
+        total = sum(h.weight for h in hyps)
+        return [_Hypothesis(h.lanes, h.weight / total, h.choices) for h in hyps], fresh
+
     def _blinker_factor(self, h: _Hypothesis, side: str | None) -> float:
         if side is None or not h.choices:
             return 1.0
         return self.params.blinker_weight if h.choices[0][1] == side else 1.0
+
+    def _effective(self, leaves: Sequence[_Hypothesis], side: str | None) -> FloatArray:
+        """The leaves' weights with the blinker's factor (``side``: where it points, None: none), summing to 1."""
+        effective = np.array([h.weight * self._blinker_factor(h, side) for h in leaves])
+        return np.asarray(effective / effective.sum(), dtype=float)
+
+    def _body_length_m(self, road: RoadObservation) -> float:
+        """The vehicle length [m] the body heading is taken over: the observed one, else the default."""
+        return float(road.vehicle_length_m or self.vehicle_length_m)
 
     def _branch(self, observation: TargetObservation, h: _Hypothesis, weight: float, travel: FloatArray,
                 horizon: int) -> Branch:
@@ -372,8 +396,8 @@ class RoadNetworkPredictor:
         assert road is not None
         p = self.params
         s = float(road.lane_pos_m) + travel
-        pred = poses_along(self.path(h.lanes), s, float(road.vehicle_length_m or self.vehicle_length_m), p.base_m,
-                           p.growth_m_per_slot, p.heading_uncertainty_rad, p.heading_spread, self.zone_shape)
+        pred = poses_along(self.path(h.lanes), s, self._body_length_m(road), p.base_m, p.growth_m_per_slot,
+                           p.heading_uncertainty_rad, p.heading_spread, self.zone_shape)
         return Branch(weight, h.lanes, pred.poses, pred.uncertainty_m, pred.heading_uncertainty_rad)
 
     def branches(self, observation: TargetObservation, horizon: int) -> list[Branch]:
@@ -387,29 +411,51 @@ class RoadNetworkPredictor:
         road = observation.road
         if road is None or not self._known_lane(road.lane_id):
             return []
-        hyps = self._condition(road, observation.slot)
-        if not hyps:
-            self.resets += 1
-            hyps = [_Hypothesis((road.lane_id,), 1.0)]
-        total = sum(h.weight for h in hyps)
-        hyps = [_Hypothesis(h.lanes, h.weight / total, h.choices) for h in hyps]
-        leaves = self._expand(observation, hyps, horizon)
-        side = blinker_side(road.vehicle_signals)
-        effective = np.array([h.weight * self._blinker_factor(h, side) for h, _, _ in leaves])
-        effective = effective / effective.sum()
+        hyps, fresh = self._start(road, observation.slot)
+        self.resets += fresh
+        s0 = float(road.lane_pos_m)
+        extra = self._lookahead_m(observation, horizon)
+        travels: dict[tuple[str, ...], FloatArray] = {}
+
+        def covered(lanes: tuple[str, ...], path: RoutePath, dead_end: bool) -> bool:
+            """The driver's reach in the horizon plus the look-ahead is on the path (its travel kept for the leaf)."""
+            travel = travels[lanes] = self.travel_m(observation, path, dead_end, horizon)
+            return s0 + float(travel[-1]) + extra <= path.length_m
+
+        leaves = self._expand(hyps, road.vehicle_class, covered)
+        effective = self._effective(leaves, blinker_side(road.vehicle_signals))
         order = [i for i in np.argsort(-effective, kind="stable") if effective[i] >= self.params.prune_weight]
         if not order:  # everything under the threshold: keep the heaviest
             order = [int(np.argmax(effective))]
         order = order[: self.params.max_branches]
         kept_eff = effective[order] / effective[order].sum()
-        base_total = sum(leaves[i][0].weight for i in order)
-        self._hyps = [_Hypothesis(leaves[i][0].lanes, leaves[i][0].weight / base_total, leaves[i][0].choices)
-                      for i in order]
+        base_total = sum(leaves[i].weight for i in order)
+        self._hyps = [_Hypothesis(leaves[i].lanes, leaves[i].weight / base_total, leaves[i].choices) for i in order]
         self._last_slot = observation.slot
-        result = [self._branch(observation, leaves[i][0], float(w), leaves[i][1], horizon)
+        result = [self._branch(observation, leaves[i], float(w), travels[leaves[i].lanes], horizon)
                   for i, w in zip(order, kept_eff, strict=True)]
         self._last = (observation, horizon, result)
         return result
+
+    def road_ahead(self, observation: TargetObservation, distances_m: FloatArray) -> FloatArray | None:
+        """Poses (n, 3) [m, m, rad] the target will have ``distances_m`` [m] further along its most probable branch.
+
+        The branch is the heaviest (choice weights and blinker, as in :meth:`branches`) of the hypotheses
+        :meth:`branches` would start from now, extended through the lane connections until it covers the
+        largest distance; past a dead end the poses stay at the lane's end. The heading is the body's. The
+        kept set is read, not updated. None without a road observation or on a lane unknown to the network.
+        """
+        road = observation.road
+        if road is None or not self._known_lane(road.lane_id):
+            return None
+        s = float(road.lane_pos_m) + np.asarray(distances_m, dtype=float)
+        reach = float(s.max(initial=road.lane_pos_m))
+        leaves = self._expand(self._start(road, observation.slot)[0], road.vehicle_class,
+                              lambda _lanes, path, _dead_end: reach <= path.length_m)
+        if not leaves:
+            return None
+        top = leaves[int(np.argmax(self._effective(leaves, blinker_side(road.vehicle_signals))))]
+        return body_poses(self.path(top.lanes), s, self._body_length_m(road))
 
     def branch_set(self, observation: TargetObservation, horizon: int) -> tuple[str, ...]:
         """The kept branches, heaviest first, each by the first normal lane after the current one (or its last)."""

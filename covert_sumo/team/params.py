@@ -97,7 +97,8 @@ class Team(Section):
                                                          "UAV 0's [uav]; entries past UAV uavs - 1 are not flown, so a "
                                                          "grid over uavs keeps one fleet)")
     relay_turn_ahead_m: float = param(0.0, unit="m", ge=0.0, le=MAX_TEAM_DISTANCE_M,
-                                      help="with a predictor that knows the road (route-aware), a relay also looks "
+                                      help="with a predictor that knows the road (route-aware; road-network: its most "
+                                           "probable branch), a relay also looks "
                                            "this far along the target's road for a turn sharper than relay_turn_rad "
                                            "that the prediction does not reach (a target stopped before a turn) and "
                                            "waits in the zone past it (0: only the prediction)")

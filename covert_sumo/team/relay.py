@@ -22,8 +22,9 @@ in UAV order; relay r serves target r mod M (M targets) with rank ``r // M + 1``
    relay_turn_rad``) at some predicted slot t: up to t the zone of the predicted pose at t (a
    fixed zone on the road after the turn, where the turn swings the target's zone to, faster than
    a UAV can follow it), from t on the predicted zones: the relay waits there and then follows;
-   With ``[team] relay_turn_ahead_m`` > 0 and a predictor that knows the road ahead (route-aware,
-   :class:`~covert_sumo.prediction.RoadAheadPredictor`), a turn that sharp within that driving
+   With ``[team] relay_turn_ahead_m`` > 0 and a predictor that knows the road ahead
+   (:class:`~covert_sumo.prediction.RoadAheadPredictor`: route-aware, or road-network along its most
+   probable branch), a turn that sharp within that driving
    distance on the road counts too, when the prediction does not reach it (a target stopped at a
    red light before a turn): the relay waits in the zone of the first pose past it on the road, held;
 3. **otherwise, ahead on a road faster than Vmax** (with ``[team] relay_ahead``), when the target's
