@@ -15,7 +15,17 @@ from covert_sumo.planners.plan import RECOVERY, Plan, Planner, UavState, WarmSta
 from covert_sumo.prediction import PredictedBranch, Prediction, TargetObservation
 from covert_sumo.roads import paper_road
 from covert_sumo.team.metrics import flown_tracks, team_summary
-from covert_sumo.team.relay import AHEAD, BRANCH, OFFSET, ROAD_TURN, TURN, relay_rule, relay_target, relay_zones
+from covert_sumo.team.relay import (
+    AHEAD,
+    BRANCH,
+    GAP,
+    OFFSET,
+    ROAD_TURN,
+    TURN,
+    relay_rule,
+    relay_target,
+    relay_zones,
+)
 from covert_sumo.team.separation import min_distance_per_slot
 from covert_sumo.team.tracker import (
     TEAM_REPLAN,
@@ -168,6 +178,86 @@ def test_relay_rule_takes_the_next_branch_else_the_offset_track() -> None:
     assert [(z.qx, z.qy) for z in zones] == [(16.0, 8.0)] * 4 and all(z.heading == np.pi / 2 for z in zones)
     zones = relay_zones(tracker, obs, one, rank=1, offset_m=0.0, turn_rad=np.pi / 4, wind_mps=(2.0, 0.0), road=road)
     assert [z.qx for z in zones] == pytest.approx([16.0, 14.0, 12.0, 10.0])  # a ground point in the air mass
+
+
+def test_a_relay_margin_shrinks_every_zone_and_a_gap_holds_the_coming_zone() -> None:
+    mission = synthetic()
+    tracker = CovertTracker(None, None, mission.zone, UavState(0.0, 0.0, 0.0))  # type: ignore[arg-type]
+    obs = TargetObservation(0, 0.0, 0.0, 0.0, 5.0)
+    h = 4
+    poses = np.column_stack([np.arange(1, h + 1) * 5.0, np.zeros(h), np.linspace(0.0, 0.3, h)])
+    e = 0.5 + np.arange(1, h + 1) * 1.0
+    one = Prediction(poses, e, np.zeros(h))
+    plain = relay_zones(tracker, obs, one, rank=1, offset_m=0.0)
+    shrunk = relay_zones(tracker, obs, one, rank=1, offset_m=0.0, margin_m=3.0)
+    assert plain[1:] == [feasible_zone(p[:2], p[2], mission.zone, float(r)) for p, r in zip(poses, e, strict=True)]
+    assert shrunk[1:] == [feasible_zone(p[:2], p[2], mission.zone, float(r) + 3.0)
+                          for p, r in zip(poses, e, strict=True)]
+    edge = (poses[0, 0] - (mission.zone.r2_m - e[0]) + 0.5, 0.0)  # just inside the plain zone's outer edge
+    assert plain[1].contains(*edge) and not shrunk[1].contains(*edge)
+    # a gap: the coming slot's predicted zone, for every slot (a ground point: in wind, moving in the air mass)
+    assert relay_rule(obs, one, 1, np.pi / 4, road=poses, gap=True) == GAP
+    held = relay_zones(tracker, obs, one, rank=1, offset_m=0.0, gap=True)
+    assert [(z.qx, z.qy, z.heading) for z in held[1:]] == [tuple(poses[0])] * h
+    windy = relay_zones(tracker, obs, one, rank=1, offset_m=0.0, gap=True, wind_mps=(2.0, 0.0))
+    assert [z.qx for z in windy[1:]] == pytest.approx([5.0, 3.0, 1.0, -1.0])  # ground x 7 less 2 m/s * k s
+
+
+class _MissesTheZoneBetween:
+    """A planner whose plans are marked out of zone while the target is between two x (the assigned UAV's gap)."""
+
+    def __init__(self, inner: Planner, from_x: float, to_x: float) -> None:
+        self.inner, self.from_x, self.to_x, self.name = inner, from_x, to_x, "misses-zone"
+
+    @property
+    def zones_per_replan(self) -> int:
+        return self.inner.zones_per_replan
+
+    def plan(self, start: UavState, zones: Sequence[FlightZone], warm_start: WarmStart | None = None) -> Plan:
+        plan = self.inner.plan(start, zones, warm_start)
+        if self.from_x <= zones[0].qx < self.to_x:
+            return dataclasses.replace(plan, phase=(RECOVERY,) * plan.n_slots)
+        return plan
+
+
+@pytest.mark.parametrize("fill", [False, True])
+def test_a_relay_fills_the_assigned_uavs_gap_replanning_every_slot_of_it(fill: bool,
+                                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    from covert_sumo.planners import make_planner
+    from covert_sumo.prediction import OraclePredictor
+    from covert_sumo.roads import constant_speed_track
+    from covert_sumo.team import tracker as team_tracker
+
+    values = {"team.uavs": 2, "team.switch_penalty_m": 1.0e6,
+              "team.relay_fill_gaps": fill, **SMALL}
+    mission = synthetic("straight", 50, values)
+    track = constant_speed_track(paper_road("straight"), 50)
+    predictor = OraclePredictor(track)
+    planners = [make_planner("heading", mission.uav, mission.disguise, mission.planner.options, i) for i in range(2)]
+    start = UavState(track[0, 0] - 65.0, track[0, 1], float(track[0, 2]))  # UAV 0 starts in the zone behind
+    starts = team_starts(start, mission.team.start_offsets_m())
+    members = [CovertTracker(_MissesTheZoneBetween(planners[0], float(track[20, 0]), float(track[28, 0])), predictor,
+                             mission.zone, starts[0]),
+               CovertTracker(planners[1], predictor, mission.zone, starts[1])]
+    gaps: list[tuple[int, bool]] = []
+    relay_zones_ = team_tracker.relay_zones
+
+    def recorded(tracker: CovertTracker, observation: TargetObservation, *args: object, **kwargs: object
+                 ) -> list[FlightZone]:
+        gaps.append((observation.slot, bool(args[-1])))
+        return relay_zones_(tracker, observation, *args, **kwargs)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(team_tracker, "relay_zones", recorded)
+    flight = fly_team_track(track, members, mission.team, mission.uav, mission.disguise, mission.zone)
+    assert all(r.assigned for r in flight.roles[0]) and flight.hand_offs == [0]  # the penalty keeps UAV 0 on it
+    missed = [k for k, d in enumerate(flight.results[0].decisions) if d.phase != "track" and k > 5]
+    assert missed and missed == list(range(missed[0], missed[-1] + 1))  # one gap, after the approach
+    relay = flight.results[1].decisions
+    if fill:  # the relay replans every slot of the gap in the held zone, and once more when it closes
+        assert all(relay[k].replan_reason for k in [*missed, missed[-1] + 1])
+        assert sorted(k for k, gap in gaps if gap) == missed
+    else:
+        assert gaps and not any(gap for _, gap in gaps)
 
 
 def test_a_synthetic_batch_run_of_a_team_has_its_numbers_and_team_csv() -> None:
