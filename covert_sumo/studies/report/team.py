@@ -1,7 +1,8 @@
 """The REPORT's team sections (issue 14): 1-3 UAVs, two targets that part, relays, altitude layers, a mixed team.
 
 From the batches of ``scenarios/team.toml``, ``team-split.toml``, ``team-relay.toml``, ``team-layers.toml``,
-``team-ahead.toml``, ``team-mixed.toml``, ``team-turn-ahead.toml`` and ``team-best.toml``; each table
+``team-ahead.toml``, ``team-mixed.toml``, ``team-turn-ahead.toml``, ``team-best.toml``, ``team-margin.toml``,
+``team-gaps.toml`` and ``team-rules.toml``; each table
 is recomputed from the runs' ``summary.json`` (``metrics.team``, :mod:`covert_sumo.team.metrics`),
 and the issue's targets are stated beside the numbers with a verdict computed from them.
 """
@@ -362,3 +363,93 @@ def _off_on(b: Batch, key: str, title: str, label: Callable[[Any], str]) -> list
             out.append(f"| {name} | {label(value)} | {len(ms)} | {100 * _pooled(ms):.2f} % | {_hand_offs(ms):.1f} | "
                        f"{_exposure(ms)} | {better} | {_separation(ms)[1]} |")
     return out
+
+
+Arm = tuple[str, list[dict[str, Any]]]  # a table row's label and its runs (rows of Batch.finished_rows)
+
+
+def _arms(arms: list[Arm], baseline: str) -> list[str]:
+    """A table per route group and arm: coverage, exposure, runs at least as covered as the ``baseline`` arm's twin.
+
+    Each arm's runs are paired with the baseline arm's run of the same route and seed.
+    """
+    base = dict(arms)[baseline]
+    out = [f"| routes | team | runs | coverage | exposure | ≥ {baseline} | slots below separation |",
+           "|---|---|---|---|---|---|---|"]
+    routes = list(dict.fromkeys(str(r["labels"]["route"]) for _, runs in arms for r in runs))
+    for name, members in _route_groups(routes):
+        twin = {(r["labels"]["route"], r["labels"]["seed"]): _share(_covered(r["metrics"])) for r in base
+                if r["labels"]["route"] in members}
+        for label, runs in arms:
+            mine = [r for r in runs if r["labels"]["route"] in members]
+            if not mine:
+                continue
+            ms = [r["metrics"] for r in mine]
+            paired = [(r, twin[k]) for r in mine if (k := (r["labels"]["route"], r["labels"]["seed"])) in twin]
+            better = "–" if label == baseline else \
+                f"{sum(_share(_covered(r['metrics'])) >= t for r, t in paired)} of {len(paired)}"
+            out.append(f"| {name} | {label} | {len(ms)} | {100 * _pooled(ms):.2f} % | {_exposure(ms)} | {better} | "
+                       f"{_separation(ms)[1]} |")
+    return out
+
+
+def _verdict(arms: list[Arm]) -> str:
+    """The issue's coverage target against the best arm over the five routes."""
+    five = {label: _pooled([r["metrics"] for r in runs if r["labels"]["route"] != OUTRUN_ROUTE])
+            for label, runs in arms if runs}
+    if not five:
+        return ""
+    label, best = max(five.items(), key=lambda item: item[1])
+    met = "met" if best >= COVERAGE_TARGET else "not met"
+    return f"The issue's target, ≥ {100 * COVERAGE_TARGET:.1f} % over the five routes: best {100 * best:.2f} % " \
+           f"({label}; {met})."
+
+
+def section_team_margin_gaps(best: Batch | None, margin: Batch | None, gaps: Batch | None
+                             ) -> tuple[list[str], list[Claim]]:
+    """Return the relay's zone margin (``team-margin``) and gap filling (``team-gaps``) beside ``team-best``."""
+    out = _head("the relay's zone margin and gap filling", "team-gaps", gaps)
+    if gaps is None:
+        return out, []
+    if margin is not None:
+        out += [margin.status_line(), ""]
+    out += [
+            "Two UAVs, one target, the route known, 10 m altitude layers and the relay's 80 m road look-ahead "
+            "(the `team-best` batch: margin 0, no gap filling). `relay_margin_m` shrinks every zone the relay "
+            "plans in by that much more (it is added to the prediction's radius e), so it waits inside them; "
+            "with `relay_fill_gaps`, while the assigned UAV's plan ends the coming slot outside the target's "
+            "zone, the relay holds that zone and replans every slot of the gap. Coverage pooled; exposure per "
+            "run (mean); '≥ team-best': runs at least as covered as the `team-best` run of the same route and "
+            "seed.", ""]
+    arms: list[Arm] = [("team-best", best.finished_rows() if best is not None else [])]
+    for m in (margin.values("team.relay_margin_m") if margin is not None else []):
+        assert margin is not None
+        arms.append((f"margin {float(m):g} m", margin.finished_rows(**{"team.relay_margin_m": m})))
+    for m in gaps.values("team.relay_margin_m"):
+        arms.append((f"gap filling, margin {float(m):g} m", gaps.finished_rows(**{"team.relay_margin_m": m})))
+    verdict = _verdict(arms)
+    return out + _arms(arms, "team-best") + ([""] + [verdict] if verdict else []) + [""], []
+
+
+def section_team_rules(rules: Batch | None, same: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return the relay's road look-ahead and gap filling at one altitude (``team-rules``) beside ``team``'s."""
+    out = _head("the relay's road look-ahead and gap filling at one altitude", "team-rules", rules)
+    if rules is None:
+        return out, []
+    out += [
+            "Two UAVs at one altitude (horizontal separation, 10 m), one target, the relay's 80 m road look-ahead "
+            "(route hidden: along the road-network predictor's most probable branch) and gap filling, beside the "
+            "`team` batch's runs of the same routes and seeds with two UAVs at the defaults (neither rule) and "
+            "with one UAV. '≥ two UAVs, defaults' pairs each run with its twin at the defaults; '≥ one UAV' with "
+            "the one-UAV run (the issue asks for it on every route).", ""]
+    for predictor, label in TEAM_PREDICTORS:
+        arms: list[Arm] = [
+            ("one UAV", same.finished_rows(predictor=predictor, **{"team.uavs": 1}) if same is not None else []),
+            ("two UAVs, defaults", same.finished_rows(predictor=predictor, **{"team.uavs": 2})
+             if same is not None else []),
+            ("two UAVs, look-ahead + gap filling", rules.finished_rows(predictor=predictor))]
+        out += [f"{label.capitalize()}:", "", *_arms(arms[1:], "two UAVs, defaults"), ""]
+        out += [*_arms([arms[0], arms[2]], "one UAV"), ""]
+        verdict = _verdict(arms[2:])
+        out += [verdict, ""] if verdict else []
+    return out, []
