@@ -323,9 +323,9 @@ class TeamTracker:
             later = [j for j in range(len(self.members)) if j != i and j not in earlier and self.decisions[j]]
             seat.others = [] if self.team.layered else \
                 self._points(i, earlier, now) + [_first_only(self._in_force(j, now, i)) for j in later]
-            if not reasons[i] and self.decisions[i] and not clear_of(self._in_force(i, now, i),
-                                                                     self._points(i, earlier, now), seat.radius_m):
-                member.force_replan(TEAM_REPLAN)  # its plan in force comes too close to a new one
+            if not reasons[i] and self.decisions[i] and not self.team.layered and not clear_of(
+                    self._in_force(i, now, i), self._points(i, earlier, now), seat.radius_m):
+                member.force_replan(TEAM_REPLAN)  # its plan in force comes too close to a new one (no layers)
             ready = self._probed[i].ready
             if ready is not None and seat.others and not (ready.diagnostics.feasible and clear_of(
                     _own_points(ready, member.planner.zones_per_replan), seat.others, seat.radius_m)):
