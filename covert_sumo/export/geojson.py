@@ -17,7 +17,10 @@ and cannot convert it to a Shapefile), so a run gives three FeatureCollections:
   (``team.csv``'s ``role`` as ``team_role``); the members' ``steps.csv`` columns are null but for
   those their own table has (``uav_x``, ``disguise``, ``phase``, ...) and their lon/lat;
 - ``zones.geojson`` — Polygons: the nominal zone Φ(q[k]) at each replan
-  (:mod:`covert_sumo.export.zone_rings`) with ``begin``/``end`` (until the next replan).
+  (:mod:`covert_sumo.export.zone_rings`) with ``begin``/``end`` (until the next replan), whether
+  the UAV was in it (``uav_in_zone``) and the replan reason; a team's run has every target j's
+  zones (at the replans of the UAV assigned to it, until j's next), each with its ``target`` j and
+  ``uav``, id ``target1-zone-5``, ... and filled in the target's colour.
 
 Positions are lon/lat [deg] (WGS 84) from the ``*_lon``/``*_lat`` columns of ``steps.csv``
 (SUMO's conversion; a team's other members: their x/y through the network's projection); on
@@ -28,6 +31,7 @@ convention (``stroke``, ``fill``, ``marker-color``) with the colours of :mod:`co
 
 from __future__ import annotations
 
+import datetime as dt
 import json
 from pathlib import Path
 from typing import Any, cast
@@ -36,10 +40,10 @@ from covert_sumo.atomic import write_text_atomic
 from covert_sumo.export.clock import iso_time, start_time
 from covert_sumo.export.georef import NetGeo
 from covert_sumo.export.source import track_altitudes, vehicles
-from covert_sumo.export.style import ZONE_COLOUR, is_finite, round_coord
-from covert_sumo.export.zone_rings import zone_rings
+from covert_sumo.export.style import ZONE_COLOUR, is_finite, round_coord, target_colour
+from covert_sumo.export.zone_rings import ZoneRing, zone_rings
 from covert_sumo.results.reader import RunData
-from covert_sumo.results.schema import GEOJSON_LAYER_FILES, NONDETERMINISTIC_COLUMNS, OSM_ATTRIBUTION
+from covert_sumo.results.schema import GEOJSON_LAYER_FILES, NONDETERMINISTIC_COLUMNS, OSM_ATTRIBUTION, vehicle_id
 from covert_sumo.results.table import StepRow
 
 Feature = dict[str, Any]  # a GeoJSON Feature object, as json.dumps writes it
@@ -65,6 +69,22 @@ def _collection(run: RunData, geo: NetGeo, layer: str, features: list[Feature]) 
                      "slots": m.get("slots"), "generator": "covert_sumo.export"},
         "features": features,
     }
+
+
+def _zone(zone: ZoneRing, shape: tuple[float, float, float], start: dt.datetime) -> Feature:
+    """The Polygon of one zone; a team's names its ``target`` and the ``uav`` assigned, in the target's colour."""
+    r1, r2, mu = shape
+    team = zone.target is not None
+    colour = target_colour(cast(int, zone.target)) if team else ZONE_COLOUR
+    which = {"target": zone.target, "uav": zone.uav} if team else {}
+    prefix = f"{vehicle_id('target', cast(int, zone.target))}-" if team else ""
+    return {"type": "Feature", "id": f"{prefix}zone-{zone.slot}",
+            "geometry": {"type": "Polygon", "coordinates": [[list(p) for p in zone.ring]]},
+            "properties": {"kind": "zone", "slot": zone.slot, **which, "begin": iso_time(start, zone.begin_s),
+                           "end": iso_time(start, zone.end_s), "begin_s": zone.begin_s, "end_s": zone.end_s,
+                           "replan_reason": zone.replan_reason, "uav_in_zone": zone.uav_in_zone,
+                           "r1_m": r1, "r2_m": r2, "mu_rad": mu,
+                           "fill": colour, "fill-opacity": 0.15, "stroke": colour}}
 
 
 def geojson_layers(run: RunData, geo: NetGeo) -> dict[str, dict[str, Any]]:
@@ -97,15 +117,7 @@ def geojson_layers(run: RunData, geo: NetGeo) -> dict[str, dict[str, Any]]:
             steps.append({"type": "Feature", "id": f"{vehicle.id}-{r['slot']}",
                           "geometry": {"type": "Point", "coordinates": _position(r, role, with_z)},
                           "properties": props})
-    r1, r2, mu = run.shape
-    zones = [{"type": "Feature", "id": f"zone-{z.slot}",
-              "geometry": {"type": "Polygon", "coordinates": [[list(p) for p in z.ring]]},
-              "properties": {"kind": "zone", "slot": z.slot, "begin": iso_time(start, z.begin_s),
-                             "end": iso_time(start, z.end_s), "begin_s": z.begin_s, "end_s": z.end_s,
-                             "replan_reason": z.replan_reason, "uav_in_zone": z.uav_in_zone,
-                             "r1_m": r1, "r2_m": r2, "mu_rad": mu,
-                             "fill": ZONE_COLOUR, "fill-opacity": 0.15, "stroke": ZONE_COLOUR}}
-             for z in zone_rings(run, geo)]
+    zones = [_zone(z, run.shape, start) for z in zone_rings(run, geo)]
     return {"tracks": _collection(run, geo, "tracks", tracks), "steps": _collection(run, geo, "steps", steps),
             "zones": _collection(run, geo, "zones", zones)}
 

@@ -16,11 +16,15 @@ output; a team's targets j and UAVs i each their own, styles ``target``, ``uav``
   carries per-point data (``gx:SimpleArrayData`` of the Document's ``Schema``, which Google
   Earth's elevation profile plots): the speed [m/s] of both, d [m] and κ for the UAV.
 - ``Zones``: the nominal zone Φ(q[k]) of each replan (:mod:`covert_sumo.export.zone_rings`) as a
-  Polygon on the ground, with a ``TimeSpan`` from its replan to the next one.
+  Polygon on the ground, with a ``TimeSpan`` from its replan to the next one. A team's run has
+  every target j's zones (at the replans of the UAV assigned to it, until j's next), Placemarks
+  ``target1-zone-5``, ... in the target's colour (styles ``target-zone``, ``target1-zone``, ...) with
+  ``ExtendedData`` ``target``, ``uav``, ``replan_reason`` and ``uav_in_zone``.
 """
 
 from __future__ import annotations
 
+import datetime as dt
 import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -31,9 +35,9 @@ from covert_sumo.export.clock import iso_time, start_time
 from covert_sumo.export.georef import NetGeo
 from covert_sumo.export.source import Vehicle, track_altitudes, vehicles
 from covert_sumo.export.style import ZONE_COLOUR, is_finite, kml_colour
-from covert_sumo.export.zone_rings import zone_rings
+from covert_sumo.export.zone_rings import ZoneRing, zone_rings
 from covert_sumo.results.reader import RunData
-from covert_sumo.results.schema import OSM_ATTRIBUTION
+from covert_sumo.results.schema import OSM_ATTRIBUTION, vehicle_id
 from covert_sumo.results.table import StepRow
 
 KML_NS = "http://www.opengis.net/kml/2.2"
@@ -65,8 +69,13 @@ def _sub(parent: ET.Element, tag: str, text: str | None = None) -> ET.Element:
     return node
 
 
+def _zone_style(target: int | None) -> str:
+    """A zone's style id: ``zone`` (a single UAV's run), a team's per target ``target-zone``, ``target1-zone``, ..."""
+    return "zone" if target is None else f"{vehicle_id('target', target)}-zone"
+
+
 def _shared(doc: ET.Element, fleet: list[Vehicle]) -> None:
-    """The Document's styles (one per vehicle and the zone's) and the schema of the tracks' per-point data."""
+    """The Document's styles (one per vehicle, the zone's or a team's per target) and the tracks' per-point schema."""
     for vehicle in fleet:
         style = _sub(doc, _k("Style"))
         style.set("id", vehicle.id)
@@ -75,12 +84,15 @@ def _shared(doc: ET.Element, fleet: list[Vehicle]) -> None:
         line = _sub(style, _k("LineStyle"))
         _sub(line, _k("color"), kml_colour(vehicle.colour))
         _sub(line, _k("width"), f"{LINE_WIDTHS_PX[vehicle.role]:g}")
-    style = _sub(doc, _k("Style"))
-    style.set("id", "zone")
-    line = _sub(style, _k("LineStyle"))
-    _sub(line, _k("color"), kml_colour(ZONE_COLOUR))
-    _sub(line, _k("width"), "1.5")
-    _sub(_sub(style, _k("PolyStyle")), _k("color"), kml_colour(ZONE_COLOUR, ZONE_FILL_OPACITY))
+    zone_colours = ({_zone_style(v.index): v.colour for v in fleet if v.role == "target"} if fleet[0].team
+                    else {_zone_style(None): ZONE_COLOUR})
+    for style_id, colour in zone_colours.items():
+        style = _sub(doc, _k("Style"))
+        style.set("id", style_id)
+        line = _sub(style, _k("LineStyle"))
+        _sub(line, _k("color"), kml_colour(colour))
+        _sub(line, _k("width"), "1.5")
+        _sub(_sub(style, _k("PolyStyle")), _k("color"), kml_colour(colour, ZONE_FILL_OPACITY))
     schema = _sub(doc, _k("Schema"))
     schema.set("id", TRACK_SCHEMA_ID)
     schema.set("name", TRACK_SCHEMA_ID)
@@ -152,24 +164,44 @@ def kml_element(run: RunData, geo: NetGeo) -> ET.Element:
             z = cast(float, r[f"{role}_z"]) if with_z else 0.0
             _sub(track, _gx("coord"), f"{r[f'{role}_lon']!r} {r[f'{role}_lat']!r} {z:.3f}")
         _track_data(track, role, kept)
-    zones = _sub(doc, _k("Folder"))
-    _sub(zones, _k("name"), "Zones")
-    _sub(zones, _k("description"), "nominal zone Phi(q[k]) behind the measured target at each replan "
-                                   "(annulus R1..R2, sector mu), shown until the next replan")
-    for zone in zone_rings(run, geo):
-        mark = _sub(zones, _k("Placemark"))
-        mark.set("id", f"zone-{zone.slot}")
-        _sub(mark, _k("name"), f"zone at slot {zone.slot}")
-        _sub(mark, _k("description"), f"replan reason: {zone.replan_reason or 'none'}; UAV in zone: "
-                                      f"{'unknown' if zone.uav_in_zone is None else zone.uav_in_zone}")
+    _zones(doc, zone_rings(run, geo), start, fleet[0].team)
+    ET.indent(root, space=" ")
+    return root
+
+
+def _zones(doc: ET.Element, zones: list[ZoneRing], start: dt.datetime, team: bool) -> None:
+    """The ``Zones`` folder: a Polygon with a ``TimeSpan`` per zone; a team's names its target and UAV."""
+    folder = _sub(doc, _k("Folder"))
+    _sub(folder, _k("name"), "Zones")
+    _sub(folder, _k("description"), "nominal zone Phi(q[k]) behind the measured target at each replan "
+                                    + ("of the UAV assigned to it (annulus R1..R2, sector mu), in the target's "
+                                       "colour, shown until that target's next one" if team else
+                                       "(annulus R1..R2, sector mu), shown until the next replan"))
+    for zone in zones:
+        inside = "unknown" if zone.uav_in_zone is None else zone.uav_in_zone
+        mark = _sub(folder, _k("Placemark"))
+        if zone.target is None:
+            mark.set("id", f"zone-{zone.slot}")
+            _sub(mark, _k("name"), f"zone at slot {zone.slot}")
+            _sub(mark, _k("description"), f"replan reason: {zone.replan_reason or 'none'}; UAV in zone: {inside}")
+        else:
+            mark.set("id", f"{_zone_style(zone.target)}-{zone.slot}")
+            _sub(mark, _k("name"), f"target {zone.target} zone at slot {zone.slot}")
+            _sub(mark, _k("description"), f"target {zone.target}, assigned UAV {zone.uav}; replan reason: "
+                                          f"{zone.replan_reason or 'none'}; UAV {zone.uav} in zone: {inside}")
         span = _sub(mark, _k("TimeSpan"))
         _sub(span, _k("begin"), iso_time(start, zone.begin_s))
         _sub(span, _k("end"), iso_time(start, zone.end_s))
-        _sub(mark, _k("styleUrl"), "#zone")
+        _sub(mark, _k("styleUrl"), f"#{_zone_style(zone.target)}")
+        if zone.target is not None:
+            data = _sub(mark, _k("ExtendedData"))
+            for name, value in (("target", zone.target), ("uav", zone.uav), ("replan_reason", zone.replan_reason),
+                                ("uav_in_zone", zone.uav_in_zone)):
+                field = _sub(data, _k("Data"))
+                field.set("name", name)
+                _sub(field, _k("value"), "" if value is None else str(value))
         ring = _sub(_sub(_sub(mark, _k("Polygon")), _k("outerBoundaryIs")), _k("LinearRing"))
         _sub(ring, _k("coordinates"), " ".join(f"{lon!r},{lat!r}" for lon, lat in zone.ring))
-    ET.indent(root, space=" ")
-    return root
 
 
 def kml_text(run: RunData, geo: NetGeo) -> str:
