@@ -13,6 +13,12 @@ zones, so the penalty decides only among the probes made once one does not. The 
 60 m behind the target and no turn rule (98.10-98.52 %) in ``scenarios/team-relay.toml`` (two UAVs,
 the five routes other than west-oakland-3, seeds 1-3; REPORT, "A team of UAVs: where the relay
 waits"); ``relay_ahead`` changed nothing on west-oakland-3 (``scenarios/team-ahead.toml``), so it is off.
+The road look-ahead (``relay_turn_ahead_m`` 80 m) and gap filling (``relay_fill_gaps``) are on: with
+both, two UAVs at one altitude covered 98.99 % pooled over the five routes with the route known and
+98.33 % with it hidden, against 98.60 % and 98.22 % with neither (``scenarios/team-rules.toml``, seeds
+1-10, measured at commit 6cee8d6; REPORT, "the relay rules before"). A relay zone margin (the relay's
+zones shrunk by 3-9 m more) was measured and removed: with altitude layers it raised coverage from
+99.15 % to at most 99.30 %, and on top of gap filling it lowered it (99.33 % at 6 m against 99.38 %).
 """
 
 from __future__ import annotations
@@ -21,7 +27,6 @@ import math
 from dataclasses import dataclass
 
 from ..config import MAX_V_MAX, MIN_V_MAX, MIN_W_MAX
-from ..control import MAX_ZONE_MARGIN_M
 from ..errors import ConfigError
 from ..params import Section, param
 from ..vehicles import vehicle_names
@@ -96,17 +101,15 @@ class Team(Section):
                                                          "limits and start ([[team.uav]]; the UAVs past the list fly "
                                                          "UAV 0's [uav]; entries past UAV uavs - 1 are not flown, so a "
                                                          "grid over uavs keeps one fleet)")
-    relay_turn_ahead_m: float = param(0.0, unit="m", ge=0.0, le=MAX_TEAM_DISTANCE_M,
+    relay_turn_ahead_m: float = param(80.0, unit="m", ge=0.0, le=MAX_TEAM_DISTANCE_M,
                                       help="with a predictor that knows the road (route-aware; road-network: its most "
                                            "probable branch), a relay also looks "
                                            "this far along the target's road for a turn sharper than relay_turn_rad "
                                            "that the prediction does not reach (a target stopped before a turn) and "
                                            "waits in the zone past it (0: only the prediction)")
-    relay_fill_gaps: bool = param(False, help="a relay plans in its target's own zones while the UAV assigned to it "
-                                              "plans to end the coming slot outside them (a recovery)")
-    relay_margin_m: float = param(0.0, unit="m", ge=0.0, le=MAX_ZONE_MARGIN_M,
-                                  help="a relay plans in its zones shrunk by this much more (added to the "
-                                       "prediction's radius e), so it waits inside them rather than on their edge")
+    relay_fill_gaps: bool = param(True, help="a relay holds its target's coming zone while the UAV assigned to it "
+                                             "plans to end the coming slot outside it (a recovery), replanning every "
+                                             "slot of that gap")
     relay_turn_rad: float = param(math.pi / 4.0, unit="rad", ge=0.0, le=math.pi,
                                   help="a relay without a branch to cover waits behind the road after a coming turn "
                                        "sharper than this (the predicted heading change over the horizon; pi: never)")

@@ -48,7 +48,7 @@ import numpy as np
 
 from ..geometry import wrap_angle
 from ..mission import CovertTracker
-from ..prediction import FloatArray, PredictedBranch, Prediction, TargetObservation
+from ..prediction import FloatArray, Prediction, TargetObservation
 from ..zones import FlightZone
 
 
@@ -145,32 +145,25 @@ def relay_rule(observation: TargetObservation, prediction: Prediction, rank: int
     return OFFSET
 
 
-def widened(prediction: Prediction | PredictedBranch, margin_m: float) -> Prediction:
-    """``prediction``'s heaviest branch alone, its radius e grown by ``margin_m`` [m] (the relay's zones shrink)."""
-    return Prediction(prediction.poses, prediction.uncertainty_m + margin_m, prediction.heading_uncertainty_rad)
-
-
 def relay_zones(tracker: CovertTracker, observation: TargetObservation, prediction: Prediction, rank: int,
                 offset_m: float, turn_rad: float = math.pi, ahead_mps: float = math.inf, slot_s: float = 1.0,
                 wind_mps: tuple[float, float] = (0.0, 0.0), road: FloatArray | None = None,
-                margin_m: float = 0.0, gap: bool = False) -> list[FlightZone]:
+                gap: bool = False) -> list[FlightZone]:
     """The zones relay of ``rank`` (>= 1) plans in for its target's ``prediction`` (the rule in the docstring).
 
     ``offset_m`` [m] and ``turn_rad`` [rad] are the ``[team]`` section's ``relay_offset_m`` and ``relay_turn_rad``;
     ``ahead_mps`` [m/s] the predicted speed above which the relay waits ahead (``relay_ahead``: the UAV's Vmax);
     ``wind_mps`` [m/s] the air mass ``prediction`` is in (:func:`after_turn`); ``road`` the poses ahead on
-    the target's road and ``gap`` whether the assigned UAV misses the coming zone (:func:`relay_rule`);
-    ``margin_m`` [m] (``relay_margin_m``) is added to every predicted zone's radius e, so the relay plans
-    inside its zones, not on their edge.
+    the target's road and ``gap`` whether the assigned UAV misses the coming zone (:func:`relay_rule`).
     """
     rule = relay_rule(observation, prediction, rank, turn_rad, ahead_mps, slot_s, road, gap)
-    pred: Prediction | PredictedBranch
     if rule == GAP:
         coming = prediction.poses[0].copy()  # in the air-mass frame of slot 1: the ground pose less w delta
         coming[:2] += np.asarray(wind_mps) * slot_s
         obs, pred = held_at(observation, prediction, coming, wind_mps, slot_s)
     elif rule == BRANCH:
-        obs, pred = observation, prediction.branches[rank]
+        b = prediction.branches[rank]
+        obs, pred = observation, Prediction(b.poses, b.uncertainty_m, b.heading_uncertainty_rad)
     elif rule == TURN:
         turn = turn_slot(observation, prediction, turn_rad)
         assert turn is not None
@@ -185,4 +178,4 @@ def relay_zones(tracker: CovertTracker, observation: TargetObservation, predicti
         obs = dataclasses.replace(observation, x=observation.x + offset_m * math.cos(observation.heading),
                                   y=observation.y + offset_m * math.sin(observation.heading))
         pred = offset_prediction(prediction, offset_m)
-    return tracker.zones_for(obs, widened(pred, margin_m))
+    return tracker.zones_for(obs, pred)

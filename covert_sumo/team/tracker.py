@@ -84,7 +84,6 @@ class Seat:
     ahead_mps: float  # a relay waits ahead of a target predicted faster than this [m/s] (inf: never)
     slot_s: float  # [s]
     turn_ahead_m: float = 0.0  # a relay also looks this far along the target's road for a sharp turn [m] (0: not)
-    margin_m: float = 0.0  # a relay's zones shrink by this much more [m] (added to e)
     gap: bool = False  # a relay: its target's assigned UAV plans to miss the coming zone (relay_fill_gaps)
     target: int = 0
     rank: int = 0  # 0: assigned to ``target``; r >= 1: relay of rank r (covert_sumo.team.relay)
@@ -103,7 +102,7 @@ class Seat:
             return tracker.zones_for(observation, prediction)
         return relay_zones(tracker, observation, prediction, self.rank, self.offset_m, self.turn_rad,
                            self.ahead_mps, self.slot_s, tracker.plan_wind_mps, self.road(tracker, observation),
-                           self.margin_m, self.gap)
+                           self.gap)
 
     def constrain(self, zones: list[FlightZone]) -> list[FlightZone]:
         """The zones less the discs around the other members' planned points."""
@@ -200,8 +199,7 @@ class TeamTracker:
         # one disc radius for every pair: the separation plus a slot at the team's largest Vmax (separation module)
         radius = planning_radius_m(self.team.separation_m, max(lim.v_max for lim in self.member_limits), self.slot_s)
         self.seats = [Seat(radius, self.team.relay_offset_m, self.team.relay_turn_rad,
-                           lim.v_max if self.team.relay_ahead else math.inf, self.slot_s, self.team.relay_turn_ahead_m,
-                           self.team.relay_margin_m)
+                           lim.v_max if self.team.relay_ahead else math.inf, self.slot_s, self.team.relay_turn_ahead_m)
                       for lim in self.member_limits]
         self._probed = [_Probed(m.planner) for m in self.members]
         for member, seat, probed in zip(self.members, self.seats, self._probed, strict=True):

@@ -12,6 +12,7 @@ from covert_sumo.studies.report.team import (
     section_team_layers,
     section_team_mixed,
     section_team_relay,
+    section_team_rules,
     section_team_split,
     section_team_turn_ahead,
 )
@@ -110,12 +111,28 @@ def test_the_mixed_and_best_sections_set_their_runs_beside_the_team_batch(tmp_pa
     assert row[5].endswith("(1)") and row[6].endswith("(1)") and row[7] in ("0 of 1", "1 of 1")
     assert row[9] == "0 |"
     assert section_team_mixed(None, None)[0][2].startswith("Not measured")
-    best = t_junction_batch(tmp_path / "best", "team-best", ["route"],
+    best = t_junction_batch(tmp_path / "best", "team-best", ["team.relay_fill_gaps", "route"],
                             'seed = [1]\n"team.uavs" = [2]\n"team.layer_spacing_m" = [10.0]\n'
-                            '"team.relay_turn_ahead_m" = [80.0]', max_slots=25)
+                            '"team.relay_fill_gaps" = [true, false]', max_slots=25)
     lines, _ = section_team_best(load_batch(best, "team-best"), load_batch(same, "team"))
-    row = next(line.split(" | ") for line in lines if line.startswith("| five routes |"))
-    coverage = float(row[2].rstrip(" %"))
-    assert row[1] == "1" and 0.0 < coverage <= 100.0 and row[4].endswith("(1)") and row[8] == "0 |"
+    rows = {row[1]: row for row in (line.split(" | ") for line in lines if line.startswith("| five routes |"))}
+    assert set(rows) == {"one altitude", "one UAV", "layers, gap filling on", "layers, gap filling off"}
+    coverages = {k: float(row[3].rstrip(" %")) for k, row in rows.items()}
+    assert all(row[2] == "1" and 0.0 < coverages[k] <= 100.0 and row[6] == "0 |" for k, row in rows.items())
+    assert rows["one altitude"][5] == "–" and rows["layers, gap filling on"][5] in ("0 of 1", "1 of 1")
     verdict = next(line for line in lines if line.startswith("The issue's target"))
-    assert f"{coverage:.2f} % ({'met' if coverage >= 99.5 else 'not met'})" in verdict
+    top = max(coverages.values())
+    assert f"best {top:.2f} %" in verdict and ("not met" in verdict) == (top < 99.5)
+
+
+def test_the_rules_section_sets_the_defaults_beside_the_rules_before(tmp_path) -> None:
+    before = t_junction_batch(tmp_path / "rules", "team-rules", ["route", "predictor"],
+                              'seed = [1]\npredictor = ["route-aware"]\n"team.uavs" = [2]\n'
+                              '"team.relay_turn_ahead_m" = [0.0]\n"team.relay_fill_gaps" = [false]', max_slots=25)
+    same = t_junction_batch(tmp_path / "same", "team", ["route", "predictor", "team.uavs"],
+                            'seed = [1]\npredictor = ["route-aware"]\n"team.uavs" = [2]', max_slots=25)
+    lines, _ = section_team_rules(load_batch(before, "team-rules"), load_batch(same, "team"))
+    rows = {row[1]: row for row in (line.split(" | ") for line in lines if line.startswith("| five routes |"))}
+    assert set(rows) == {"rules before", "defaults"} and "Route known:" in lines
+    assert rows["defaults"][2] == "1" and rows["defaults"][5] in ("0 of 1", "1 of 1")
+    assert section_team_rules(None, None)[0][2].startswith("Not measured")

@@ -180,7 +180,7 @@ def test_relay_rule_takes_the_next_branch_else_the_offset_track() -> None:
     assert [z.qx for z in zones] == pytest.approx([16.0, 14.0, 12.0, 10.0])  # a ground point in the air mass
 
 
-def test_a_relay_margin_shrinks_every_zone_and_a_gap_holds_the_coming_zone() -> None:
+def test_a_gap_holds_the_coming_zone() -> None:
     mission = synthetic()
     tracker = CovertTracker(None, None, mission.zone, UavState(0.0, 0.0, 0.0))  # type: ignore[arg-type]
     obs = TargetObservation(0, 0.0, 0.0, 0.0, 5.0)
@@ -188,13 +188,6 @@ def test_a_relay_margin_shrinks_every_zone_and_a_gap_holds_the_coming_zone() -> 
     poses = np.column_stack([np.arange(1, h + 1) * 5.0, np.zeros(h), np.linspace(0.0, 0.3, h)])
     e = 0.5 + np.arange(1, h + 1) * 1.0
     one = Prediction(poses, e, np.zeros(h))
-    plain = relay_zones(tracker, obs, one, rank=1, offset_m=0.0)
-    shrunk = relay_zones(tracker, obs, one, rank=1, offset_m=0.0, margin_m=3.0)
-    assert plain[1:] == [feasible_zone(p[:2], p[2], mission.zone, float(r)) for p, r in zip(poses, e, strict=True)]
-    assert shrunk[1:] == [feasible_zone(p[:2], p[2], mission.zone, float(r) + 3.0)
-                          for p, r in zip(poses, e, strict=True)]
-    edge = (poses[0, 0] - (mission.zone.r2_m - e[0]) + 0.5, 0.0)  # just inside the plain zone's outer edge
-    assert plain[1].contains(*edge) and not shrunk[1].contains(*edge)
     # a gap: the coming slot's predicted zone, for every slot (a ground point: in wind, moving in the air mass)
     assert relay_rule(obs, one, 1, np.pi / 4, road=poses, gap=True) == GAP
     held = relay_zones(tracker, obs, one, rank=1, offset_m=0.0, gap=True)

@@ -1,8 +1,8 @@
 """The REPORT's team sections (issue 14): 1-3 UAVs, two targets that part, relays, altitude layers, a mixed team.
 
 From the batches of ``scenarios/team.toml``, ``team-split.toml``, ``team-relay.toml``, ``team-layers.toml``,
-``team-ahead.toml``, ``team-mixed.toml``, ``team-turn-ahead.toml``, ``team-best.toml``, ``team-margin.toml``,
-``team-gaps.toml`` and ``team-rules.toml``; each table
+``team-ahead.toml``, ``team-mixed.toml``, ``team-turn-ahead.toml``, ``team-best.toml`` and ``team-rules.toml``;
+each table
 is recomputed from the runs' ``summary.json`` (``metrics.team``, :mod:`covert_sumo.team.metrics`),
 and the issue's targets are stated beside the numbers with a verdict computed from them.
 """
@@ -267,27 +267,22 @@ def section_team_mixed(b: Batch | None, same: Batch | None) -> tuple[list[str], 
 
 
 def section_team_best(b: Batch | None, same: Batch | None) -> tuple[list[str], list[Claim]]:
-    """Return two UAVs with altitude layers and the road look-ahead together, beside the defaults (``team``)."""
-    out = _head("layers and the road look-ahead together", "team-best", b)
+    """Return two UAVs in altitude layers, gap filling on and off, beside one altitude and one UAV (``team``)."""
+    out = _head("altitude layers and gap filling, the route known", "team-best", b)
     if b is None:
         return out, []
     out += [
-            "Two UAVs, one target, the route known, with the two options that each raised coverage in their own "
-            "batch: 10 m altitude layers and the relay's 80 m look along the road. Beside them the `team` batch's "
-            "runs of the same routes and seeds with two UAVs at the defaults and with one. Coverage pooled; "
-            "'≥ defaults': seeds whose coverage is at least that of two UAVs at the defaults.", "",
-            "| routes | runs | coverage | exposure | two UAVs, defaults: coverage | one UAV: coverage | ≥ defaults | "
-            "least distance | slots below separation |", "|---|---|---|---|---|---|---|---|---|"]
-    verdict = ""
-    for name, ms, paired in _beside_team(b, same):
-        least, below = _separation(ms)
-        out.append(f"| {name} | {len(ms)} | {100 * _pooled(ms):.2f} % | {_exposure(ms)} | {paired.cells} | "
-                   f"{least} | {below} |")
-        if name == "five routes":
-            met = "met" if _pooled(ms) >= COVERAGE_TARGET else "not met"
-            verdict = f"The issue's target, ≥ {100 * COVERAGE_TARGET:.1f} % over the five routes: " \
-                      f"{100 * _pooled(ms):.2f} % ({met})."
-    return out + ([""] + [verdict] if verdict else []) + [""], []
+            "Two UAVs, one target, the route known, in 10 m altitude layers (the relay may share the target's "
+            "zone) at the `[team]` defaults, and with gap filling off. Beside them the `team` batch's runs of the "
+            "same routes and seeds with two UAVs at one altitude and with one UAV. '≥ one altitude' pairs each "
+            "run with its twin at one altitude.", ""]
+    rows = same.finished_rows(predictor="route-aware") if same is not None else []
+    arms: list[Arm] = [("one altitude", [r for r in rows if int(r["labels"]["team.uavs"]) == 2]),
+                       ("one UAV", [r for r in rows if int(r["labels"]["team.uavs"]) == 1]),
+                       *((f"layers, gap filling {'on' if fill else 'off'}", b.finished_rows(
+                           **{"team.relay_fill_gaps": fill})) for fill in b.values("team.relay_fill_gaps"))]
+    verdict = _verdict(arms)
+    return out + _arms(arms, "one altitude") + ([""] + [verdict] if verdict else []) + [""], []
 
 
 @dataclass(frozen=True)
@@ -405,51 +400,20 @@ def _verdict(arms: list[Arm]) -> str:
            f"({label}; {met})."
 
 
-def section_team_margin_gaps(best: Batch | None, margin: Batch | None, gaps: Batch | None
-                             ) -> tuple[list[str], list[Claim]]:
-    """Return the relay's zone margin (``team-margin``) and gap filling (``team-gaps``) beside ``team-best``."""
-    out = _head("the relay's zone margin and gap filling", "team-gaps", gaps)
-    if gaps is None:
-        return out, []
-    if margin is not None:
-        out += [margin.status_line(), ""]
-    out += [
-            "Two UAVs, one target, the route known, 10 m altitude layers and the relay's 80 m road look-ahead "
-            "(the `team-best` batch: margin 0, no gap filling). `relay_margin_m` shrinks every zone the relay "
-            "plans in by that much more (it is added to the prediction's radius e), so it waits inside them; "
-            "with `relay_fill_gaps`, while the assigned UAV's plan ends the coming slot outside the target's "
-            "zone, the relay holds that zone and replans every slot of the gap. Coverage pooled; exposure per "
-            "run (mean); '≥ team-best': runs at least as covered as the `team-best` run of the same route and "
-            "seed.", ""]
-    arms: list[Arm] = [("team-best", best.finished_rows() if best is not None else [])]
-    for m in (margin.values("team.relay_margin_m") if margin is not None else []):
-        assert margin is not None
-        arms.append((f"margin {float(m):g} m", margin.finished_rows(**{"team.relay_margin_m": m})))
-    for m in gaps.values("team.relay_margin_m"):
-        arms.append((f"gap filling, margin {float(m):g} m", gaps.finished_rows(**{"team.relay_margin_m": m})))
-    verdict = _verdict(arms)
-    return out + _arms(arms, "team-best") + ([""] + [verdict] if verdict else []) + [""], []
-
-
 def section_team_rules(rules: Batch | None, same: Batch | None) -> tuple[list[str], list[Claim]]:
-    """Return the relay's road look-ahead and gap filling at one altitude (``team-rules``) beside ``team``'s."""
-    out = _head("the relay's road look-ahead and gap filling at one altitude", "team-rules", rules)
+    """Return two UAVs at the defaults (``team``) beside the relay rules before them (``team-rules``)."""
+    out = _head("the relay rules before the road look-ahead and gap filling", "team-rules", rules)
     if rules is None:
         return out, []
     out += [
-            "Two UAVs at one altitude (horizontal separation, 10 m), one target, the relay's 80 m road look-ahead "
-            "(route hidden: along the road-network predictor's most probable branch) and gap filling, beside the "
-            "`team` batch's runs of the same routes and seeds with two UAVs at the defaults (neither rule) and "
-            "with one UAV. '≥ two UAVs, defaults' pairs each run with its twin at the defaults; '≥ one UAV' with "
-            "the one-UAV run (the issue asks for it on every route).", ""]
+            "Two UAVs at one altitude (horizontal separation, 10 m), one target: the `team` batch's runs at the "
+            "defaults (the relay's 80 m road look-ahead, with the route hidden along the road-network "
+            "predictor's most probable branch, and gap filling) beside the same routes and seeds with neither "
+            "(`relay_turn_ahead_m` 0, `relay_fill_gaps` off). '≥ the rules before' pairs each run at the "
+            "defaults with its twin.", ""]
     for predictor, label in TEAM_PREDICTORS:
         arms: list[Arm] = [
-            ("one UAV", same.finished_rows(predictor=predictor, **{"team.uavs": 1}) if same is not None else []),
-            ("two UAVs, defaults", same.finished_rows(predictor=predictor, **{"team.uavs": 2})
-             if same is not None else []),
-            ("two UAVs, look-ahead + gap filling", rules.finished_rows(predictor=predictor))]
-        out += [f"{label.capitalize()}:", "", *_arms(arms[1:], "two UAVs, defaults"), ""]
-        out += [*_arms([arms[0], arms[2]], "one UAV"), ""]
-        verdict = _verdict(arms[2:])
-        out += [verdict, ""] if verdict else []
+            ("rules before", rules.finished_rows(predictor=predictor)),
+            ("defaults", same.finished_rows(predictor=predictor, **{"team.uavs": 2}) if same is not None else [])]
+        out += [f"{label.capitalize()}:", "", *_arms(arms, "rules before"), ""]
     return out, []
