@@ -24,8 +24,12 @@ target, with one predictor per target), like the single tracker.
   plan it is already flying within one slot); a member that does not replan but whose plan in
   force comes within the disc radius of the plans before it replans (``team``). So the plans in
   force keep the separation, and a plan yields to a later member's only over the coming slot.
-  With altitude layers (``team.layer_spacing_m`` >= ``separation_m``) the separation is vertical
-  and every member plans in the plain zones.
+  With altitude layers (``team.layer_spacing_m`` >= ``separation_m``) the separation is vertical:
+  every member plans in the plain zones and none replans for coming near another.
+- **Gaps** (``team.relay_fill_gaps``): a relay steps after the UAV assigned to its target; when that
+  UAV's decision this slot is not in its zone (its plan ends the coming slot outside it), the relay
+  plans in that coming zone held (:mod:`covert_sumo.team.relay`, rule 0), replanning every slot
+  of the gap and once when it closes.
 
 With one UAV and one target there is no probe and no constraint, and the member's decisions are
 exactly those of a lone :class:`~covert_sumo.mission.CovertTracker` (tested). :meth:`TeamTracker.step`
