@@ -413,7 +413,8 @@ def run_mission(mission: Mission, connection: ModuleType | None = None,
     target_poses = [target_pose, *(np.array([(o.x, o.y, o.heading) for o in seen]) for seen in drive.others)]
     team_flight = finish_team(target_poses, drive.tracker, mission.disguise, mission.zone,
                               mission.wind.velocity_mps, split_slots([drive.observations, *drive.others],
-                                                                     [world.route, *world.other_routes]))\
+                                                                     [world.route, *world.other_routes]),
+                              [p.resets if isinstance(p, RoadNetworkPredictor) else None for p in predictors])\
         if isinstance(drive.tracker, TeamTracker) else None
     return MissionRecord(mission, result, columns, facts,
                          tuple(tuple(seen) for seen in [drive.observations, *drive.others]), team_flight)

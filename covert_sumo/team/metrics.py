@@ -10,7 +10,8 @@ slots uncovered), ``hand_offs`` (changes of its assigned UAV after the first ass
 it), and with targets that part (SUMO splits, :mod:`covert_sumo.sim.split`) ``coverage_after_split``:
 the share of the slots covered from the one that ends at its first observation past the parting
 (target 0: the first parting of any other) to the end, tracked or not (a target never covered after
-its split scores 0). ``coverage_share`` pools the targets: covered over tracked slots, summed over targets. Per
+its split scores 0), and ``predictor_resets`` (its road-network predictor's fresh enumerations, as a
+run's ``predictor_resets`` is target 0's; None with another predictor). ``coverage_share`` pools the targets: covered over tracked slots, summed over targets. Per
 UAV: its vehicle ``model``, ``mean_disguise`` (kappa over the slots it was assigned, against the target it was assigned
 to in each; NaN if never), ``energy_j`` (its own power model) and ``length_m`` over the mission, ``slots_assigned``,
 ``in_zone_share`` (its own, against target 0, as a single UAV's) and the least sub-slot distance to
@@ -19,6 +20,7 @@ another UAV, ``min_separation_m``.
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 from collections.abc import Sequence
@@ -67,6 +69,7 @@ class TargetCoverage:
     exposure_mean: float  # UAVs in its zone per tracked slot
     exposure_max: int
     coverage_after_split: float | None = None  # share of the slots from its split on covered (None: no split)
+    predictor_resets: int | None = None  # its road-network predictor's fresh enumerations (None: another predictor)
 
 
 @dataclass(frozen=True)
@@ -137,7 +140,9 @@ def team_metrics(flight: TeamFlight, mission: Mission) -> tuple[list[TargetCover
     """Per target and per UAV metrics of a flown team."""
     present = target_presence(flight, mission.zone)
     splits = flight.split_slots or (None,) * len(flight.target_poses)
-    targets = [target_coverage(j, present[j], flight.hand_offs[j], splits[j]) for j in range(len(flight.target_poses))]
+    resets = flight.predictor_resets or (None,) * len(flight.target_poses)
+    targets = [dataclasses.replace(target_coverage(j, present[j], flight.hand_offs[j], splits[j]),
+                                   predictor_resets=resets[j]) for j in range(len(flight.target_poses))]
     heights = mission.team.layer_heights_m(len(flight.results))
     separation = separation_per_uav_slot(flown_tracks(flight, mission),
                                          heights).min(axis=1, initial=math.inf).tolist()

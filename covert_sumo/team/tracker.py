@@ -402,6 +402,7 @@ class TeamFlight:
     hand_offs: list[int]  # per target
     step_ms: list[float]  # per slot: wall time of the team's decisions (probes, assignment, plans) [ms]
     split_slots: tuple[int | None, ...] = ()  # per target: the slot its route parts from the others' (SUMO splits)
+    predictor_resets: tuple[int | None, ...] = ()  # per target: its road-network predictor's fresh enumerations
 
     @property
     def target_pose(self) -> FloatArray:
@@ -411,11 +412,12 @@ class TeamFlight:
 
 def finish_team(target_poses: FloatArray | Sequence[FloatArray], tracker: TeamTracker, disguise: Disguise,
                 shape: ZoneShape, wind_mps: tuple[float, float] = (0.0, 0.0),
-                split_slots: Sequence[int | None] = ()) -> TeamFlight:
+                split_slots: Sequence[int | None] = (), predictor_resets: Sequence[int | None] = ()) -> TeamFlight:
     """Every member's :func:`~covert_sumo.mission.finish_mission` (against target 0, with its own limits).
 
     Over the K slots of K+1 poses; ``split_slots``: per target, the first slot after its route
-    parted from the others' (None: never).
+    parted from the others' (None: never); ``predictor_resets``: per target, its predictor's fresh
+    enumerations (None: not a road-network predictor).
     """
     poses = [target_poses] if isinstance(target_poses, np.ndarray) else list(target_poses)
     k_slots = len(poses[0]) - 1
@@ -424,7 +426,7 @@ def finish_team(target_poses: FloatArray | Sequence[FloatArray], tracker: TeamTr
                for start, decisions, member, limits in zip(tracker.starts, tracker.decisions, tracker.members,
                                                             tracker.member_limits, strict=True)]
     return TeamFlight(poses, results, [r[:k_slots] for r in tracker.roles], list(tracker.hand_offs_per_target),
-                      tracker.step_ms[:k_slots], tuple(split_slots))
+                      tracker.step_ms[:k_slots], tuple(split_slots), tuple(predictor_resets))
 
 
 def fly_team_track(tracks: FloatArray | Sequence[FloatArray], members: Sequence[CovertTracker], team: Team,

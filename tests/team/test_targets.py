@@ -160,6 +160,18 @@ def test_two_uavs_follow_two_targets_that_part(runs: dict[str, tuple[MissionReco
     assert report.valid, report.flatten(["rowNumber", "fieldName", "type", "note"])[:5]
 
 
+def test_each_target_reports_its_own_predictors_resets(runs: dict[str, tuple[MissionRecord, Path]]) -> None:
+    """Route known: None for every target; route hidden: each target's road-network predictor's own count."""
+    record, _ = runs["two"]
+    assert [t["predictor_resets"] for t in record.to_summary()["team"]["targets"]] == [None, None]  # type: ignore
+    hidden = run_mission(sumo({"route": ROUTE, "seed": 1, "team.targets": 2, "team.uavs": 2, "sim.max_slots": 60,
+                               "prediction.name": "road-network", **SMALL}))
+    summary = hidden.to_summary()
+    resets = [t["predictor_resets"] for t in summary["team"]["targets"]]  # type: ignore[index]
+    assert all(isinstance(r, int) and r >= 1 for r in resets)  # the first prediction of each is a fresh one
+    assert resets[0] == summary["predictor_resets"]  # the run's own number is target 0's
+
+
 def test_one_uav_for_two_targets_leaves_one_uncovered_after_the_parting(
         runs: dict[str, tuple[MissionRecord, Path]]) -> None:
     record, out = runs["one"]
