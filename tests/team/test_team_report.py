@@ -116,7 +116,7 @@ def test_the_mixed_and_best_sections_set_their_runs_beside_the_team_batch(tmp_pa
                             '"team.relay_fill_gaps" = [true, false]', max_slots=25)
     lines, _ = section_team_best(load_batch(best, "team-best"), load_batch(same, "team"))
     rows = {row[1]: row for row in (line.split(" | ") for line in lines if line.startswith("| five routes |"))}
-    assert set(rows) == {"one altitude", "one UAV", "layers, gap filling on", "layers, gap filling off"}
+    assert set(rows) == {"one altitude", "layers, gap filling on", "layers, gap filling off"}
     coverages = {k: float(row[3].rstrip(" %")) for k, row in rows.items()}
     assert all(row[2] == "1" and 0.0 < coverages[k] <= 100.0 and row[6] == "0 |" for k, row in rows.items())
     assert rows["one altitude"][5] == "–" and rows["layers, gap filling on"][5] in ("0 of 1", "1 of 1")

@@ -129,7 +129,7 @@ def section_team_split(b: Batch | None, scenario: str = "team-split", flown: str
 
     ``scenario``: the batch's name; ``flown``: how its team flies, when not at the defaults (a sentence).
     """
-    title = "two targets that part at an intersection" + (", with layers and the road look-ahead" if flown else "")
+    title = "two targets that part at an intersection" + (", in altitude layers" if flown else "")
     out = _head(title, scenario, b)
     if b is None:
         return out, []
@@ -267,18 +267,17 @@ def section_team_mixed(b: Batch | None, same: Batch | None) -> tuple[list[str], 
 
 
 def section_team_best(b: Batch | None, same: Batch | None) -> tuple[list[str], list[Claim]]:
-    """Return two UAVs in altitude layers, gap filling on and off, beside one altitude and one UAV (``team``)."""
+    """Return two UAVs in altitude layers, gap filling on and off, beside one altitude (``team``)."""
     out = _head("altitude layers and gap filling, the route known", "team-best", b)
     if b is None:
         return out, []
     out += [
             "Two UAVs, one target, the route known, in 10 m altitude layers (the relay may share the target's "
             "zone) at the `[team]` defaults, and with gap filling off. Beside them the `team` batch's runs of the "
-            "same routes and seeds with two UAVs at one altitude and with one UAV. '≥ one altitude' pairs each "
-            "run with its twin at one altitude.", ""]
+            "same routes and seeds with two UAVs at one altitude (the defaults). '≥ one altitude' pairs each run "
+            "with its twin at one altitude.", ""]
     rows = same.finished_rows(predictor="route-aware") if same is not None else []
     arms: list[Arm] = [("one altitude", [r for r in rows if int(r["labels"]["team.uavs"]) == 2]),
-                       ("one UAV", [r for r in rows if int(r["labels"]["team.uavs"]) == 1]),
                        *((f"layers, gap filling {'on' if fill else 'off'}", b.finished_rows(
                            **{"team.relay_fill_gaps": fill})) for fill in b.values("team.relay_fill_gaps"))]
     verdict = _verdict(arms)
@@ -409,7 +408,7 @@ def section_team_rules(rules: Batch | None, same: Batch | None) -> tuple[list[st
             "Two UAVs at one altitude (horizontal separation, 10 m), one target: the `team` batch's runs at the "
             "defaults (the relay's 80 m road look-ahead, with the route hidden along the road-network "
             "predictor's most probable branch, and gap filling) beside the same routes and seeds with neither "
-            "(`relay_turn_ahead_m` 0, `relay_fill_gaps` off). '≥ the rules before' pairs each run at the "
+            "(`relay_turn_ahead_m` 0, `relay_fill_gaps` off). '≥ rules before' pairs each run at the "
             "defaults with its twin.", ""]
     for predictor, label in TEAM_PREDICTORS:
         arms: list[Arm] = [
