@@ -15,10 +15,11 @@ the five routes other than west-oakland-3, seeds 1-3; REPORT, "A team of UAVs: w
 waits"); ``relay_ahead`` changed nothing on west-oakland-3 (``scenarios/team-ahead.toml``), so it is off.
 The road look-ahead (``relay_turn_ahead_m`` 80 m) and gap filling (``relay_fill_gaps``) are on: with
 both, two UAVs at one altitude covered 98.99 % pooled over the five routes with the route known and
-98.33 % with it hidden, against 98.60 % and 98.22 % with neither (``scenarios/team-rules.toml``, seeds
-1-10, measured at commit 6cee8d6; REPORT, "the relay rules before"). A relay zone margin (the relay's
-zones shrunk by 3-9 m more) was measured and removed: with altitude layers it raised coverage from
-99.15 % to at most 99.30 %, and on top of gap filling it lowered it (99.33 % at 6 m against 99.38 %).
+98.33 % with it hidden (``scenarios/team.toml``), against 98.60 % and 98.22 % with neither
+(``scenarios/team-rules.toml``; seeds 1-10; REPORT, "the relay rules before"). A relay zone margin
+(the relay's zones shrunk by 3-9 m more) was measured and removed (commits a771d0b and caaf0cc, two
+UAVs in layers): it raised coverage from 99.15 % to at most 99.30 % without gap filling, and with it
+lowered it (99.33 % at 6 m against 99.38 %).
 """
 
 from __future__ import annotations
