@@ -339,7 +339,7 @@ class RoadNetworkPredictor:
 
         Returns the leaves (a dead end ends its branch); a child whose weight cannot reach
         ``prune_weight`` even with the blinker's factor is not kept, unless that would keep no leaf
-        at all (every connection of a junction under the floor): then every child is kept.
+        at all (every connection of a junction under the floor): then the search is run again keeping every child.
         """
         p = self.params
         floor = p.prune_weight / p.blinker_weight

@@ -10,8 +10,8 @@ slots uncovered), ``hand_offs`` (changes of its assigned UAV after the first ass
 it), and with targets that part (SUMO splits, :mod:`covert_sumo.sim.split`) ``coverage_after_split``:
 the share of the slots covered from the one that ends at its first observation past the parting
 (target 0: the first parting of any other) to the end, tracked or not (a target never covered after
-its split scores 0), and ``predictor_resets`` (its road-network predictor's fresh enumerations, as a
-run's ``predictor_resets`` is target 0's; None with another predictor). ``coverage_share`` pools the
+its split scores 0), and ``predictor_resets`` (its road-network predictor's fresh enumerations; None
+with another predictor; the run's own ``predictor_resets`` is target 0's). ``coverage_share`` pools the
 targets: covered over tracked slots, summed over targets. Per
 UAV: its vehicle ``model``, ``mean_disguise`` (kappa over the slots it was assigned, against the target it was assigned
 to in each; NaN if never), ``energy_j`` (its own power model) and ``length_m`` over the mission, ``slots_assigned``,

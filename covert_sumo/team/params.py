@@ -17,9 +17,10 @@ The road look-ahead (``relay_turn_ahead_m`` 80 m) and gap filling (``relay_fill_
 both, two UAVs at one altitude covered 98.99 % pooled over the five routes with the route known and
 98.33 % with it hidden (``scenarios/team.toml``), against 98.60 % and 98.22 % with neither
 (``scenarios/team-rules.toml``; seeds 1-10; REPORT, "the relay rules before"). A relay zone margin
-(the relay's zones shrunk by 3-9 m more) was measured and removed (commits a771d0b and caaf0cc, two
-UAVs in layers): it raised coverage from 99.15 % to at most 99.30 % without gap filling, and with it
-lowered it (99.33 % at 6 m against 99.38 %).
+(the relay's zones shrunk by 3-9 m more) was measured and removed (two UAVs in layers, before the
+layers stopped replanning for horizontal closeness; ``git show d8503d1:results/REPORT.md``, "the
+relay's zone margin and gap filling"): it raised coverage from 99.15 % to at most 99.30 % without
+gap filling, and with it lowered it (99.33 % at 6 m against 99.38 %).
 """
 
 from __future__ import annotations
@@ -109,8 +110,8 @@ class Team(Section):
                                            "that the prediction does not reach (a target stopped before a turn) and "
                                            "waits in the zone past it (0: only the prediction)")
     relay_fill_gaps: bool = param(True, help="a relay holds its target's coming zone while the UAV assigned to it "
-                                             "plans to end the coming slot outside it (a recovery), replanning every "
-                                             "slot of that gap")
+                                             "plans to end the coming slot outside its zone (a recovery or its "
+                                             "approach), replanning every slot of that gap")
     relay_turn_rad: float = param(math.pi / 4.0, unit="rad", ge=0.0, le=math.pi,
                                   help="a relay without a branch to cover waits behind the road after a coming turn "
                                        "sharper than this (the predicted heading change over the horizon; pi: never)")

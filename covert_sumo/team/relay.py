@@ -4,11 +4,13 @@ At every team replan the UAVs that no target was assigned to are relays, numbere
 in UAV order; relay r serves target r mod M (M targets) with rank ``r // M + 1``. It plans in:
 
 0. **the target's coming zone, while the UAV assigned to it misses it** (with ``[team]
-   relay_fill_gaps``): when the assigned UAV's plan, made before the relay's this slot, ends the
-   coming slot outside the target's predicted zone (a recovery: the zone swings faster than it
-   can follow, or it is coming back from a hand-off), the zone of the target's predicted pose at
-   the coming slot, held for every slot, so that a relay near it covers that slot (a plan in the
-   moving zones would trade it for the later slots it cannot reach either). The relay replans
+   relay_fill_gaps``): when the assigned UAV's decision, stepped before the relay's this slot, ends
+   the coming slot outside the zone it planned in (its phase is not ``track``: a recovery, where the
+   zone swings faster than it can follow or it comes back from a hand-off, or its approach; at one
+   altitude that zone is the target's less the separation discs), the zone of the target's
+   predicted pose at the coming slot, held for every slot, so that a relay near it covers that slot
+   (a plan in the moving zones would trade it for the later slots it cannot reach either). It comes
+   before the branch rule, for every rank. The relay replans
    every slot the gap lasts, and when it closes;
 1. **the branch its rank names**, when the target's prediction is a mixture over routes
    (:meth:`~covert_sumo.prediction.Prediction.mixture`, a road-network predictor) that keeps more
@@ -113,7 +115,7 @@ def predicted_speed_mps(observation: TargetObservation, prediction: Prediction, 
     return float(np.hypot(*np.diff(xy, axis=0).T).sum()) / (len(prediction.poses) * slot_s)
 
 
-GAP, BRANCH, TURN, ROAD_TURN, AHEAD, OFFSET = "gap", "branch", "turn", "road-turn", "ahead", "offset"  # the docstring's
+GAP, BRANCH, TURN, ROAD_TURN, AHEAD, OFFSET = "gap", "branch", "turn", "road-turn", "ahead", "offset"  # rules 0-5
 
 
 def road_turn(observation: TargetObservation, road: FloatArray | None, turn_rad: float) -> FloatArray | None:

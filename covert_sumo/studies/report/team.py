@@ -178,8 +178,9 @@ def section_team_relay(b: Batch | None) -> tuple[list[str], list[Claim]]:
             "Two UAVs, one target, the route known; the five routes other than west-oakland-3 × the scenario's "
             "seeds. Offset: the relay flies the zones of a virtual target that far along the target's heading "
             "(0: the target's own zone, beside the assigned UAV); turn rule: before a coming turn sharper than "
-            "this the relay waits in the zone the turn swings to (π: never). Coverage pooled; exposure and "
-            "hand-offs per run (mean); real-time factor: median over runs.", "",
+            "this the relay waits in the zone the turn swings to (π: never). Measured with the road look-ahead "
+            "and gap filling off (pinned in the scenario: they were not the defaults then). Coverage pooled; "
+            "exposure and hand-offs per run (mean); real-time factor: median over runs.", "",
             "| relay offset | turn rule | runs | coverage | exposure | hand-offs / run | real-time factor |",
             "|---|---|---|---|---|---|---|"]
     for offset in b.values("team.relay_offset_m"):
@@ -234,8 +235,9 @@ def section_team_ahead(b: Batch | None) -> tuple[list[str], list[Claim]]:
     out += [
             "Two UAVs on the scenario's route and seeds, route known. With `relay_ahead` the relay, when no branch "
             "or turn needs it, waits in the zone of the last predicted pose while the target is predicted faster "
-            "than Vmax. Coverage pooled; hand-offs and exposure per run (mean); 'on ≥ off': seeds whose coverage "
-            "with the rule is at least that without.", ""]
+            "than Vmax. Measured with the road look-ahead and gap filling off (pinned in the scenario: they were "
+            "not the defaults then). Coverage pooled; hand-offs and exposure per run (mean); 'on ≥ off': seeds "
+            "whose coverage with the rule is at least that without.", ""]
     return out + _off_on(b, "team.relay_ahead", "relay ahead", lambda on: "on" if on else "off") + [""], []
 
 
@@ -331,8 +333,9 @@ def section_team_turn_ahead(b: Batch | None) -> tuple[list[str], list[Claim]]:
             "Two UAVs, one target, the route known (route-aware, which knows the road). With `relay_turn_ahead_m` "
             "the relay also looks that far along the target's road for a turn sharper than `relay_turn_rad` that "
             "the prediction does not reach (a target stopped at a light before a turn) and waits in the zone past "
-            "it. Coverage pooled; 'on ≥ off': seeds whose coverage with the look-ahead is at least that without.",
-            ""]
+            "it. Measured with gap filling off (pinned in the scenario: it was not the default then; both are "
+            "now, see the `team` batch). Coverage pooled; 'on ≥ off': seeds whose coverage with the look-ahead "
+            "is at least that without.", ""]
     return out + _off_on(b, "team.relay_turn_ahead_m", "look-ahead", lambda m: f"{float(m):g} m") + [""], []
 
 
@@ -363,7 +366,7 @@ Arm = tuple[str, list[dict[str, Any]]]  # a table row's label and its runs (rows
 
 
 def _arms(arms: list[Arm], baseline: str) -> list[str]:
-    """A table per route group and arm: coverage, exposure, runs at least as covered as the ``baseline`` arm's twin.
+    """One table, a row per route group and arm: coverage, exposure, runs at least as covered as their baseline twin.
 
     Each arm's runs are paired with the baseline arm's run of the same route and seed.
     """
