@@ -340,39 +340,28 @@ def section_team_turn_ahead(b: Batch | None) -> tuple[list[str], list[Claim]]:
 
 
 def _off_on(b: Batch, key: str, title: str, label: Callable[[Any], str]) -> list[str]:
-    """A table per route group and value of ``key``: coverage, hand-offs, exposure, and runs at least as covered as off.
-
-    'Off' is the value that is false or 0; 'on ≥ off' pairs each run with the off run of the same route and seed.
-    """
-    out = [f"| routes | {title} | runs | coverage | hand-offs / run | exposure | on ≥ off | slots below separation |",
-           "|---|---|---|---|---|---|---|---|"]
-    for name, members in _route_groups([str(r) for r in b.values("route")]):
-        share = {value: {(r["labels"]["route"], r["labels"]["seed"]): _share(_covered(r["metrics"]))
-                         for r in b.finished_rows(**{key: value}) if r["labels"]["route"] in members}
-                 for value in b.values(key)}
-        off = next((runs for value, runs in share.items() if not value), {})
-        for value in b.values(key):
-            ms = [r["metrics"] for r in b.finished_rows(**{key: value}) if r["labels"]["route"] in members]
-            if not ms:
-                continue
-            paired = [k for k in share[value] if k in off]
-            better = f"{sum(share[value][k] >= off[k] for k in paired)} of {len(paired)}" if value else "–"
-            out.append(f"| {name} | {label(value)} | {len(ms)} | {100 * _pooled(ms):.2f} % | {_hand_offs(ms):.1f} | "
-                       f"{_exposure(ms)} | {better} | {_separation(ms)[1]} |")
-    return out
+    """:func:`_arms` over the values of ``key``, each run paired with the 'off' run (false or 0) of its seed."""
+    values = b.values(key)
+    off = next((label(value) for value in values if not value), None)
+    return _arms([(label(value), b.finished_rows(**{key: value})) for value in values], off, title, "on ≥ off",
+                 hand_offs=True)
 
 
 Arm = tuple[str, list[dict[str, Any]]]  # a table row's label and its runs (rows of Batch.finished_rows)
 
 
-def _arms(arms: list[Arm], baseline: str) -> list[str]:
+def _arms(arms: list[Arm], baseline: str | None, title: str = "team", better: str | None = None,
+          hand_offs: bool = False) -> list[str]:
     """One table, a row per route group and arm: coverage, exposure, runs at least as covered as their baseline twin.
 
-    Each arm's runs are paired with the baseline arm's run of the same route and seed.
+    Each arm's runs are paired with the ``baseline`` arm's run of the same route and seed (None: no
+    baseline, nothing paired); ``title`` and ``better`` head the arm and pairing columns (``better``
+    default '≥ baseline'); ``hand_offs`` adds the hand-offs per run.
     """
-    base = dict(arms)[baseline]
-    out = [f"| routes | team | runs | coverage | exposure | ≥ {baseline} | slots below separation |",
-           "|---|---|---|---|---|---|---|"]
+    base = dict(arms)[baseline] if baseline is not None else []
+    extra = " hand-offs / run |" if hand_offs else ""
+    out = [f"| routes | {title} | runs | coverage |{extra} exposure | {better or f'≥ {baseline}'} | "
+           "slots below separation |", "|---|---|---|---|" + ("---|" if hand_offs else "") + "---|---|---|"]
     routes = list(dict.fromkeys(str(r["labels"]["route"]) for _, runs in arms for r in runs))
     for name, members in _route_groups(routes):
         twin = {(r["labels"]["route"], r["labels"]["seed"]): _share(_covered(r["metrics"])) for r in base
@@ -383,10 +372,11 @@ def _arms(arms: list[Arm], baseline: str) -> list[str]:
                 continue
             ms = [r["metrics"] for r in mine]
             paired = [(r, twin[k]) for r in mine if (k := (r["labels"]["route"], r["labels"]["seed"])) in twin]
-            better = "–" if label == baseline else \
+            wins = "–" if label == baseline else \
                 f"{sum(_share(_covered(r['metrics'])) >= t for r, t in paired)} of {len(paired)}"
-            out.append(f"| {name} | {label} | {len(ms)} | {100 * _pooled(ms):.2f} % | {_exposure(ms)} | {better} | "
-                       f"{_separation(ms)[1]} |")
+            moves = f" {_hand_offs(ms):.1f} |" if hand_offs else ""
+            out.append(f"| {name} | {label} | {len(ms)} | {100 * _pooled(ms):.2f} % |{moves} {_exposure(ms)} | "
+                       f"{wins} | {_separation(ms)[1]} |")
     return out
 
 
