@@ -45,6 +45,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 
 import numpy as np
 
@@ -118,20 +119,30 @@ def predicted_speed_mps(observation: TargetObservation, prediction: Prediction, 
 GAP, BRANCH, TURN, ROAD_TURN, AHEAD, OFFSET = "gap", "branch", "turn", "road-turn", "ahead", "offset"  # rules 0-5
 
 
-def road_turn(observation: TargetObservation, road: FloatArray | None, turn_rad: float) -> FloatArray | None:
-    """The first pose of ``road`` (poses ahead on the target's road) turned more than ``turn_rad`` from now (None)."""
+Road = FloatArray | Callable[[], FloatArray | None] | None  # poses ahead on the road, or what gives them when asked
+
+
+def road_turn(observation: TargetObservation, road: Road, turn_rad: float) -> FloatArray | None:
+    """The first pose of ``road`` (poses ahead on the target's road) turned more than ``turn_rad`` from now (None).
+
+    A callable ``road`` is called only when the turn rule can use it (``turn_rad`` < pi).
+    """
     if road is None or turn_rad >= math.pi:
         return None
+    if callable(road):
+        road = road()
+        if road is None:
+            return None
     turned = np.abs(wrap_angle(road[:, 2] - observation.heading)) > turn_rad
     return road[int(np.argmax(turned))] if turned.any() else None
 
 
 def relay_rule(observation: TargetObservation, prediction: Prediction, rank: int, turn_rad: float = math.pi,
-               ahead_mps: float = math.inf, slot_s: float = 1.0, road: FloatArray | None = None,
-               gap: bool = False) -> str:
+               ahead_mps: float = math.inf, slot_s: float = 1.0, road: Road = None, gap: bool = False) -> str:
     """Which rule of the module docstring a relay of ``rank`` follows (:data:`GAP`, :data:`BRANCH`, ...).
 
-    ``road``: poses ahead on the target's road (:class:`~covert_sumo.prediction.RoadAheadPredictor`), or None;
+    ``road``: poses ahead on the target's road (:class:`~covert_sumo.prediction.RoadAheadPredictor`), a callable
+    giving them (asked only when the rules before do not decide), or None;
     ``gap``: the assigned UAV's plan misses the target's coming zone (and the team fills gaps).
     """
     if gap:
@@ -149,7 +160,7 @@ def relay_rule(observation: TargetObservation, prediction: Prediction, rank: int
 
 def relay_zones(tracker: CovertTracker, observation: TargetObservation, prediction: Prediction, rank: int,
                 offset_m: float, turn_rad: float = math.pi, ahead_mps: float = math.inf, slot_s: float = 1.0,
-                wind_mps: tuple[float, float] = (0.0, 0.0), road: FloatArray | None = None,
+                wind_mps: tuple[float, float] = (0.0, 0.0), road: Road = None,
                 gap: bool = False) -> list[FlightZone]:
     """The zones relay of ``rank`` (>= 1) plans in for its target's ``prediction`` (the rule in the docstring).
 

@@ -104,9 +104,9 @@ class Seat:
         """The target's zones when assigned, a relay's otherwise."""
         if self.rank == 0:
             return tracker.zones_for(observation, prediction)
+        road = functools.cache(lambda: self.road(tracker, observation))  # looked up once, only if a rule needs it
         return relay_zones(tracker, observation, prediction, self.rank, self.offset_m, self.turn_rad,
-                           self.ahead_mps, self.slot_s, tracker.plan_wind_mps, self.road(tracker, observation),
-                           self.gap)
+                           self.ahead_mps, self.slot_s, tracker.plan_wind_mps, road, self.gap)
 
     def constrain(self, zones: list[FlightZone]) -> list[FlightZone]:
         """The zones less the discs around the other members' planned points."""
