@@ -522,3 +522,24 @@ def test_a_single_uavs_zones_are_drawn_as_before(two_targets: Path, tmp_path: Pa
         assert mark.findtext(f"{KML}description") == \
             f"replan reason: {reason or 'none'}; UAV in zone: {'unknown' if inside is None else inside}"
         assert mark.findtext(f".//{KML}coordinates") == " ".join(f"{lon!r},{lat!r}" for lon, lat in ring)
+
+
+def test_a_targets_zone_ends_when_no_uav_is_assigned_to_it(retargeted: Path, tmp_path: Path) -> None:
+    """More targets than UAVs: from slot ``cut`` on no UAV covers target 1, so its last zone ends there."""
+    run_dir = tmp_path / "run"
+    shutil.copytree(retargeted, run_dir)
+    rows = _rows(run_dir / TEAM_CSV)
+    cut = SWAP_SLOT + 3
+    dropped = [{**r, "role": "relay", "target": "0", "relay_rank": "1"}
+               if r["target"] == "1" and int(r["slot"]) >= cut else r for r in rows]
+    with (run_dir / TEAM_CSV).open("w", encoding="utf-8", newline="") as stream:
+        writer = csv.DictWriter(stream, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(dropped)
+    run = export.read_run(run_dir)
+    zones = export.zone_rings(run, export.net_geo(export.resolve_net(run, None)))
+    times = {int(r["slot"]): float(r["time_s"]) for r in _rows(run_dir / "steps.csv")}
+    mine = [z for z in zones if z.target == 1]
+    assert mine and all(z.slot < cut for z in mine) and mine[-1].end_s == times[cut]
+    assert [z.end_s for z in mine[:-1]] == [z.begin_s for z in mine[1:]]
+    assert [z.end_s for z in zones if z.target == 0][-1] == max(times.values())  # target 0 keeps its UAV

@@ -10,7 +10,8 @@ A single UAV's run draws the replans of ``steps.csv`` (the UAV against its targe
 (``team.csv``) draws, for every target j, the zone Φ(q_j[k]) at each replan of the UAV assigned to
 it (``team.csv`` rows with role ``assigned``, target j and a replan reason; target j's pose q_j[k]
 from ``targets.csv`` row k, or ``steps.csv``'s for target 0 in a folder without it), current until
-j's next one; whether that UAV was in it is measured here, since ``team.csv``'s ``in_zone`` is
+j's next one, or until the first slot after it in which no UAV is assigned to j (more targets than
+UAVs); whether that UAV was in it is measured here, since ``team.csv``'s ``in_zone`` is
 "in *some* target's zone".
 """
 
@@ -50,7 +51,8 @@ def rings(replans: Sequence[StepRow], last_s: float, shape: tuple[float, float, 
 
     A row has ``slot``, ``time_s`` [s], the target's pose (:data:`POSE_COLUMNS`, [m], [rad]),
     ``replan_reason`` and ``in_zone``, and with ``team`` the ``target`` and ``uav``; ``last_s`` [s]
-    ends the last zone; ``shape`` is (R1 [m], R2 [m], μ [rad]).
+    ends the last zone; a row's ``until_s`` [s], if it has one, ends its zone sooner; ``shape`` is
+    (R1 [m], R2 [m], μ [rad]).
     """
     r1, r2, mu = shape
     out = []
@@ -58,7 +60,8 @@ def rings(replans: Sequence[StepRow], last_s: float, shape: tuple[float, float, 
         x, y, heading = (cast(float, r[name]) for name in POSE_COLUMNS)
         ring_xy = zone_outline_xy(x, y, heading, r1, r2, mu)
         lon, lat = geo.lonlat([p[0] for p in ring_xy], [p[1] for p in ring_xy])
-        end_s = cast(float, replans[i + 1]["time_s"]) if i + 1 < len(replans) else last_s
+        end_s = min(cast(float, replans[i + 1]["time_s"]) if i + 1 < len(replans) else last_s,
+                    cast(float, r.get("until_s", last_s)))
         reason, inside = r.get("replan_reason"), r.get("in_zone")
         out.append(ZoneRing(cast(int, r["slot"]), cast(float, r["time_s"]), end_s,
                             reason if isinstance(reason, str) else None, inside if isinstance(inside, bool) else None,
@@ -72,12 +75,14 @@ def team_replans(run: RunData) -> dict[int, list[StepRow]] | None:
     """Per target j (ascending), the replans of the UAV assigned to it, in time order (module docstring).
 
     Each row is the ``team.csv`` row with the observation's ``time_s``, target j's pose
-    (:data:`POSE_COLUMNS`) and ``in_zone``: that UAV in Φ(q_j[k]) at t_k. None for a run that is no team's.
+    (:data:`POSE_COLUMNS`), ``in_zone``: that UAV in Φ(q_j[k]) at t_k, and, when j is left without a UAV
+    later, ``until_s``: the time of the first such slot. None for a run that is no team's.
     """
     team = run.team()
     if team is None:
         return None
     steps = {cast(int, r["slot"]): r for r in run.rows}
+    covered = {(cast(int, row["slot"]), row["target"]) for row in team.rows() if row["role"] == "assigned"}
     table = run.targets()
     poses = ({(cast(int, r["slot"]), cast(int, r["target"])): r for r in table.rows()} if table is not None
              else {(slot, 0): r for slot, r in steps.items()})
@@ -94,8 +99,10 @@ def team_replans(run: RunData) -> dict[int, list[StepRow]] | None:
         x, y, heading = (cast(float, pose[name]) for name in POSE_COLUMNS)
         inside = bool(feasible_zone((x, y), heading, shape).contains(cast(float, row["uav_x"]),
                                                                       cast(float, row["uav_y"])))
+        uncovered = next((k for k in sorted(steps) if k > slot and (k, j) not in covered), None)
         out.setdefault(j, {})[slot] = {**row, "time_s": step["time_s"], "target_x": x, "target_y": y,
-                                       "target_heading": heading, "in_zone": inside}
+                                       "target_heading": heading, "in_zone": inside,
+                                       **({"until_s": steps[uncovered]["time_s"]} if uncovered is not None else {})}
     return {j: [by_slot[k] for k in sorted(by_slot)] for j, by_slot in sorted(out.items())}
 
 

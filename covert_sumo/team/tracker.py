@@ -420,6 +420,9 @@ def finish_team(target_poses: FloatArray | Sequence[FloatArray], tracker: TeamTr
     enumerations (None: not a road-network predictor).
     """
     poses = [target_poses] if isinstance(target_poses, np.ndarray) else list(target_poses)
+    for name, per_target in (("split_slots", split_slots), ("predictor_resets", predictor_resets)):
+        if per_target and len(per_target) != len(poses):
+            raise ValueError(f"finish_team: {len(per_target)} {name} for {len(poses)} targets")
     k_slots = len(poses[0]) - 1
     results = [finish_mission(poses[0], start, decisions[:k_slots], limits, disguise, shape,
                               member.recovery_replans, wind_mps=wind_mps)

@@ -30,6 +30,7 @@ from covert_sumo.team.separation import min_distance_per_slot
 from covert_sumo.team.tracker import (
     TEAM_REPLAN,
     TeamFlight,
+    finish_team,
     fly_team_synthetic,
     fly_team_track,
     team_starts,
@@ -337,3 +338,10 @@ def test_the_relay_waits_at_a_fixed_ground_point_past_the_turn_in_wind() -> None
     back = held.poses[:, :2] + t * np.array(wind)  # over the ground again
     assert np.allclose(back[:turn + 1], ground[turn, :2]) and np.allclose(back[turn + 1:], ground[turn + 1:, :2])
     assert (obs.x, obs.y, obs.heading) == pytest.approx((10.0, 5.0, np.pi / 2))  # now: the same ground point
+
+
+def test_finish_team_refuses_per_target_lists_of_another_length() -> None:
+    poses = [np.zeros((3, 3))] * 2  # two targets
+    for key in ("split_slots", "predictor_resets"):
+        with pytest.raises(ValueError, match=f"1 {key} for 2 targets"):
+            finish_team(poses, None, None, None, **{key: (1,)})  # type: ignore[arg-type]
