@@ -118,6 +118,7 @@ class CovertTracker:
     zone_policy: ZonePolicy | None = None  # a team's change of the zones planned in (None: the target's zones)
     _pending: tuple[TargetObservation, TargetObservation, str, float] | None = None  # replan_due's (given, seen, ...)
     _forced: str = ""  # replan reason forced on the next step (force_replan)
+    _begun: tuple[TargetObservation, TargetObservation, str, float] | None = None  # begin_step's (given, seen, ...)
     _views: dict[int, tuple[TargetObservation, TargetObservation]] = field(default_factory=dict)  # this slot's
 
     def __post_init__(self) -> None:
@@ -307,25 +308,49 @@ class CovertTracker:
         self._forced = reason
 
     def step(self, observation: TargetObservation) -> SlotDecision:
-        """Decide and fly one slot; advances the tracker's UAV state."""
+        """Decide and fly one slot; advances the tracker's UAV state (:meth:`begin_step`, :meth:`plan_in`, ...)."""
+        zones = self.begin_step(observation)
+        return self.end_step(self.plan_in(zones) if zones is not None else None)
+
+    def begin_step(self, observation: TargetObservation) -> list[FlightZone] | None:
+        """A slot up to its plan: the zones to plan in if it replans (the prediction is made here), else None.
+
+        :meth:`end_step` then flies the slot, given :meth:`plan_in`'s plan for these zones (None when
+        none were returned). A team plans several members' zones on threads of their own in between.
+        """
         if self._pending is None or self._pending[0] is not observation:
             self.replan_due(observation)
         assert self._pending is not None
-        _, observation, reason, err = self._pending
+        given, observation, reason, err = self._pending
         self._pending = None
         reason, self._forced = reason or self._forced, ""
+        self._begun = (given, observation, reason, err)
+        if not reason:
+            return None
+        self._prediction = self.predictor.predict(observation, self.planner.zones_per_replan)
+        if isinstance(self.predictor, BranchingPredictor):
+            self._branches = self.predictor.branch_set(observation, self.planner.zones_per_replan)
+        self._prediction_slot = observation.slot
+        if self.flight is not None:
+            self._plan_wind = self.flight.planning_wind_mps
+        air_prediction = self._in_air_frame(self._prediction)
+        return self.zone_policy.zones(self, observation, air_prediction) if self.zone_policy else \
+            self.zones_for(observation, air_prediction)
+
+    def plan_in(self, zones: list[FlightZone]) -> Plan:
+        """The plan (air-mass frame) for :meth:`begin_step`'s zones; uses only this tracker's planner and state."""
+        return self._plan_under_branches(zones)
+
+    def end_step(self, air_plan: Plan | None) -> SlotDecision:
+        """Fly the slot :meth:`begin_step` began, with ``air_plan`` (:meth:`plan_in`'s) when it replans."""
+        assert self._begun is not None, "end_step without begin_step"
+        _, _, reason, err = self._begun
+        self._begun = None
+        if (air_plan is None) == bool(reason):
+            raise ValueError("end_step: a plan is given exactly when begin_step returned zones")
         ms = 0.0
-        if reason:
-            self._prediction = self.predictor.predict(observation, self.planner.zones_per_replan)
-            if isinstance(self.predictor, BranchingPredictor):
-                self._branches = self.predictor.branch_set(observation, self.planner.zones_per_replan)
-            self._prediction_slot = observation.slot
-            if self.flight is not None:
-                self._plan_wind = self.flight.planning_wind_mps
-            air_prediction = self._in_air_frame(self._prediction)
-            zones = self.zone_policy.zones(self, observation, air_prediction) if self.zone_policy else \
-                self.zones_for(observation, air_prediction)
-            self._air_plan = self._plan_under_branches(zones)
+        if air_plan is not None:
+            self._air_plan = air_plan
             self._plan = self._over_ground(self._air_plan)
             self._step = 0
             ms = self._plan.diagnostics.time_ms

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from covert_sumo.errors import ConfigError
 from covert_sumo.mission import CovertTracker, SlotDecision
 from covert_sumo.model import DEFAULT_DEVIATION_SHARE
+from covert_sumo.planners.plan import Plan
 from covert_sumo.prediction import TargetObservation
 
 DEVIATION, SIGNAL_CHANGE = "deviation", "signal-change"
@@ -94,22 +95,17 @@ class SumoTracker(CovertTracker):
             return SIGNAL_CHANGE
         return ""
 
-    def step(self, observation: TargetObservation) -> SlotDecision:
-        """One slot of the core tracker; on a replan, remember the nearest light's class; tell ``on_slot``.
+    def end_step(self, air_plan: Plan | None) -> SlotDecision:
+        """The core tracker's slot end; on a replan, remember the nearest light's class; tell ``on_slot``.
 
-        Parameters
-        ----------
-        observation : TargetObservation
-            The observation of this slot.
-
-        Returns
-        -------
-        SlotDecision
-            The core tracker's decision.
+        ``on_slot`` is told of the observation given to :meth:`~covert_sumo.mission.CovertTracker.begin_step`
+        and the decision (:meth:`~covert_sumo.mission.CovertTracker.end_step`).
         """
-        decision = super().step(observation)
+        assert self._begun is not None, "end_step without begin_step"
+        given = self._begun[0]
+        decision = super().end_step(air_plan)
         if decision.replan_reason:
-            self._signal_at_plan = nearest_signal(observation, self.route_known)
+            self._signal_at_plan = nearest_signal(given, self.route_known)
         if self.on_slot is not None:
-            self.on_slot(observation, decision)
+            self.on_slot(given, decision)
         return decision

@@ -320,27 +320,59 @@ class TeamTracker:
                     reasons[i] = TEAM_REPLAN
         now = seen[0].slot
         earlier: list[int] = []  # members stepped before this one this slot (higher priority)
-        for i in self.order():
-            seat, member = self.seats[i], self.members[i]
-            later = [j for j in range(len(self.members)) if j != i and j not in earlier and self.decisions[j]]
-            seat.others = [] if self.team.layered else \
-                self._points(i, earlier, now) + [_first_only(self._in_force(j, now, i)) for j in later]
-            if not reasons[i] and self.decisions[i] and not self.team.layered and not clear_of(
-                    self._in_force(i, now, i), self._points(i, earlier, now), seat.radius_m):
-                member.force_replan(TEAM_REPLAN)  # its plan in force comes too close to a new one (no layers)
-            ready = self._probed[i].ready
-            if ready is not None and seat.others and not (ready.diagnostics.feasible and clear_of(
-                    _own_points(ready, member.planner.zones_per_replan), seat.others, seat.radius_m)):
-                self._probed[i].ready = None  # with discs to keep: only an in-zone probe clear of them is the plan
-            if seat.rank and self.team.relay_fill_gaps:
-                self._watch_gap(i, reasons[i])
-            decision = member.step(seen[seat.target])
-            self._probed[i].ready = None
-            self.decisions[i].append(decision)
-            self.roles[i].append(SlotRole(seat.target, seat.rank))
-            earlier.append(i)
+        for wave in self._waves():
+            zones = {}
+            for i in wave:
+                self._seat(i, earlier, now, reasons[i])
+                zones[i] = self.members[i].begin_step(seen[self.seats[i].target])
+            plans = self._plan_wave({i: z for i, z in zones.items() if z is not None})
+            for i in wave:
+                self.decisions[i].append(self.members[i].end_step(plans.get(i)))
+                self._probed[i].ready = None
+                self.roles[i].append(SlotRole(self.seats[i].target, self.seats[i].rank))
+                earlier.append(i)
         self.step_ms.append((time.perf_counter() - t0) * 1e3)
         return self.decisions[0][-1]
+
+    def _waves(self) -> list[list[int]]:
+        """The members in planning priority (:meth:`order`), grouped into the waves whose plans run in parallel.
+
+        At one altitude each member plans against the plans made before it: one member per wave.
+        In altitude layers no plan depends on another's, but a relay's gap rule does on its target's
+        assigned UAV's decision this slot: the assigned members, then the relays.
+        """
+        order = self.order()
+        if not self.team.layered:
+            return [[i] for i in order]
+        assigned = [u for u in (self.assignment or ()) if u is not None]
+        return [wave for wave in (order[:len(assigned)], order[len(assigned):]) if wave]
+
+    def _seat(self, i: int, earlier: Sequence[int], now: int, reason: str) -> None:
+        """Member ``i``'s seat before it steps: the discs it keeps, a replan it must make, the probe it may fly."""
+        seat, member = self.seats[i], self.members[i]
+        later = [j for j in range(len(self.members)) if j != i and j not in earlier and self.decisions[j]]
+        seat.others = [] if self.team.layered else \
+            self._points(i, earlier, now) + [_first_only(self._in_force(j, now, i)) for j in later]
+        if not reason and self.decisions[i] and not self.team.layered and not clear_of(
+                self._in_force(i, now, i), self._points(i, earlier, now), seat.radius_m):
+            member.force_replan(TEAM_REPLAN)  # its plan in force comes too close to a new one (no layers)
+        ready = self._probed[i].ready
+        if ready is not None and seat.others and not (ready.diagnostics.feasible and clear_of(
+                _own_points(ready, member.planner.zones_per_replan), seat.others, seat.radius_m)):
+            self._probed[i].ready = None  # with discs to keep: only an in-zone probe clear of them is the plan
+        if seat.rank and self.team.relay_fill_gaps:
+            self._watch_gap(i, reason)
+
+    def _plan_wave(self, zones: dict[int, list[FlightZone]]) -> dict[int, Plan]:
+        """Each member's plan in its zones (:meth:`~covert_sumo.mission.CovertTracker.plan_in`), in parallel.
+
+        Every plan uses only its member's planner and state, so the plans do not depend on the
+        threads (:data:`PROBE_WORKERS`, the probes' pool) they run on.
+        """
+        if len(zones) < 2 or PROBE_WORKERS < 2:
+            return {i: self.members[i].plan_in(z) for i, z in zones.items()}
+        futures = {i: _probe_pool().submit(self.members[i].plan_in, z) for i, z in zones.items()}
+        return {i: future.result() for i, future in futures.items()}
 
     def _watch_gap(self, i: int, reason: str) -> None:
         """Relay ``i``: whether its target's assigned UAV, stepped already this slot, misses the coming zone.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -55,6 +56,40 @@ def test_layered_teams_plan_in_the_plain_zones_and_keep_the_separation_in_3d(see
     assert summary["min_separation_m"] == pytest.approx(float(three_d.min()))
     flat = min_distance_per_slot(tracks)  # horizontally they may come closer than the separation
     assert np.all(three_d >= flat) and np.all(three_d ** 2 <= flat ** 2 + (heights[-1] - heights[0]) ** 2 + 1e-6)
+
+
+class _Recording(ThreadPoolExecutor):
+    """A two-thread pool that records the name of every callable it is given."""
+
+    def __init__(self) -> None:
+        super().__init__(2)
+        self.names: list[str] = []
+
+    def submit(self, fn, /, *args, **kwargs):  # type: ignore[no-untyped-def]
+        self.names.append(fn.__name__)
+        return super().submit(fn, *args, **kwargs)
+
+
+@pytest.mark.parametrize("road", ["road1", "turn90"])
+def test_layered_members_plan_in_parallel_waves_with_the_sequential_results(road: str, monkeypatch) -> None:
+    """Three UAVs, one target: the two relays plan on two threads, and every decision is what one thread makes."""
+    mission = synthetic(road, 40, {"team.uavs": 3, "team.layer_spacing_m": 10.0, "seed": 3, **SMALL})
+
+    def fly(workers: int) -> tuple[list[list[tuple[float, ...]]], list[str]]:
+        pool = _Recording()
+        monkeypatch.setattr(tracker_module, "PROBE_WORKERS", workers)
+        monkeypatch.setattr(tracker_module, "_probe_pool", lambda: pool)
+        flight = fly_team_synthetic(mission, paper_road(road))
+        pool.shutdown()
+        decisions = [[(d.uav_next.x, d.uav_next.y, d.uav_next.heading, d.speed, d.phase, d.plan.objective)
+                      for d in r.decisions]
+                     for r in flight.results]
+        return decisions, pool.names
+
+    parallel, names = fly(2)
+    sequential, none = fly(1)
+    assert "plan_in" in names and none == []  # the relays' plans ran on the pool, and only with two workers
+    assert parallel == sequential
 
 
 def test_team_csv_carries_each_uavs_layer(tmp_path) -> None:
