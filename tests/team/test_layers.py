@@ -75,7 +75,7 @@ def test_layered_members_plan_in_parallel_waves_with_the_sequential_results(road
     """Three UAVs, one target: the two relays plan on two threads, and every decision is what one thread makes."""
     mission = synthetic(road, 40, {"team.uavs": 3, "team.layer_spacing_m": 10.0, "seed": 3, **SMALL})
 
-    def fly(workers: int) -> tuple[list[list[tuple[object, ...]]], list[str]]:
+    def fly(workers: int) -> tuple[object, list[str]]:
         pool = _Recording()
         monkeypatch.setattr(tracker_module, "PROBE_WORKERS", workers)
         monkeypatch.setattr(tracker_module, "_probe_pool", lambda: pool)
