@@ -1,4 +1,4 @@
-"""The replay page of a run: the data it embeds (lanes, tracks, zone shape, kept branches, curves) and the page.
+"""The replay page of a run: the data it embeds (lanes, tracks, zones, kept branches, curves) and the page.
 
 The page is the package data ``replay.html`` with ``replay.css``, ``error_hook.js`` and
 ``replay.js`` put inline (read with :mod:`importlib.resources`), the colours and the title filled
@@ -12,8 +12,20 @@ Every vehicle (:func:`covert_sumo.export.source.vehicles`: the target and the UA
 target and UAV) is drawn in its own colour, its whole track faint, its trail up to the slot shown
 and a marker with its heading, named in the legend; the data's ``vehicles`` list holds each one's
 ``id``, ``name``, ``colour`` and ``pose`` [x m, y m, heading rad] per observation (null where its
-table has no row). The zone, the sight line and the curves are UAV 0's against target 0
-(``steps.csv``).
+table has no row).
+
+The zones at the slot shown k (the data's ``shape``: R1, R2 [m], μ [rad]; Φ(q) is the sector μ of
+the annulus R1..R2 behind the pose q, :func:`covert_sumo.zones.feasible_zone`): a single UAV's run
+draws its target's Φ(q[k]), green while the UAV is in it and orange while it is not (``steps.csv``'s
+``in_zone`` at row k: the UAV in Φ(q[k]) at t_k), and the sight line from the target to the UAV. A
+team's run (``team.csv``) draws every target j's Φ(q_j[k]) in the target's colour instead, filled
+(opacity 0.22) while a UAV covers the target, with a sight line in that UAV's colour from the target
+to it, and dashed, nearly empty (opacity 0.05), while none does or it is not known; the info line
+names, per target, the UAV covering it. Its data's ``zones`` (a team's only: a single UAV's data is
+unchanged) hold per target the vehicle id ``target``, a ``label`` and per observation k ``covered``
+and ``covered_by`` (that UAV's id): ``targets.csv`` row k-1's, since its row k is the slot from t_k
+to t_k+1 (:func:`_coverage`). The kept branches' zones and the info line's phase and replan reason
+are UAV 0's (``steps.csv``, ``branches.csv``), the curves UAV 0's against target 0.
 """
 
 from __future__ import annotations
@@ -29,7 +41,7 @@ import sumolib
 from covert_sumo.export.source import Vehicle, vehicles
 from covert_sumo.export.style import TARGET_COLOUR, UAV_COLOUR, ZONE_COLOUR, is_finite
 from covert_sumo.results.reader import RunData
-from covert_sumo.results.schema import OSM_ATTRIBUTION
+from covert_sumo.results.schema import OSM_ATTRIBUTION, vehicle_id
 from covert_sumo.results.table import StepRow
 
 VIEW_MARGIN_M = 250.0  # network drawn this far around the tracks in the replay [m]
@@ -92,6 +104,25 @@ def _poses(vehicle: Vehicle, rows: list[StepRow]) -> list[list[float | None]]:
             for p in poses]
 
 
+def _coverage(fleet: list[Vehicle], rows: list[StepRow]) -> list[dict[str, Any]]:
+    """A team's zones: per target, at each ``steps.csv`` row's observation k, covered or not and by which UAV.
+
+    ``targets.csv`` row k's ``covered``/``covered_by`` are the slot from t_k to t_k+1 (some UAV ends it
+    in Φ(q_j[k+1])), so the target is covered at t_k as row k-1 says: the time ``steps.csv``'s
+    ``in_zone`` at row k (the UAV in Φ(q[k]) at t_k) and the drawn poses are of. Null at k = 0 and
+    where the target has no row k-1 (or no ``targets.csv``).
+    """
+    out = []
+    for target in (v for v in fleet if v.role == "target"):
+        by_slot = {r["slot"]: r for r in target.rows}
+        ended = [by_slot.get(cast(int, r["slot"]) - 1, {}) for r in rows]  # the row of the slot ending at t_k
+        by = [e.get("covered_by") for e in ended]
+        out.append({"target": target.id, "label": f"target {target.index}",
+                    "covered": [e.get("covered") for e in ended],
+                    "covered_by": [vehicle_id("uav", u) if isinstance(u, int) else None for u in by]})
+    return out
+
+
 def replay_data(run: RunData, net_path: Path | None) -> dict[str, Any]:
     """Return the JSON embedded in ``replay.html``."""
     rows = run.rows
@@ -117,6 +148,7 @@ def replay_data(run: RunData, net_path: Path | None) -> dict[str, Any]:
         "uav": [[_num(r["uav_x"], 2), _num(r["uav_y"], 2), _num(r["uav_heading"], 4)] for r in rows],
         "vehicles": [{"id": v.id, "name": v.name, "colour": v.colour, "role": v.role, "pose": _poses(v, rows)}
                      for v in fleet],
+        **({"zones": _coverage(fleet, rows)} if fleet[0].team else {}),
         "in_zone": [bool(r.get("in_zone")) for r in rows],
         "out_cause": [r.get("out_cause") or "" for r in rows],
         "phase": [r.get("phase") or "" for r in rows],

@@ -30,6 +30,12 @@
     parent.appendChild(e);
     return e;
   }
+  function swatch(style, parent) {  // a legend entry's colour (CSS)
+    var sw = document.createElement("span");
+    sw.className = "sw";
+    sw.setAttribute("style", style);
+    parent.appendChild(sw);
+  }
   // every vehicle (targets, then UAVs) in its own colour: its whole track, its trail, its marker, a legend entry
   D.vehicles.forEach(function (v) {
     el("polyline", {id: v.id + "-track", "class": "track", stroke: v.colour, points: ptsOf(v.pose, K)}, $("tracks"));
@@ -37,20 +43,36 @@
     var marker = el("g", {id: v.id + "-marker"}, $("markers"));
     el("circle", {id: v.id + "-dot", "class": "dot", fill: v.colour, stroke: "#fff"}, marker);
     el("line", {id: v.id + "-head", "class": "head", stroke: v.colour}, marker);
-    var sw = document.createElement("span");
-    sw.className = "sw";
-    sw.style.background = v.colour;
-    $("legend-vehicles").appendChild(sw);
+    swatch("background:" + v.colour, $("legend-vehicles"));
     $("legend-vehicles").appendChild(document.createTextNode(v.name));
   });
+  var byId = {};
+  D.vehicles.forEach(function (v) { byId[v.id] = v; });
+  // a team's run (D.zones): every target's zone in its colour and a sight line to the UAV covering it, in place of
+  // the one zone (green, orange while the UAV is out of it) and sight line of UAV 0 against target 0
+  if (D.zones) {
+    $("zone").remove();
+    $("sight").remove();
+    $("legend-out").hidden = true;
+    var legendZones = $("legend-zones");
+    legendZones.textContent = "";
+    D.zones.forEach(function (z) {
+      var c = byId[z.target].colour;
+      el("path", {id: z.target + "-zone", "class": "zone", fill: c, stroke: c}, $("zones"));
+      el("line", {id: z.target + "-sight", "class": "sight"}, $("sights"));
+      swatch("background:" + c + ";opacity:.5", legendZones);
+    });
+    legendZones.appendChild(document.createTextNode(
+      "zone \u03a6(q_j[k]) of each target: filled, a line to the UAV covering it; dashed: not covered"));
+  }
   function widths() {  // line widths and marker sizes in screen pixels, whatever the zoom
     var px = function (n) { return (n * scale).toFixed(3); };
     var each = function (sel, f) { Array.prototype.forEach.call(map.querySelectorAll(sel), f); };
     each(".lane", function (e) { e.setAttribute("stroke-width", px(2.2)); });
     each(".track", function (e) { e.setAttribute("stroke-width", px(2)); });
     each(".trail", function (e) { e.setAttribute("stroke-width", px(3.5)); });
-    $("zone").setAttribute("stroke-width", px(1));
-    $("sight").setAttribute("stroke-width", px(1));
+    each(".zone", function (e) { e.setAttribute("stroke-width", px(1)); });
+    each(".sight", function (e) { e.setAttribute("stroke-width", px(1)); });
     each(".dot", function (e) { e.setAttribute("r", px(7)); e.setAttribute("stroke-width", px(1.5)); });
     each(".head", function (e) { e.setAttribute("stroke-width", px(2.5)); });
   }
@@ -115,6 +137,25 @@
     head.setAttribute("x2", (p[0] + len * Math.cos(p[2])).toFixed(2));
     head.setAttribute("y2", (p[1] + len * Math.sin(p[2])).toFixed(2));
   }
+  function sight(line, q, u) {  // the sight line from a target at q to a UAV at u
+    line.setAttribute("x1", q[0]); line.setAttribute("y1", q[1]); line.setAttribute("x2", u[0]); line.setAttribute("y2", u[1]);
+  }
+  function cover(z, k) {  // a team's target z at slot k: its zone, filled while a UAV covers it, and the line to that UAV
+    var q = byId[z.target].pose[k], by = z.covered[k] ? z.covered_by[k] : null, u = by === null ? null : byId[by].pose[k];
+    var zone = $(z.target + "-zone"), line = $(z.target + "-sight");
+    zone.setAttribute("visibility", q[0] === null ? "hidden" : "visible");
+    if (q[0] !== null) zone.setAttribute("d", zonePath(q));
+    zone.setAttribute("fill-opacity", z.covered[k] ? "0.22" : "0.05");
+    zone.setAttribute("stroke-dasharray", z.covered[k] ? "none" : "4 3");
+    var seen = q[0] !== null && u !== null && u[0] !== null;
+    line.setAttribute("visibility", seen ? "visible" : "hidden");
+    if (seen) { sight(line, q, u); line.setAttribute("stroke", byId[by].colour); }
+  }
+  function coverage(k) {  // a team's: whether each target is covered at slot k, and by which UAV
+    return D.zones.map(function (z) {
+      return z.label + ": " + (z.covered[k] === null ? "\u2013" : z.covered[k] ? "covered by " + byId[z.covered_by[k]].name : "not covered");
+    }).join(", ");
+  }
 
   var charts = [["kappa", "\u03ba disguise", ""], ["d", "d distance", " m"], ["nu", "\u03bd UAV speed", " m/s"],
                 ["h", "UAV height above the target", " m"]];
@@ -167,21 +208,26 @@
       p.setAttribute("stroke-width", (1 * scale).toFixed(2));
       branches.appendChild(p);
     });
-    var zone = $("zone");
-    zone.setAttribute("d", zonePath(q));
-    zone.setAttribute("fill", D.in_zone[k] ? "@@ZONE@@" : "#ff7f0e");
-    var s = $("sight"); s.setAttribute("x1", q[0]); s.setAttribute("y1", q[1]); s.setAttribute("x2", u[0]); s.setAttribute("y2", u[1]);
+    if (D.zones) D.zones.forEach(function (z) { cover(z, k); });
+    else {
+      $("zone").setAttribute("d", zonePath(q));
+      $("zone").setAttribute("fill", D.in_zone[k] ? "@@ZONE@@" : "#ff7f0e");
+      sight($("sight"), q, u);
+    }
     charts.forEach(function (c) { var xx = cursors[c[0]].x(k).toFixed(1);
       cursors[c[0]].cursor.setAttribute("x1", xx); cursors[c[0]].cursor.setAttribute("x2", xx);
       $("label-" + c[0]).textContent = c[1] + ": " + fmt(D.metrics[c[0]][k], c[2]); });
     $("info").textContent = "t = " + D.time[k].toFixed(1) + " s, slot " + k + "/" + K + ", " +
-      (D.phase[k] || "end") + ", " + (D.in_zone[k] ? "in zone" : "out of zone" + (D.out_cause[k] ? " (" + D.out_cause[k] + ")" : "")) +
+      (D.phase[k] || "end") + ", " + (D.zones ? coverage(k) :
+        D.in_zone[k] ? "in zone" : "out of zone" + (D.out_cause[k] ? " (" + D.out_cause[k] + ")" : "")) +
       (D.replan[k] ? ", replan: " + D.replan[k] : "");
     status.dataset.slot = String(k);
     status.dataset.branches = String(kept.length);
     status.dataset.target = q[0] + "," + q[1];
     status.dataset.uav = u[0] + "," + u[1];
     status.dataset.vehicles = D.vehicles.map(function (v) { return v.id + ":" + v.pose[k][0] + "," + v.pose[k][1]; }).join(" ");
+    if (D.zones) status.dataset.coverage = D.zones.map(function (z) {  // target id: covering UAV's id, none or unknown
+      return z.target + ":" + (z.covered[k] === null ? "unknown" : z.covered[k] ? z.covered_by[k] : "none"); }).join(" ");
   }
   var timer = null;
   function stop() { if (timer !== null) { clearInterval(timer); timer = null; } $("play").textContent = "Play"; }
