@@ -8,9 +8,10 @@ default SUMO mission (helsinki-1, seed 1) as it is (``route-aware``) and in the 
 :data:`SUMO_CASES`: the route hidden (``road-network``, planning under every kept branch), the
 fixed-wing vehicle model and 5 % planning margins, each with its median's ratio to the default's; and
 the team case: :data:`TEAM_UAVS` UAVs and :data:`TEAM_TARGETS` targets that part on the default mission
-(its route and a split, :mod:`covert_sumo.sim.split`), the per-slot wall time of their
-decisions (the probes in parallel threads, the assignment, the plans in priority order) and the
-mission's real-time factor.
+(its route and a split, :mod:`covert_sumo.sim.split`), at one altitude and in altitude layers
+(:data:`TEAM_CASES`), the per-slot wall time of their decisions (the probes in parallel threads,
+the assignment, the plans: in priority order at one altitude, in parallel waves in layers,
+:mod:`covert_sumo.team.tracker`) and the mission's real-time factor.
 Prints figures only; nothing here asserts a timing.
 """
 
@@ -81,11 +82,12 @@ SUMO_CASES: dict[str, dict[str, Any]] = {
 }
 TEAM_UAVS = 3  # the team case (issue 14): K UAVs ...
 TEAM_TARGETS = 2  # ... after M targets that part (the default mission's route and a split)
+TEAM_CASES: dict[str, dict[str, Any]] = {"one altitude": {}, "10 m layers": {"team.layer_spacing_m": 10.0}}
 
 
-def team_latency(uavs: int = TEAM_UAVS, targets: int = TEAM_TARGETS) -> dict[str, float]:
+def team_latency(values: dict[str, Any], uavs: int = TEAM_UAVS, targets: int = TEAM_TARGETS) -> dict[str, float]:
     """Per-slot wall time [ms] of a team's decisions (probes, assignment, K plans) on the default SUMO mission."""
-    record = run_mission(sumo({"team.uavs": uavs, "team.targets": targets}))
+    record = run_mission(sumo({"team.uavs": uavs, "team.targets": targets, **values}))
     assert record.team is not None
     step_ms = np.array(record.team.step_ms)
     replanned = np.array([any(d[k].replan_reason for d in (r.decisions for r in record.team.results))
@@ -115,7 +117,7 @@ def run_bench(as_json: bool = False) -> int:
         "machine": platform.machine(), "solver": solver_throughput(),
         "replan_default": replan_latency(PlannerConfig()), "replan_fine": replan_latency(FINE_PLANNER),
         "sumo": {name: sumo_latency(values) for name, values in SUMO_CASES.items()},
-        "team": team_latency(),
+        "team": {name: team_latency(values) for name, values in TEAM_CASES.items()},
         "fine_config": {"grid": f"{FINE_PLANNER.grid_radial}x{FINE_PLANNER.grid_angular}",
                         "heading_bins": FINE_PLANNER.heading_bins, "horizon_slots": FINE_PLANNER.horizon_slots,
                         "lookahead_slots": FINE_PLANNER.lookahead_slots, "beam": FINE_PLANNER.beam},
@@ -141,10 +143,9 @@ def run_bench(as_json: bool = False) -> int:
         if name != "route-aware":
             print(f"{name} median / default (route-aware) median = "
                   f"{result['sumo'][name]['median_ms'] / base['median_ms']:.2f}")
-    t = result["team"]
-    print(f"team of {t['uavs']} UAVs, {t['targets']} targets on the default SUMO mission: per slot median "
-          f"{t['median_ms']:.1f} ms, p95 "
-          f"{t['p95_ms']:.1f} ms over {t['slots']} slots (median {t['replan_slot_median_ms']:.1f} ms over the slots "
-          f"some UAV replans); real-time factor {t['real_time_factor']:.1f}, coverage "
-          f"{100 * t['coverage_share']:.1f} %")
+    for name, t in result["team"].items():
+        print(f"team of {t['uavs']} UAVs, {t['targets']} targets on the default SUMO mission, {name}: per slot "
+              f"median {t['median_ms']:.1f} ms, p95 {t['p95_ms']:.1f} ms over {t['slots']} slots (median "
+              f"{t['replan_slot_median_ms']:.1f} ms over the slots some UAV replans); real-time factor "
+              f"{t['real_time_factor']:.1f}, coverage {100 * t['coverage_share']:.1f} %")
     return 0
