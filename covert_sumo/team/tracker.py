@@ -25,7 +25,10 @@ target, with one predictor per target), like the single tracker.
   force comes within the disc radius of the plans before it replans (``team``). So the plans in
   force keep the separation, and a plan yields to a later member's only over the coming slot.
   With altitude layers (``team.layer_spacing_m`` >= ``separation_m``) the separation is vertical:
-  every member plans in the plain zones and none replans for coming near another.
+  every member plans in the plain zones and none replans for coming near another, so the plans of
+  a slot run in parallel waves (:meth:`TeamTracker._waves`): the assigned members', then the relays'
+  (whose gap rule reads the assigned members' decisions), each on a thread of the probes' pool;
+  the decisions are those of one thread (tested).
 - **Gaps** (``team.relay_fill_gaps``): a relay steps after the UAV assigned to its target; when that
   UAV's decision this slot is not in its zone (its plan ends the coming slot outside it), the relay
   plans in that coming zone held (:mod:`covert_sumo.team.relay`, rule 0), replanning every slot
