@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import pytest
@@ -63,6 +64,31 @@ def refused_run(tmp_path: Path, *flags: str) -> str:
     assert proc.returncode == 2, proc.stderr
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert len(lines) == 1, proc.stderr
+    assert not out.exists()
+    return lines[0]
+
+
+def refused_run_in_process(capfd: pytest.CaptureFixture[str], tmp_path: Path, *flags: str) -> str:
+    """:func:`refused_run` without the interpreter start: ``main(["run", *FLAGS, "--out", ...])`` in-process.
+
+    The same checks: exit 2, exactly one non-empty stderr line, nothing written. ``capfd`` takes
+    stderr at the file-descriptor level too (what SUMO's C++ code would print), and a warning that
+    a fresh interpreter would print on stderr (its default filters) is counted as a stderr line.
+    The console script's own exit path is checked in a subprocess by test_errors.py.
+    """
+    out = tmp_path / "run"
+    capfd.readouterr()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for category in (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning):
+            warnings.simplefilter("ignore", category)  # hidden by a fresh interpreter's default filters
+        warnings.filterwarnings("always", category=DeprecationWarning, module=r"covert_sumo\.cli$")  # its __main__
+        code = main(["run", *flags, "--out", str(out)])
+    stderr = capfd.readouterr().err + "".join(
+        warnings.formatwarning(w.message, w.category, w.filename, w.lineno, w.line) for w in caught)
+    assert code == 2, stderr
+    lines = [line for line in stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, stderr
     assert not out.exists()
     return lines[0]
 

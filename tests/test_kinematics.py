@@ -42,6 +42,9 @@ def test_fast_solver_matches_reference_on_100k_random_transitions(params):
     x, y, h, xn, yn = random_transitions(n, seed=7, spread_rad=min(0.75, total_turn),
                                          reach_m=1.3 * params["v_max"] * params["slot_s"])
     fast = solve_slots(x, y, h, xn, yn, **params)
+    # the scalar reference takes Python floats: the same doubles, and its pure-Python arithmetic runs faster on
+    # them than on numpy scalars (the same results, bit for bit)
+    x, y, h, xn, yn = (v.tolist() for v in (x, y, h, xn, yn))
     disagreements = 0
     for i in range(n):
         ref = solve_slot_reference(x[i], y[i], h[i], xn[i], yn[i], **params)

@@ -1,5 +1,7 @@
 """Online loop on synthetic roads with the paper's parameters, 90 slots, perfect prediction (issue: SPEC §5)."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -11,10 +13,16 @@ from covert_sumo.model import synthetic
 LAMBDAS = [0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 15.0]
 
 
+@functools.cache
+def _flown(road, lam):
+    """The 90-slot mission of ``road`` at ``lambda = lam``, flown once for the tests that read it."""
+    return synthetic_mission(synthetic(road, 90, {"lambda": lam}))
+
+
 @pytest.mark.parametrize("road", ["straight", "road1"])
 @pytest.mark.parametrize("lam", LAMBDAS)
 def test_uav_stays_in_zone_for_every_lambda(road, lam):
-    res = synthetic_mission(synthetic(road, 90, {"lambda": lam}))
+    res = _flown(road, lam)
     s = res.summary
     assert s["approach_slots"] < 15  # the paper's start (60, 0), heading pi, is outside the first zone
     assert s["in_zone_share"] >= 0.99
@@ -35,8 +43,8 @@ def test_sharp_turn_out_of_zone_slots_are_physics_not_planning(lam):
 
 
 def test_disguise_grows_with_lambda_at_the_low_end():
-    low = synthetic_mission(synthetic("road1", 90, {"lambda": 0.2})).summary
-    high = synthetic_mission(synthetic("road1", 90, {"lambda": 5.0})).summary
+    low = _flown("road1", 0.2).summary
+    high = _flown("road1", 5.0).summary
     assert high["mean_disguise"] > low["mean_disguise"] and high["mean_speed"] > low["mean_speed"]
 
 

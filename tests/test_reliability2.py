@@ -322,7 +322,9 @@ def test_sigterm_stops_a_batch_like_ctrl_c(scratch) -> None:
     try:
         runs = scratch / "out" / "slow" / "runs"
         t0 = time.monotonic()
-        while not (runs.is_dir() and any(not p.name.startswith(".") for p in runs.iterdir())):
+        # two finished runs: the batch process counts a run (session "ran") just after moving its folder into
+        # runs/, and it moves the next one only after that; a SIGTERM at the first folder may land in between
+        while not (runs.is_dir() and sum(not p.name.startswith(".") for p in runs.iterdir()) >= 2):
             assert proc.poll() is None and time.monotonic() - t0 < 120, log.read_text()
             time.sleep(0.05)
         proc.send_signal(signal.SIGTERM)
@@ -435,8 +437,10 @@ def test_random_toml_values_load_or_are_refused_in_one_line(scratch, capsys, mon
     (scratch / "run.toml").write_text(document, encoding="utf-8")
     code, _, err = cli(capsys, "run", "--config", "run.toml", "--no-export")
     assert code == 2, (document, err)  # accepted (the mission would start) or refused: never a bug (exit 1)
-    assert len(err) == 1 and err[0].startswith("covert-sumo: error: "), (document, err)
-    assert "Traceback" not in err[0]
+    errors = [line for line in err if not line.startswith("covert-sumo: warning: ")]
+    assert len(errors) == 1 and errors[0].startswith("covert-sumo: error: "), (document, err)
+    assert len(err) == 1 or errors[0] == "covert-sumo: error: accepted", (document, err)  # warnings: a mission starts
+    assert "Traceback" not in errors[0]
     assert sorted(p.name for p in scratch.iterdir()) == ["run.toml"], document  # nothing written either way
 
 

@@ -2,21 +2,30 @@
 
 from __future__ import annotations
 
+import functools
 import math
 from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_helpers import refused_mission, refused_run
+from cli_helpers import refused_mission, refused_run_in_process
 
 from covert_sumo.config import PlannerConfig, UavLimits
 from covert_sumo.energy import FixedWingModel, RotorcraftModel
 from covert_sumo.errors import ConfigError
 from covert_sumo.kinematics import primitive_fan
-from covert_sumo.mission import fly_synthetic
+from covert_sumo.mission import MissionResult, fly_synthetic
 from covert_sumo.model import synthetic, with_values
 from covert_sumo.roads import paper_road
 from covert_sumo.vehicles import vehicle, vehicle_names
+
+
+@functools.cache
+def _flown(road: str, model: str) -> MissionResult:
+    """``fly_synthetic`` of the 90-slot mission of ``road`` with ``model`` (``""``: the default multicopter), flown
+    once for the tests that read it (the same mission flies the same way)."""
+    mission = synthetic(road, 90, {"uav.model": model}) if model else synthetic(road, 90)
+    return fly_synthetic(mission, paper_road(road))
 
 
 def test_the_two_models_and_their_defaults() -> None:
@@ -65,20 +74,19 @@ def test_primitive_fan_starts_at_v_min_and_is_unchanged_without_one() -> None:
 
 @pytest.mark.parametrize("road", ["road1", "road3"])
 def test_a_fixed_wing_mission_never_flies_below_v_min_and_pays_fixed_wing_power(road: str) -> None:
-    mission = synthetic(road, 90, {"uav.model": "fixed-wing"})
-    result = fly_synthetic(mission, paper_road(road))
+    result = _flown(road, "fixed-wing")
     speed = np.array([d.speed for d in result.decisions])
     assert speed.min() >= 12.0 and speed.max() <= 30.0
     assert result.summary["energy_j"] == pytest.approx(float(np.sum(FixedWingModel().power_w(speed))))
-    copter = fly_synthetic(synthetic(road, 90), paper_road(road))
+    copter = _flown(road, "")
     copter_speed = np.array([d.speed for d in copter.decisions])
     assert copter_speed.min() < 12.0  # the multicopter does slow down here: the bound is the fixed-wing's
     assert copter.summary["energy_j"] == pytest.approx(float(np.sum(RotorcraftModel().power_w(copter_speed))))
 
 
 def test_a_zone_slower_than_v_min_counts_as_physics_for_the_fixed_wing_only() -> None:
-    fixed_run = fly_synthetic(synthetic("road1", 90, {"uav.model": "fixed-wing"}), paper_road("road1"))
-    copter_run = fly_synthetic(synthetic("road1", 90), paper_road("road1"))
+    fixed_run = _flown("road1", "fixed-wing")
+    copter_run = _flown("road1", "")
     fixed, copter = fixed_run.summary, copter_run.summary
     assert fixed["zone_slower_than_vmin_slots"] > 0 and copter["zone_slower_than_vmin_slots"] == 0
     assert fixed["out_of_zone_physics"] > 0 and fixed["out_of_zone_planning"] <= fixed["out_of_zone_physics"]
@@ -104,8 +112,9 @@ def test_bad_vehicle_input_is_refused_naming_the_key(values: dict[str, object], 
     (["--uav", "glider"], "--uav"),
     (["--uav", "fixed-wing", "--uav-v-min", "40"], "v_min"),
 ])
-def test_bad_vehicle_flags_exit_2_in_one_line_writing_nothing(flags: list[str], key: str, tmp_path: Path) -> None:
-    assert key in refused_run(tmp_path, *flags)
+def test_bad_vehicle_flags_exit_2_in_one_line_writing_nothing(flags: list[str], key: str, tmp_path: Path,
+                                                              capfd: pytest.CaptureFixture[str]) -> None:
+    assert key in refused_run_in_process(capfd, tmp_path, *flags)
 
 
 def test_wind_must_stay_below_the_chosen_models_vmax() -> None:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from cli_helpers import refused_mission, refused_run
+from cli_helpers import refused_mission, refused_run_in_process
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.linalg import expm
@@ -60,9 +60,14 @@ def test_dryden_low_altitude_parameters() -> None:
 
 
 def _noise_covariance_reference(a: np.ndarray, b: np.ndarray, dt: float, n: int = 4001) -> np.ndarray:
-    """Slow obvious Q_d = int_0^dt e^{A s} B B^T e^{A^T s} ds by the trapezoidal rule."""
+    """Slow obvious Q_d = int_0^dt e^{A s} B B^T e^{A^T s} ds by the trapezoidal rule.
+
+    scipy's expm of the stack of the n matrices A s is each one's expm (the same values as one call per
+    node, bit for bit), in one call.
+    """
     s = np.linspace(0.0, dt, n)
-    values = np.array([expm(a * si) @ b @ b.T @ expm(a * si).T for si in s])
+    e = expm(a * s[:, None, None])
+    values = e @ b @ b.T @ np.swapaxes(e, -1, -2)
     return np.asarray(np.trapezoid(values, s, axis=0))
 
 
@@ -132,8 +137,9 @@ def test_bad_input_is_refused_naming_the_key(values: dict[str, object], key: str
     (["--planner-speed-margin", "0.5"], "speed_margin"),
     (["--control-gnss-sigma-m", "-1"], "gnss_sigma_m"),
 ])
-def test_bad_flags_exit_2_in_one_line(flags: list[str], key: str, tmp_path: Path) -> None:
-    assert key in refused_run(tmp_path, *flags)
+def test_bad_flags_exit_2_in_one_line(flags: list[str], key: str, tmp_path: Path,
+                                      capfd: pytest.CaptureFixture[str]) -> None:
+    assert key in refused_run_in_process(capfd, tmp_path, *flags)
 
 
 def test_gusts_are_a_frozen_field_of_the_air_distance_flown() -> None:
