@@ -56,22 +56,10 @@ def sumo_tool(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
     return result
 
 
-def refused_run(tmp_path: Path, *flags: str) -> str:
-    """The single stderr line of ``covert-sumo run FLAGS`` in a subprocess, checked to exit 2 and write nothing."""
-    out = tmp_path / "run"
-    proc = subprocess.run([sys.executable, "-m", "covert_sumo.cli", "run", *flags, "--out", str(out)],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 2, proc.stderr
-    lines = [line for line in proc.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, proc.stderr
-    assert not out.exists()
-    return lines[0]
-
-
 def refused_run_in_process(capfd: pytest.CaptureFixture[str], tmp_path: Path, *flags: str) -> str:
-    """:func:`refused_run` without the interpreter start: ``main(["run", *FLAGS, "--out", ...])`` in-process.
+    """The single stderr line of ``covert-sumo run FLAGS`` (``main`` in-process), checked to exit 2 and write nothing.
 
-    The same checks: exit 2, exactly one non-empty stderr line, nothing written. ``capfd`` takes
+    Exit 2, exactly one non-empty stderr line, nothing written. ``capfd`` takes
     stderr at the file-descriptor level too (what SUMO's C++ code would print), and a warning that
     a fresh interpreter would print on stderr (its default filters) is counted as a stderr line.
     The console script's own exit path is checked in a subprocess by test_errors.py.

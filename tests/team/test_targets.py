@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from cli_helpers import refused_run
+from cli_helpers import refused_run_in_process
 from sumolib.geomhelper import distancePointToPolygon
 
 from covert_sumo.export.datapackage import write_datapackage
@@ -207,9 +207,9 @@ def test_the_two_target_mission_repeats_exactly(runs: dict[str, tuple[MissionRec
     (["--targets", "2", "--team-routes", f"{KNOWN_ROUTES['helsinki-1'][0]} {KNOWN_ROUTES['west-oakland-1'][0]}"],
      ["team.routes #1 (target 1)"]),
 ])
-def test_bad_targets_are_refused_in_one_line_writing_nothing(flags: list[str], needles: list[str],
-                                                             tmp_path: Path) -> None:
-    line = refused_run(tmp_path, *flags)
+def test_bad_targets_are_refused_in_one_line_writing_nothing(flags: list[str], needles: list[str], tmp_path: Path,
+                                                             capfd: pytest.CaptureFixture[str]) -> None:
+    line = refused_run_in_process(capfd, tmp_path, *flags)
     for needle in needles:
         assert needle in line, (needle, line)
 
