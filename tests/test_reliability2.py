@@ -30,6 +30,7 @@ from covert_sumo import run_cli
 from covert_sumo.batch import RunStore, load_scenario, run_batch
 from covert_sumo.batch import runner as batch_runner
 from covert_sumo.batch.aggregate import write_aggregate
+from covert_sumo.batch.runner import held_signals
 from covert_sumo.config import MAX_DP_TRANSITIONS
 from covert_sumo.errors import CovertSumoError
 from covert_sumo.params import fields_of
@@ -322,9 +323,9 @@ def test_sigterm_stops_a_batch_like_ctrl_c(scratch) -> None:
     try:
         runs = scratch / "out" / "slow" / "runs"
         t0 = time.monotonic()
-        # two finished runs: the batch process counts a run (session "ran") just after moving its folder into
-        # runs/, and it moves the next one only after that; a SIGTERM at the first folder may land in between
-        while not (runs.is_dir() and sum(not p.name.startswith(".") for p in runs.iterdir()) >= 2):
+        # the first finished run: the batch process holds signals while it moves a run's folder into runs/ and
+        # counts it (session "ran"), so a SIGTERM as soon as the folder appears still finds it counted
+        while not (runs.is_dir() and any(not p.name.startswith(".") for p in runs.iterdir())):
             assert proc.poll() is None and time.monotonic() - t0 < 120, log.read_text()
             time.sleep(0.05)
         proc.send_signal(signal.SIGTERM)
@@ -338,6 +339,27 @@ def test_sigterm_stops_a_batch_like_ctrl_c(scratch) -> None:
     session = json.loads((scratch / "out" / "slow" / "sessions.jsonl").read_text().splitlines()[-1])
     assert session["interrupted"] is True and session["ran"] >= 1
     assert not [p for p in runs.iterdir() if p.name.startswith(".")]  # no staging left
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_held_signals_act_when_the_block_ends() -> None:
+    def stop(signum: int, frame: object) -> None:
+        raise _Stop(signum)
+
+    done: list[str] = []
+    previous = signal.signal(signal.SIGTERM, stop)  # as the CLI's SIGTERM handler raises Terminated
+    try:
+        with pytest.raises(_Stop), held_signals():
+            os.kill(os.getpid(), signal.SIGTERM)
+            done.append("stored")
+            time.sleep(0.01)  # without the hold, the handler raises here at the latest
+            done.append("counted")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert done == ["stored", "counted"]
 
 
 # -- risk 7: report from incomplete data--------------------------------------------------------------------------------

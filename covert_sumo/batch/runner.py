@@ -124,6 +124,29 @@ CRASHED = ("the worker process died running this run (killed, or crashed in nati
            "was retried alone")
 
 
+@contextlib.contextmanager
+def held_signals() -> Iterator[None]:
+    """SIGINT and SIGTERM that arrive in the block act when it ends (a run stored is a run counted).
+
+    Their handlers only note the signal meanwhile; the first noted is raised again at the end, for
+    the handlers restored (a signal may reach any thread of the process, but its Python handler runs
+    in the main thread). Outside the main thread the block runs as it is.
+    """
+    noted: list[int] = []
+    try:
+        before = {s: signal.signal(s, lambda signum, _frame: noted.append(signum))
+                  for s in (signal.SIGINT, signal.SIGTERM)}
+    except ValueError:  # not the main thread: handlers cannot change
+        before = {}
+    try:
+        yield
+    finally:
+        for s, handler in before.items():
+            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+        if noted:
+            signal.raise_signal(noted[0])
+
+
 def _run_local(payloads: list[dict[str, Any]], jobs: int, sink: Sink,
                worker: Callable[[dict[str, Any]], dict[str, Any]]) -> None:
     """Run ``payloads`` in a pool of ``jobs`` processes, passing each outcome to ``sink``.
@@ -442,8 +465,9 @@ def _run_batch(scenario: Scenario, folder: Path, jobs: int, scheduler: str | Non
 
         def sink(outcome: dict[str, Any]) -> None:
             nonlocal ran
-            store.write(outcome["key"], outcome["files"])
-            ran += 1
+            with held_signals():  # an interrupt between storing and counting would leave a run out of 'ran'
+                store.write(outcome["key"], outcome["files"])
+                ran += 1
             bar.update(outcome["key"], outcome["status"], float(outcome.get("wall_s") or 0.0))
 
         interrupted = False
