@@ -1,7 +1,12 @@
 """What a UAV without a target flies: the relay rule (SPEC §11, issue 14).
 
 At every team replan the UAVs that no target was assigned to are relays, numbered r = 0, 1, ...
-in UAV order; relay r serves target r mod M (M targets) with rank ``r // M + 1``. It plans in:
+in UAV order; relay r serves target r mod M (M targets) with rank ``r // M + 1``. (Measured and not
+kept: dealing the relays first to the targets whose relay would have a branch, a turn or a road
+turn to cover, keeping its target otherwise: three UAVs in 10 m layers on the ``team-split-best``
+routes and seeds, both targets >= 95 % after the split in 13 of 15 runs over the five routes either
+way, pooled 98.86 % against 98.58 %, and west-oakland-3's lesser target 57.6 % against 66.1 %.) It
+plans in:
 
 0. **the target's coming zone, while the UAV assigned to it misses it** (with ``[team]
    relay_fill_gaps``): when the assigned UAV's decision, stepped before the relay's this slot, ends
@@ -9,8 +14,11 @@ in UAV order; relay r serves target r mod M (M targets) with rank ``r // M + 1``
    zone swings faster than it can follow or it comes back from a hand-off, or its approach; at one
    altitude that zone is the target's less the separation discs), the zone of the target's
    predicted pose at the coming slot, held for every slot, so that a relay near it covers that slot
-   (a plan in the moving zones would trade it for the later slots it cannot reach either). It comes
-   before the branch rule, for every rank. The relay replans
+   (a plan in the moving zones would trade it for the later slots it cannot reach either). Each held
+   slot keeps the uncertainty of the target's prediction for that slot (measured and not kept: slot
+   1's for every held slot, so that the later held zones do not shrink by the heading spread of poses
+   the target is not at; two UAVs in 10 m layers, the five routes, seeds 1-10: 52 against 50 slots
+   lost of 8,542). It comes before the branch rule, for every rank. The relay replans
    every slot the gap lasts, and when it closes;
 1. **the branch its rank names**, when the target's prediction is a mixture over routes
    (:meth:`~covert_sumo.prediction.Prediction.mixture`, a road-network predictor) that keeps more
