@@ -118,7 +118,7 @@ class CovertTracker:
     zone_policy: ZonePolicy | None = None  # a team's change of the zones planned in (None: the target's zones)
     _pending: tuple[TargetObservation, TargetObservation, str, float] | None = None  # replan_due's (given, seen, ...)
     _forced: str = ""  # replan reason forced on the next step (force_replan)
-    _begun: tuple[TargetObservation, TargetObservation, str, float] | None = None  # begin_step's (given, seen, ...)
+    _begun: tuple[TargetObservation, str, float] | None = None  # begin_step's (observation given, reason, error)
     _views: dict[int, tuple[TargetObservation, TargetObservation]] = field(default_factory=dict)  # this slot's
 
     def __post_init__(self) -> None:
@@ -324,7 +324,7 @@ class CovertTracker:
         given, observation, reason, err = self._pending
         self._pending = None
         reason, self._forced = reason or self._forced, ""
-        self._begun = (given, observation, reason, err)
+        self._begun = (given, reason, err)
         if not reason:
             return None
         self._prediction = self.predictor.predict(observation, self.planner.zones_per_replan)
@@ -344,7 +344,7 @@ class CovertTracker:
     def end_step(self, air_plan: Plan | None) -> SlotDecision:
         """Fly the slot :meth:`begin_step` began, with ``air_plan`` (:meth:`plan_in`'s) when it replans."""
         assert self._begun is not None, "end_step without begin_step"
-        _, _, reason, err = self._begun
+        _, reason, err = self._begun
         self._begun = None
         if (air_plan is None) == bool(reason):
             raise ValueError("end_step: a plan is given exactly when begin_step returned zones")

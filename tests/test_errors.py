@@ -13,6 +13,7 @@ import gzip
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -121,6 +122,17 @@ def _cache_temp_files() -> set[str]:
     return {p.name for p in cache.iterdir() if p.name.startswith(".")} if cache.is_dir() else set()
 
 
+CACHE_SETTLE_S = 120.0  # [s] a temporary file new in networks/.cache may take to go: another xdist worker's build
+
+
+def _left_cache_temp_files(before: set[str]) -> set[str]:
+    """The temporary files in networks/.cache not in ``before`` that stay (a build in flight removes its own)."""
+    deadline = time.monotonic() + CACHE_SETTLE_S
+    while (left := _cache_temp_files() - before) and time.monotonic() < deadline:
+        time.sleep(0.5)
+    return left
+
+
 @pytest.fixture
 def cli(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]):
     """``cli(*argv)`` -> (exit code, stdout, stderr lines), run in-process from ``tmp_path/work``."""
@@ -139,7 +151,7 @@ def cli(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureF
     yield call
     assert not (work / "results").exists(), "a user error left a results/ folder behind"
     assert _listing(REPO_RESULTS) == repo_results, "a user error added something to the repository's results/"
-    assert _cache_temp_files() <= cache_temps, "a failed network build left a temporary file in networks/.cache"
+    assert not _left_cache_temp_files(cache_temps), "a failed network build left a temporary file in networks/.cache"
 
 
 def user_error(result: tuple[int, str, list[str]], *needles: str) -> str:

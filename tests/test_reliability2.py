@@ -349,17 +349,23 @@ def test_held_signals_act_when_the_block_ends() -> None:
     def stop(signum: int, frame: object) -> None:
         raise _Stop(signum)
 
-    done: list[str] = []
-    previous = signal.signal(signal.SIGTERM, stop)  # as the CLI's SIGTERM handler raises Terminated
+    before = signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM)
     try:
-        with pytest.raises(_Stop), held_signals():
-            os.kill(os.getpid(), signal.SIGTERM)
-            done.append("stored")
-            time.sleep(0.01)  # without the hold, the handler raises here at the latest
-            done.append("counted")
+        for interrupt in (signal.default_int_handler, signal.SIG_IGN):  # SIG_IGN: a batch started with & by a script
+            signal.signal(signal.SIGINT, interrupt)
+            signal.signal(signal.SIGTERM, stop)  # as the CLI's SIGTERM handler raises Terminated
+            done: list[str] = []
+            with pytest.raises(_Stop if interrupt is signal.SIG_IGN else KeyboardInterrupt), held_signals():
+                os.kill(os.getpid(), signal.SIGINT)
+                os.kill(os.getpid(), signal.SIGTERM)
+                done.append("stored")
+                time.sleep(0.01)  # without the hold, a handler raises here at the latest
+                done.append("counted")
+            assert done == ["stored", "counted"]  # then the first signal acts; an ignored one lets SIGTERM act
+            assert signal.getsignal(signal.SIGINT) is interrupt and signal.getsignal(signal.SIGTERM) is stop
     finally:
-        signal.signal(signal.SIGTERM, previous)
-    assert done == ["stored", "counted"]
+        signal.signal(signal.SIGINT, before[0])
+        signal.signal(signal.SIGTERM, before[1])
 
 
 # -- risk 7: report from incomplete data--------------------------------------------------------------------------------

@@ -128,23 +128,24 @@ CRASHED = ("the worker process died running this run (killed, or crashed in nati
 def held_signals() -> Iterator[None]:
     """SIGINT and SIGTERM that arrive in the block act when it ends (a run stored is a run counted).
 
-    Their handlers only note the signal meanwhile; the first noted is raised again at the end, for
-    the handlers restored (a signal may reach any thread of the process, but its Python handler runs
-    in the main thread). Outside the main thread the block runs as it is.
+    Their handlers only note the signal meanwhile; once every handler is back, each signal noted is
+    raised again, in the order they came, for its own handler (a signal may reach any thread of the
+    process, but its Python handler runs in the main thread). Outside the main thread the block
+    runs as it is.
     """
     noted: list[int] = []
     try:
-        before = {s: signal.signal(s, lambda signum, _frame: noted.append(signum))
-                  for s in (signal.SIGINT, signal.SIGTERM)}
-    except ValueError:  # not the main thread: handlers cannot change
-        before = {}
-    try:
-        yield
+        with contextlib.ExitStack() as restore:  # every handler comes back, even if a restored one raises
+            for s in (signal.SIGINT, signal.SIGTERM):
+                try:
+                    before = signal.signal(s, lambda signum, _frame: noted.append(signum))
+                except ValueError:  # not the main thread: handlers cannot change
+                    break
+                restore.callback(signal.signal, s, before if before is not None else signal.SIG_DFL)
+            yield
     finally:
-        for s, handler in before.items():
-            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
-        if noted:
-            signal.raise_signal(noted[0])
+        for signum in dict.fromkeys(noted):  # an ignored SIGINT does not swallow a SIGTERM after it
+            signal.raise_signal(signum)
 
 
 def _run_local(payloads: list[dict[str, Any]], jobs: int, sink: Sink,

@@ -19,7 +19,8 @@ and cannot convert it to a Shapefile), so a run gives three FeatureCollections:
 - ``zones.geojson`` — Polygons: the nominal zone Φ(q[k]) at each replan
   (:mod:`covert_sumo.export.zone_rings`) with ``begin``/``end`` (until the next replan), whether
   the UAV was in it (``uav_in_zone``) and the replan reason; a team's run has every target j's
-  zones (at the replans of the UAV assigned to it, until j's next), each with its ``target`` j and
+  zones (at the replans of the UAV assigned to it, until j's next or until no UAV is assigned to j),
+  each with its ``target`` j and
   ``uav``, id ``target1-zone-5``, ... and filled in the target's colour.
 
 Positions are lon/lat [deg] (WGS 84) from the ``*_lon``/``*_lat`` columns of ``steps.csv``

@@ -17,7 +17,8 @@ output; a team's targets j and UAVs i each their own, styles ``target``, ``uav``
   Earth's elevation profile plots): the speed [m/s] of both, d [m] and κ for the UAV.
 - ``Zones``: the nominal zone Φ(q[k]) of each replan (:mod:`covert_sumo.export.zone_rings`) as a
   Polygon on the ground, with a ``TimeSpan`` from its replan to the next one. A team's run has
-  every target j's zones (at the replans of the UAV assigned to it, until j's next), Placemarks
+  every target j's zones (at the replans of the UAV assigned to it, until j's next or until no UAV is
+  assigned to j), Placemarks
   ``target1-zone-5``, ... in the target's colour (styles ``target-zone``, ``target1-zone``, ...) with
   ``ExtendedData`` ``target``, ``uav``, ``replan_reason`` and ``uav_in_zone``.
 """
@@ -175,7 +176,8 @@ def _zones(doc: ET.Element, zones: list[ZoneRing], start: dt.datetime, team: boo
     _sub(folder, _k("name"), "Zones")
     _sub(folder, _k("description"), "nominal zone Phi(q[k]) behind the measured target at each replan "
                                     + ("of the UAV assigned to it (annulus R1..R2, sector mu), in the target's "
-                                       "colour, shown until that target's next one" if team else
+                                       "colour, shown until that target's next one or until no UAV is assigned "
+                                       "to it" if team else
                                        "(annulus R1..R2, sector mu), shown until the next replan"))
     for zone in zones:
         inside = "unknown" if zone.uav_in_zone is None else zone.uav_in_zone

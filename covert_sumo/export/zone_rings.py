@@ -17,6 +17,7 @@ UAVs); whether that UAV was in it is measured here, since ``team.csv``'s ``in_zo
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import cast
@@ -37,7 +38,8 @@ class ZoneRing:
 
     slot: int
     begin_s: float  # SUMO time of the replan [s]
-    end_s: float  # SUMO time of the next replan (a team's: of the same target's), or of the last observation [s]
+    end_s: float  # SUMO time of the next replan (a team's: the same target's, or its first slot without a UAV),
+    # or of the last observation [s]
     replan_reason: str | None
     uav_in_zone: bool | None  # the UAV in this zone at the replan (None: not measured)
     ring: list[tuple[float, float]]  # closed, counter-clockwise (RFC 7946's right-hand rule), [lon, lat] [deg]
@@ -83,6 +85,8 @@ def team_replans(run: RunData) -> dict[int, list[StepRow]] | None:
         return None
     steps = {cast(int, r["slot"]): r for r in run.rows}
     covered = {(cast(int, row["slot"]), row["target"]) for row in team.rows() if row["role"] == "assigned"}
+    slots = sorted(steps)
+    uncovered = {j: [k for k in slots if (k, j) not in covered] for j in {j for _, j in covered}}  # ascending
     table = run.targets()
     poses = ({(cast(int, r["slot"]), cast(int, r["target"])): r for r in table.rows()} if table is not None
              else {(slot, 0): r for slot, r in steps.items()})
@@ -99,10 +103,11 @@ def team_replans(run: RunData) -> dict[int, list[StepRow]] | None:
         x, y, heading = (cast(float, pose[name]) for name in POSE_COLUMNS)
         inside = bool(feasible_zone((x, y), heading, shape).contains(cast(float, row["uav_x"]),
                                                                       cast(float, row["uav_y"])))
-        uncovered = next((k for k in sorted(steps) if k > slot and (k, j) not in covered), None)
+        gaps = uncovered[j]
+        first = bisect.bisect_right(gaps, slot)  # j's first slot without a UAV after this replan
         out.setdefault(j, {})[slot] = {**row, "time_s": step["time_s"], "target_x": x, "target_y": y,
                                        "target_heading": heading, "in_zone": inside,
-                                       **({"until_s": steps[uncovered]["time_s"]} if uncovered is not None else {})}
+                                       **({"until_s": steps[gaps[first]]["time_s"]} if first < len(gaps) else {})}
     return {j: [by_slot[k] for k in sorted(by_slot)] for j, by_slot in sorted(out.items())}
 
 

@@ -28,7 +28,8 @@ target, with one predictor per target), like the single tracker.
   every member plans in the plain zones and none replans for coming near another, so the plans of
   a slot run in parallel waves (:meth:`TeamTracker._waves`): the assigned members', then the relays'
   (whose gap rule reads the assigned members' decisions), each on a thread of the probes' pool;
-  the decisions are those of one thread (tested).
+  the decisions are those of one member after the other (tested). A plan's ``time_ms`` (``planner_ms``)
+  is then its wall time beside another plan's, longer than alone on a core.
 - **Gaps** (``team.relay_fill_gaps``): a relay steps after the UAV assigned to its target; when that
   UAV's decision this slot is not in its zone (its plan ends the coming slot outside it), the relay
   plans in that coming zone held (:mod:`covert_sumo.team.relay`, rule 0), replanning every slot

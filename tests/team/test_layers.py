@@ -10,6 +10,7 @@ import pytest
 
 from covert_sumo.errors import ConfigError
 from covert_sumo.model import synthetic
+from covert_sumo.planners.plan import TRACK
 from covert_sumo.roads import paper_road
 from covert_sumo.team import tracker as tracker_module
 from covert_sumo.team.metrics import flown_tracks, team_summary
@@ -72,24 +73,34 @@ class _Recording(ThreadPoolExecutor):
 
 @pytest.mark.parametrize("road", ["road1", "turn90"])
 def test_layered_members_plan_in_parallel_waves_with_the_sequential_results(road: str, monkeypatch) -> None:
-    """Three UAVs, one target: the two relays plan on two threads, and every decision is what one thread makes."""
+    """Three UAVs, one target: the two relays plan on two threads; every decision is that of one UAV after the other."""
     mission = synthetic(road, 40, {"team.uavs": 3, "team.layer_spacing_m": 10.0, "seed": 3, **SMALL})
+    waves = tracker_module.TeamTracker._waves
+    gaps: list[int] = []  # per flight: relay replans in a slot its target's UAV misses (the gap rule reads it)
 
-    def fly(workers: int) -> tuple[object, list[str]]:
+    def fly(workers: int, one_by_one: bool) -> tuple[object, list[str]]:
         pool = _Recording()
         monkeypatch.setattr(tracker_module, "PROBE_WORKERS", workers)
         monkeypatch.setattr(tracker_module, "_probe_pool", lambda: pool)
+        monkeypatch.setattr(tracker_module.TeamTracker, "_waves",  # the priority order, one member per wave
+                            (lambda self: [[i] for i in self.order()]) if one_by_one else waves)
         flight = fly_team_synthetic(mission, paper_road(road))
         pool.shutdown()
-        decisions = [[(d.uav_next.x, d.uav_next.y, d.uav_next.heading, d.speed, d.phase, d.plan.objective)
-                      for d in r.decisions]
+        decisions = [[(d.uav_next.x, d.uav_next.y, d.uav_next.heading, d.speed, d.phase, d.replan_reason,
+                       d.plan.objective) for d in r.decisions]
                      for r in flight.results]
+        missed = {k for r, roles in zip(flight.results, flight.roles, strict=True)
+                  for k, (d, role) in enumerate(zip(r.decisions, roles, strict=False))
+                  if role.assigned and d.phase != TRACK}
+        gaps.append(sum(role.rank > 0 and bool(d.replan_reason) and k in missed
+                        for r, roles in zip(flight.results, flight.roles, strict=True)
+                        for k, (d, role) in enumerate(zip(r.decisions, roles, strict=False))))
         return decisions, pool.names
 
-    parallel, names = fly(2)
-    sequential, none = fly(1)
-    assert "plan_in" in names and none == []  # the relays' plans ran on the pool, and only with two workers
-    assert parallel == sequential
+    parallel, names = fly(2, one_by_one=False)
+    sequential, none = fly(2, one_by_one=True)
+    assert "plan_in" in names and "plan_in" not in none  # the relays' plans ran on the pool, in waves only
+    assert parallel == sequential and gaps[0] > 0
 
 
 def test_team_csv_carries_each_uavs_layer(tmp_path) -> None:
