@@ -308,7 +308,10 @@ class CovertTracker:
         self._forced = reason
 
     def step(self, observation: TargetObservation) -> SlotDecision:
-        """Decide and fly one slot; advances the tracker's UAV state (:meth:`begin_step`, :meth:`plan_in`, ...)."""
+        """Decide and fly one slot; advances the tracker's UAV state (:meth:`begin_step`, :meth:`plan_in`, ...).
+
+        A team calls those three, not this: a subclass extends them (as ``SumoTracker`` extends :meth:`end_step`).
+        """
         zones = self.begin_step(observation)
         return self.end_step(self.plan_in(zones) if zones is not None else None)
 
