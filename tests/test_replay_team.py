@@ -8,7 +8,8 @@ k-1's, not row k's); in headless Chromium, at a slot where one target is covered
 two UAVs cover one each, each target's zone is Φ(q_j[k]) (its outline's vertices at R1 or R2 from
 the pose, within μ/2 of the heading's opposite) in the target's colour, filled or dashed, its sight
 line goes to the covering UAV in that UAV's colour, and the info line and the status name that UAV;
-the same folder without the team's tables draws a single UAV's one zone and sight line.
+the same folder without the team's tables draws a single UAV's one zone and sight line; the curves
+are UAV 0's against the target it serves at each slot (κ from ``team.csv``, d to that target's pose).
 """
 
 from __future__ import annotations
@@ -203,3 +204,24 @@ def test_without_the_team_tables_the_page_draws_one_uavs_zone(run_dir: Path, tmp
     assert re.search(r'<span id="legend-out">', dom) and "zone \u03a6(q[k])</span>" in dom
     info = re.search(r'<span id="info">([^<]*)</span>', dom).group(1)
     assert ("in zone" if data["in_zone"][k] else "out of zone") in info and "covered" not in info
+
+
+def test_the_curves_are_uav_0_against_the_target_it_serves(run_dir: Path) -> None:
+    """κ from UAV 0's team.csv rows and d from its distance to that slot's target (steps.csv's only for target 0)."""
+    curves = _data(run_dir)["metrics"]
+    team = {int(r["slot"]): r for r in _rows(run_dir / TEAM_CSV) if r["uav"] == "0"}
+    targets = {(int(r["slot"]), int(r["target"])): r for r in _rows(run_dir / TARGETS_CSV)}
+    served: list[int] = []
+    for k, r in enumerate(_rows(run_dir / "steps.csv")):
+        mine = team.get(int(r["slot"]))
+        if mine is None or not mine["target"]:  # no role (the last observation): steps.csv's
+            continue
+        j = int(mine["target"])
+        pose = targets[int(r["slot"]), j]
+        d = math.hypot(float(r["uav_x"]) - float(pose["target_x"]), float(r["uav_y"]) - float(pose["target_y"]))
+        assert curves["d"][k] == pytest.approx(d, abs=1e-3), k
+        assert curves["kappa"][k] == (pytest.approx(float(mine["disguise"]), abs=1e-3) if mine["disguise"] else None)
+        if j == 0:  # against target 0: steps.csv's own numbers
+            assert curves["d"][k] == pytest.approx(float(r["d"]), abs=1e-3)
+        served.append(j)
+    assert 0 in served and 1 in served  # UAV 0 served each target in some slot: steps.csv's d is not the curve there

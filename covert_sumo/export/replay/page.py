@@ -25,12 +25,14 @@ names, per target, the UAV covering it. Its data's ``zones`` (a team's only: a s
 unchanged) hold per target the vehicle id ``target``, a ``label`` and per observation k ``covered``
 and ``covered_by`` (that UAV's id): ``targets.csv`` row k-1's, since its row k is the slot from t_k
 to t_k+1 (:func:`_coverage`). The kept branches' zones and the info line's phase and replan reason
-are UAV 0's (``steps.csv``, ``branches.csv``), the curves UAV 0's against target 0.
+are UAV 0's (``steps.csv``, ``branches.csv``), the curves UAV 0's against the target it serves at each
+slot (:func:`_curves`).
 """
 
 from __future__ import annotations
 
 import json
+import math
 from functools import cache
 from importlib.resources import files
 from pathlib import Path
@@ -123,6 +125,44 @@ def _coverage(fleet: list[Vehicle], rows: list[StepRow]) -> list[dict[str, Any]]
     return out
 
 
+def _float(row: StepRow | None, name: str) -> float | None:
+    """A row's finite float value of column ``name`` (None: no row, missing or not finite)."""
+    value = row.get(name) if row is not None else None
+    return value if isinstance(value, float) and is_finite(value) else None
+
+
+def _curves(run: RunData, rows: list[StepRow]) -> dict[str, list[float | None]]:
+    """κ, d, ν and the height h of UAV 0 per ``steps.csv`` row, against the target it serves at that slot.
+
+    A single UAV's are ``steps.csv``'s (its target). In a team's run UAV 0 may serve target j != 0
+    (``team.csv``'s ``target``): κ is then its ``team.csv`` row's (against that target), d and h are
+    measured to target j's pose and z in ``targets.csv`` at the same slot (None where a row is missing).
+    """
+    team, table = run.team(), run.targets()
+    own = {cast(int, r["slot"]): r for r in team.rows() if r["uav"] == 0} if team is not None else {}
+    poses = {(cast(int, r["slot"]), r["target"]): r for r in table.rows()} if table is not None else {}
+    kappa, d, h = [], [], []
+    for r in rows:
+        slot = cast(int, r["slot"])
+        mine = own.get(slot)
+        j = mine.get("target") if mine is not None else None
+        target = poses.get((slot, j)) if isinstance(j, int) and j != 0 else None
+        if mine is None or target is None:  # UAV 0 against target 0: steps.csv's
+            kappa.append(_float(r, "disguise"))
+            d.append(_float(r, "d"))
+            z, tz = _float(r, "uav_z"), _float(r, "target_z")
+        else:
+            kappa.append(_float(mine, "disguise"))
+            x, y, tx, ty = (_float(r, "uav_x"), _float(r, "uav_y"), _float(target, "target_x"),
+                            _float(target, "target_y"))
+            d.append(math.hypot(x - tx, y - ty) if x is not None and y is not None and tx is not None
+                     and ty is not None else None)
+            z, tz = _float(r, "uav_z"), _float(target, "target_z")
+        h.append(z - tz if z is not None and tz is not None else None)
+    return {"kappa": [_num(v) for v in kappa], "d": [_num(v) for v in d],
+            "nu": [_num(r.get("uav_speed")) for r in rows], "h": [_num(v) for v in h]}
+
+
 def replay_data(run: RunData, net_path: Path | None) -> dict[str, Any]:
     """Return the JSON embedded in ``replay.html``."""
     rows = run.rows
@@ -154,11 +194,7 @@ def replay_data(run: RunData, net_path: Path | None) -> dict[str, Any]:
         "phase": [r.get("phase") or "" for r in rows],
         "replan": [r.get("replan_reason") or "" for r in rows],
         "branches": _branches_per_slot(run, len(rows)),
-        "metrics": {"kappa": [_num(r.get("disguise")) for r in rows],
-                    "d": [_num(r.get("d")) for r in rows],
-                    "nu": [_num(r.get("uav_speed")) for r in rows],
-                    "h": [_num(r["uav_z"] - r["target_z"])  # type: ignore[operator]
-                          if is_finite(r.get("uav_z"), r.get("target_z")) else None for r in rows]},
+        "metrics": _curves(run, rows),
         "summary": {k: m.get(k) for k in SUMMARY_KEYS},
     }
 
