@@ -9,9 +9,9 @@ default SUMO mission (helsinki-1, seed 1) as it is (``route-aware``) and in the 
 fixed-wing vehicle model and 5 % planning margins, each with its median's ratio to the default's; and
 the team case: :data:`TEAM_UAVS` UAVs and :data:`TEAM_TARGETS` targets that part on the default mission
 (its route and a split, :mod:`covert_sumo.sim.split`), at one altitude and in altitude layers
-(:data:`TEAM_CASES`), the per-slot wall time of their decisions (the probes in parallel threads,
-the assignment, the plans: in priority order at one altitude, in parallel waves in layers,
-:mod:`covert_sumo.team.tracker`) and the mission's real-time factor.
+(:data:`TEAM_CASES`; in layers also on one thread), the per-slot wall time of their decisions (the
+probes in parallel threads, the assignment, the plans: in priority order at one altitude, in
+parallel waves in layers, :mod:`covert_sumo.team.tracker`) and the mission's real-time factor.
 Prints figures only; nothing here asserts a timing.
 """
 
@@ -30,6 +30,7 @@ from .experiments import synthetic_mission
 from .kinematics import solve_slot_reference, solve_slots
 from .model import Mission, PlannerChoice, SyntheticRoad, sumo
 from .sim.cosim import run_mission
+from .team import tracker as team_tracker
 
 
 def _random_transitions(n: int, seed: int) -> tuple[np.ndarray, ...]:
@@ -82,12 +83,25 @@ SUMO_CASES: dict[str, dict[str, Any]] = {
 }
 TEAM_UAVS = 3  # the team case (issue 14): K UAVs ...
 TEAM_TARGETS = 2  # ... after M targets that part (the default mission's route and a split)
-TEAM_CASES: dict[str, dict[str, Any]] = {"one altitude": {}, "10 m layers": {"team.layer_spacing_m": 10.0}}
+LAYERS = {"team.layer_spacing_m": 10.0}
+# name: (mission values, threads of the team's plans: None the process's PROBE_WORKERS, 1 one after the other)
+TEAM_CASES: dict[str, tuple[dict[str, Any], int | None]] = {
+    "one altitude": ({}, None), "10 m layers": (LAYERS, None), "10 m layers, one thread": (LAYERS, 1)}
 
 
-def team_latency(values: dict[str, Any], uavs: int = TEAM_UAVS, targets: int = TEAM_TARGETS) -> dict[str, float]:
-    """Per-slot wall time [ms] of a team's decisions (probes, assignment, K plans) on the default SUMO mission."""
-    record = run_mission(sumo({"team.uavs": uavs, "team.targets": targets, **values}))
+def team_latency(values: dict[str, Any], threads: int | None = None, uavs: int = TEAM_UAVS,
+                 targets: int = TEAM_TARGETS) -> dict[str, float]:
+    """Per-slot wall time [ms] of a team's decisions (probes, assignment, K plans) on the default SUMO mission.
+
+    ``threads``: the threads the probes and plans of a slot run on (:data:`covert_sumo.team.tracker.PROBE_WORKERS`
+    while the mission runs; None: as it is).
+    """
+    workers = team_tracker.PROBE_WORKERS
+    team_tracker.PROBE_WORKERS = workers if threads is None else threads
+    try:
+        record = run_mission(sumo({"team.uavs": uavs, "team.targets": targets, **values}))
+    finally:
+        team_tracker.PROBE_WORKERS = workers
     assert record.team is not None
     step_ms = np.array(record.team.step_ms)
     replanned = np.array([any(d[k].replan_reason for d in (r.decisions for r in record.team.results))
@@ -117,7 +131,7 @@ def run_bench(as_json: bool = False) -> int:
         "machine": platform.machine(), "solver": solver_throughput(),
         "replan_default": replan_latency(PlannerConfig()), "replan_fine": replan_latency(FINE_PLANNER),
         "sumo": {name: sumo_latency(values) for name, values in SUMO_CASES.items()},
-        "team": {name: team_latency(values) for name, values in TEAM_CASES.items()},
+        "team": {name: team_latency(values, threads) for name, (values, threads) in TEAM_CASES.items()},
         "fine_config": {"grid": f"{FINE_PLANNER.grid_radial}x{FINE_PLANNER.grid_angular}",
                         "heading_bins": FINE_PLANNER.heading_bins, "horizon_slots": FINE_PLANNER.horizon_slots,
                         "lookahead_slots": FINE_PLANNER.lookahead_slots, "beam": FINE_PLANNER.beam},
