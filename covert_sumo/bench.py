@@ -31,6 +31,7 @@ from .kinematics import solve_slot_reference, solve_slots
 from .model import Mission, PlannerChoice, SyntheticRoad, sumo
 from .sim.cosim import run_mission
 from .team import tracker as team_tracker
+from .versions import describe, software_versions
 
 
 def _random_transitions(n: int, seed: int) -> tuple[np.ndarray, ...]:
@@ -128,7 +129,7 @@ def run_bench(as_json: bool = False) -> int:
     """Run all measurements and print them (text or JSON)."""
     result: dict[str, Any] = {
         "covert_sumo": __version__, "python": platform.python_version(), "numpy": np.__version__,
-        "machine": platform.machine(), "solver": solver_throughput(),
+        "machine": platform.machine(), "versions": software_versions(), "solver": solver_throughput(),
         "replan_default": replan_latency(PlannerConfig()), "replan_fine": replan_latency(FINE_PLANNER),
         "sumo": {name: sumo_latency(values) for name, values in SUMO_CASES.items()},
         "team": {name: team_latency(values, threads) for name, (values, threads) in TEAM_CASES.items()},
@@ -139,6 +140,7 @@ def run_bench(as_json: bool = False) -> int:
     if as_json:
         print(json.dumps(result, indent=2))
         return 0
+    print(f"covert_sumo {result['covert_sumo']}: {describe(result['versions'])}")
     s = result["solver"]
     print(f"one-slot solver: fast {s['fast_transitions_per_s']:,.0f} transitions/s, "
           f"reference {s['reference_transitions_per_s']:,.0f} transitions/s, ratio {s['fast_over_reference']:,.0f}x")

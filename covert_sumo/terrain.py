@@ -50,9 +50,10 @@ def uav_altitudes(target_z: npt.ArrayLike, mode: str, height_m: float, sea_level
 
     ``height_m`` is h of ``above-target``; ``sea_level_m`` the constant altitude of ``sea-level``.
     """
-    z = np.asarray(target_z, dtype=float)
+    z: FloatArray = np.asarray(target_z, dtype=float)
     if check_altitude_mode(mode) == "above-target":
-        return z + height_m
+        above: FloatArray = z + height_m
+        return above
     return np.full_like(z, sea_level_m)
 
 

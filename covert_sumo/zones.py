@@ -107,7 +107,8 @@ class Zone:
         radial = np.maximum(self.inner_m - rho, 0.0) + np.maximum(rho - self.outer_m, 0.0)
         clamped = np.clip(rho, self.inner_m, self.outer_m)
         angular = np.maximum(np.abs(offset) - self.half_width(clamped), 0.0) * rho
-        return radial + angular
+        total: FloatArray = radial + angular
+        return total
 
     def contains(self, x: npt.ArrayLike, y: npt.ArrayLike, tol_m: float = 1e-9) -> npt.NDArray[np.bool_]:
         """True where points lie in the safe zone (within tol_m)."""

@@ -475,6 +475,38 @@ def test_resuming_a_batch_made_by_other_code_warns(tmp_path):
     assert stale_code_warning("x", folder, {"covert_sumo": "0.1.0"}, kept=8) == ""  # not a git checkout: unknown
 
 
+def test_resuming_a_batch_made_with_other_packages_warns(tmp_path):
+    from covert_sumo.batch.runner import package_changes, stale_code_warning
+
+    folder = tmp_path / "b"
+    folder.mkdir()
+    versions = {"covert_sumo": "0.1.0", "numpy": "2.4.6", "numba": "0.68.1", "cpu": "AMD EPYC"}
+    now = {"git_commit": "b" * 40, "git_modified": [], "versions": versions}
+    older = {**versions, "covert_sumo": "0.0.9", "numpy": "2.3.1"}
+    unrecorded = {"ran": 2, "code": {"git_commit": "b" * 40, "git_modified": []}}
+    (folder / "sessions.jsonl").write_text(json.dumps(unrecorded) + "\n")
+    assert stale_code_warning("x", folder, now, kept=2) == ""  # same commit, packages not recorded then: unknown
+    same = {"ran": 3, "code": {**now, "versions": older}}
+    (folder / "sessions.jsonl").write_text(json.dumps(same) + "\n")
+    text = stale_code_warning("x", folder, now, kept=3)
+    assert "with other packages: numpy 2.3.1 (now 2.4.6)" in text and "other code" not in text
+    assert package_changes([older, {}], versions) == ["numpy 2.3.1 (now 2.4.6)"]  # covert_sumo's own: the commit's
+    assert package_changes([{**versions, "cpu": "Intel Xeon"}], versions) == ["cpu Intel Xeon (now AMD EPYC)"]
+    assert package_changes([versions], versions) == []
+
+
+def test_a_batch_status_line_names_the_packages_its_sessions_ran_with():
+    from covert_sumo.studies.report.analysis import packages_line
+
+    versions = {"covert_sumo": "0.1.0", "python": "3.11.7", "numpy": "2.4.6", "machine": "x86_64", "cpu": "AMD EPYC"}
+    ran = {"ran": 4, "code": {"versions": versions}}
+    assert packages_line([ran, {"ran": 0, "code": {"versions": {**versions, "numpy": "1.0"}}}]) == \
+        "python 3.11.7, numpy 2.4.6; x86_64 AMD EPYC"  # a session that ran nothing does not count
+    assert packages_line([{"ran": 4, "code": {"git_commit": "a" * 40}}]) == "package versions not recorded"
+    assert packages_line([{"ran": 1, "code": {"versions": {**versions, "numpy": "2.3.1"}}}, ran]) == \
+        "packages differ between sessions: numpy 2.3.1 (now 2.4.6)"
+
+
 def test_planning_slots_before_a_swing():
     from covert_sumo.studies.report import planning_before_swing
 

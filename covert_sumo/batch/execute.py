@@ -10,7 +10,8 @@ Files of a run folder:
 
 - ``summary.json``: ``key``, ``status`` (ok | failed), ``kind``, ``scenario``, ``labels`` (grid
   values), ``config`` (resolved), ``metrics`` (:func:`covert_sumo.metrics.summarise` plus run
-  facts), ``error``/``traceback`` when failed, ``wall_s``, ``worker`` (host, pid), ``versions``;
+  facts), ``error``/``traceback`` when failed, ``wall_s``, ``worker`` (host, pid), ``versions``
+  (:func:`covert_sumo.versions.software_versions`);
 - ``steps.csv``: one row per observation k = 0..K (state at slot k and the slot flown from it;
   same column names as the SUMO runs' ``steps.csv`` of :mod:`covert_sumo.sim.output`);
 - SUMO runs add ``uav_fcd.xml`` and ``tracks.png`` (and keep SUMO's own summary under
@@ -19,33 +20,23 @@ Files of a run folder:
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
-import platform
 import socket
 import tempfile
 import time
 import traceback
 from datetime import UTC, datetime
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-import covert_sumo
 from covert_sumo.model import Mission
 from covert_sumo.plugins import load_plugins
 from covert_sumo.results.writer import steps_csv_bytes
 from covert_sumo.serialise import json_safe
-
-
-def _versions() -> dict[str, str]:
-    out = {"covert_sumo": covert_sumo.__version__, "python": platform.python_version(), "numpy": np.__version__}
-    with contextlib.suppress(PackageNotFoundError):  # pragma: no cover - SUMO is a dependency
-        out["sumo"] = version("eclipse-sumo")
-    return out
+from covert_sumo.versions import software_versions
 
 
 def _mission(config: dict[str, Any]) -> Mission:
@@ -115,7 +106,7 @@ def execute(payload: dict[str, Any]) -> dict[str, Any]:
                         "traceback": traceback.format_exc()})
     wall = time.perf_counter() - t0
     summary.update({"wall_s": wall, "worker": {"host": socket.gethostname(), "pid": os.getpid()},
-                    "versions": _versions(), "finished_utc": datetime.now(UTC).isoformat(timespec="seconds")})
+                    "versions": software_versions(), "finished_utc": datetime.now(UTC).isoformat(timespec="seconds")})
     files["summary.json"] = (json.dumps(json_safe(summary), indent=1, allow_nan=False) + "\n").encode("utf-8")
     return {"key": payload["key"], "status": summary["status"], "error": summary.get("error"), "wall_s": wall,
             "files": files}
@@ -126,7 +117,7 @@ def failed_outcome(payload: dict[str, Any], error: BaseException | str, wall_s: 
     text = error if isinstance(error, str) else f"{type(error).__name__}: {error}"
     summary = {"key": payload["key"], "status": "failed", "kind": payload["kind"], "scenario": payload.get("scenario"),
                "labels": payload.get("labels", {}), "config": payload["config"], "metrics": None, "error": text,
-               "traceback": None, "wall_s": wall_s, "worker": None, "versions": _versions(),
+               "traceback": None, "wall_s": wall_s, "worker": None, "versions": software_versions(),
                "finished_utc": datetime.now(UTC).isoformat(timespec="seconds")}
     return {"key": payload["key"], "status": "failed", "error": text, "wall_s": wall_s,
             "files": {"summary.json": (json.dumps(json_safe(summary), indent=1) + "\n").encode("utf-8")}}

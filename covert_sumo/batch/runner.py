@@ -40,7 +40,7 @@ import signal
 import sys
 import time
 import uuid
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
@@ -329,13 +329,19 @@ def _prepare_networks(todo: list[RunSpec]) -> None:
 
 
 def code_version() -> dict[str, Any]:
-    """Where ``covert_sumo`` was imported from and, in a git checkout, its commit and modified files."""
+    """Where ``covert_sumo`` was imported from, the packages it computes with and, in a git checkout, its commit.
+
+    ``versions``: :func:`~covert_sumo.versions.software_versions` (the same code on other packages or
+    another processor flies other runs); ``git_commit`` and ``git_modified`` (the files changed since).
+    """
     import subprocess
 
     import covert_sumo
+    from covert_sumo.versions import software_versions
 
     package = Path(covert_sumo.__file__).resolve().parent
-    info: dict[str, Any] = {"covert_sumo": covert_sumo.__version__, "path": str(package)}
+    info: dict[str, Any] = {"covert_sumo": covert_sumo.__version__, "path": str(package),
+                            "versions": software_versions()}
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=package, capture_output=True, text=True, timeout=10,
                               check=False)
@@ -498,22 +504,38 @@ def _run_batch(scenario: Scenario, folder: Path, jobs: int, scheduler: str | Non
 
 
 def stale_code_warning(name: str, folder: Path, code: dict[str, Any], kept: int) -> str:
-    """A warning line when runs kept from earlier sessions were made by other code ("" if none or unknown).
+    """A warning line when runs kept from earlier sessions were made by other code or packages ("" if none or unknown).
 
-    Run keys hash the configuration, not the code, so a resumed batch keeps results of older code.
+    Run keys hash the configuration, not the code, so a resumed batch keeps results of older code;
+    packages count where both sessions recorded them (``code["versions"]``, :func:`code_version`).
     """
     if kept == 0 or "git_commit" not in code:
         return ""
     now = (code["git_commit"], tuple(code.get("git_modified", ())))
-    other = [s for s in sessions(folder) if s.get("ran") and "git_commit" in (s.get("code") or {})
-             and (s["code"]["git_commit"], tuple(s["code"].get("git_modified", ()))) != now]
-    if not other:
+    ran = [s["code"] for s in sessions(folder) if s.get("ran") and "git_commit" in (s.get("code") or {})]
+    other = [c for c in ran if (c["git_commit"], tuple(c.get("git_modified", ()))) != now]
+    changed = package_changes([c.get("versions") or {} for c in ran], code.get("versions") or {})
+    if not other and not changed:
         return ""
-    commits = sorted({s["code"]["git_commit"][:7] + ("+modified" if s["code"].get("git_modified") else "")
-                      for s in other})
-    return (f"batch {name}: warning: {kept} finished run(s) are kept from earlier sessions, some made by other code "
-            f"(commit {', '.join(commits)}; now {now[0][:7]}{'+modified' if now[1] else ''}); delete {folder} to "
-            "rerun them with this code")
+    commits = sorted({c["git_commit"][:7] + ("+modified" if c.get("git_modified") else "") for c in other})
+    made = (f"by other code (commit {', '.join(commits)}; now {now[0][:7]}{'+modified' if now[1] else ''})"
+            if other else "")
+    packages = f"with other packages: {', '.join(changed)}" if changed else ""
+    return (f"batch {name}: warning: {kept} finished run(s) are kept from earlier sessions, some made "
+            f"{' and '.join(p for p in (made, packages) if p)}; delete {folder} to rerun them with this code")
+
+
+def package_changes(earlier: Sequence[dict[str, str]], now: dict[str, str]) -> list[str]:
+    """Each package (and the processor) of ``now`` differing in a recorded ``earlier`` set: 'numpy 2.3.1 (now 2.4.6)'.
+
+    ``covert_sumo``'s own version is left out (the commit tells the code); an empty ``earlier`` entry was not recorded.
+    """
+    out = set()
+    for then in earlier:
+        for key, value in now.items():
+            if then and key != "covert_sumo" and then.get(key) != value:
+                out.add(f"{key} {then.get(key)} (now {value})")
+    return sorted(out)
 
 
 def sessions(folder: str | os.PathLike[str]) -> list[dict[str, Any]]:

@@ -58,13 +58,11 @@ import errno
 import fcntl
 import json
 import os
-import platform
 import shutil
 import tempfile
 import uuid
 from collections.abc import Iterator
 from dataclasses import dataclass
-from importlib.metadata import version
 from pathlib import Path
 from typing import Any
 from xml.sax.saxutils import quoteattr
@@ -72,7 +70,6 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 import sumolib
 
-import covert_sumo
 from covert_sumo.atomic import current_umask, fsync_dir, write_text_atomic
 from covert_sumo.config import check_output_dir
 from covert_sumo.errors import ENVIRONMENT_ERRNOS, OutputError, environment_message
@@ -107,6 +104,7 @@ from covert_sumo.serialise import json_safe
 from covert_sumo.sim.cosim import cached_network, route_label, sim_of
 from covert_sumo.sim.record import MissionRecord
 from covert_sumo.sim.session import TARGET_TYPE
+from covert_sumo.versions import software_versions
 
 __all__ = ["FILES", "NONDETERMINISTIC_COLUMNS", "PARQUET_FILE", "STEP_COLUMNS", "FcdVehicle", "add_summary_files",
            "check_run_folder", "default_run_name", "fcd_vehicles", "fcd_xml_text", "run_folder_lock", "summary_dict",
@@ -193,8 +191,7 @@ def summary_dict(record: MissionRecord, files: list[str] | None = None) -> dict[
     config_dict = mission_dict(record.mission)
     return json_safe({
         "config": config_dict,
-        "versions": {"sumo": version("eclipse-sumo"), "covert_sumo": covert_sumo.__version__,
-                     "python": platform.python_version(), "numpy": np.__version__},
+        "versions": software_versions(),
         "seed": s.get("seed", config_dict.get("seed")),
         "end_reason": s.get("end_reason"),
         "real_time_factor": s.get("real_time_factor"),

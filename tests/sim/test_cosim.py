@@ -84,6 +84,8 @@ def test_output_files(straight_run) -> None:
     assert {r["phase"] for r in rows[:-1]} <= {"approach", "track", "recovery"}
     summary = json.loads((out / "summary.json").read_text())
     assert summary["versions"]["sumo"].startswith("1.28")
+    import numba
+    assert summary["versions"]["numba"] == numba.__version__ and "cpu" in summary["versions"]  # what computed it
     assert summary["config"]["sim"]["slots_to_finish"] == 30 and summary["seed"] == 1
     assert summary["metrics"]["in_zone_share"] == pytest.approx(result.summary["in_zone_share"])
     assert (out / "tracks.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

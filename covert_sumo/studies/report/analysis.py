@@ -16,11 +16,12 @@ import numpy as np
 import numpy.typing as npt
 
 from covert_sumo.batch.aggregate import group_rows, load_manifest, run_rows
-from covert_sumo.batch.runner import sessions
+from covert_sumo.batch.runner import package_changes, sessions
 from covert_sumo.errors import InputFileError
 from covert_sumo.geometry import wrap_angle
 from covert_sumo.model import PlannerChoice
 from covert_sumo.results.reader import read_steps
+from covert_sumo.versions import describe
 
 PAPER_TABLE_II = {5.0: (5.39, 0.032, 2.72), 10.0: (6.91, 0.034, 4.92), 15.0: (9.18, 0.044, 7.06)}  # ν, |α̇|, |ḋ|
 PAPER_FIG8 = {"mean_disguise": (6.5, 8.5), "mean_speed": (7.0, 11.0), "mean_objective": (-75.0, -55.0)}
@@ -96,12 +97,23 @@ class Batch:
                    f"Dask {sched}, {last.get('jobs', '?')} workers")
         return (f"`{self.manifest['name']}`: {self.done} of {self.total} runs finished, {self.failed} failed; "
                 f"{n_sessions} session(s) ({interrupted} interrupted) ran {runs} runs in {wall:.0f} s wall in total "
-                f"({workers} on {last.get('host', '?')}); {where}")
+                f"({workers} on {last.get('host', '?')}); {where}; {packages_line(self.sessions)}")
 
     def finished_rows(self, **labels: Any) -> list[dict[str, Any]]:
         """Return the finished runs' rows (:func:`covert_sumo.batch.aggregate.run_rows`) with these labels."""
         return [r for r in self.rows if r["state"] == "done" and all(labels_equal(r["labels"].get(k), v)
                                                                       for k, v in labels.items())]
+
+
+def packages_line(batch_sessions: list[dict[str, Any]]) -> str:
+    """The packages and processor recorded by the sessions that ran runs (``code_version``'s ``versions``)."""
+    recorded = [s["code"]["versions"] for s in batch_sessions if s.get("ran") and (s.get("code") or {}).get("versions")]
+    if not recorded:
+        return "package versions not recorded"
+    changes = package_changes(recorded[:-1], recorded[-1])
+    if changes:
+        return f"packages differ between sessions: {', '.join(changes)}"
+    return describe(recorded[-1])
 
 
 def labels_equal(a: Any, b: Any) -> bool:
