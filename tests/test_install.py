@@ -137,3 +137,27 @@ def test_cache_dir_precedence(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -
     assert settings.cache_dir() == network.default_cache_dir() == tmp_path / "env"
     monkeypatch.setattr(settings, "cache_folder", tmp_path / "set")
     assert settings.cache_dir() == tmp_path / "set"
+
+
+def test_constraints_pin_every_dependency_within_its_range():
+    """constraints.txt (what make installs) pins each dependency and test extra exactly, inside pyproject's range."""
+    import tomllib
+
+    from packaging.requirements import Requirement
+    from packaging.utils import canonicalize_name
+
+    pins = {}
+    for line in (ROOT / "constraints.txt").read_text(encoding="utf-8").splitlines():
+        if line.strip() and not line.startswith("#"):
+            name, _, pinned = line.partition("==")
+            assert pinned and "," not in pinned, f"constraints.txt: {line!r} is not one exact version"
+            pins[canonicalize_name(name)] = pinned.strip()
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["project"]
+    wanted = [Requirement(r) for r in (*project["dependencies"], *project["optional-dependencies"]["test"])]
+    for req in wanted:
+        name = canonicalize_name(req.name)
+        if name == "setuptools":  # left to pip (the build back-end of every install)
+            continue
+        assert name in pins, f"constraints.txt pins no version of {req.name}"
+        assert req.specifier.contains(pins[name], prereleases=True), \
+            f"constraints.txt: {req.name}=={pins[name]} is outside pyproject.toml's {req.specifier}"
