@@ -17,13 +17,13 @@ plans in:
    (a plan in the moving zones would trade it for the later slots it cannot reach either). Each held
    slot keeps the uncertainty of the target's prediction for that slot (measured and not kept: slot
    1's for every held slot, so that the later held zones do not shrink by the heading spread of poses
-   the target is not at; two UAVs in 10 m layers, the five routes, seeds 1-10: 52 against 50 slots
-   lost of 8,542). It comes before the branch rule, for every rank. The relay replans
-   every slot the gap lasts, and when it closes. (Measured and not kept, two UAVs in 10 m layers,
-   the five routes, seeds 1-10, with the packages of ``constraints.txt``, against 57 slots lost
-   of 8,542 by this rule: a gap foreseen, the relay holding the zone of the first later slot the
-   assigned UAV's plan in force misses, 71; the gap rule after the turn and road-turn rules, so
-   that a relay waiting past a turn stays there, 73.)
+   the target is not at; two UAVs in 10 m layers, the five routes, seeds 1-10, with the packages of
+   15 December, not recorded: 52 against 50 slots lost of 8,542). It comes before the branch rule,
+   for every rank. The relay replans every slot the gap lasts, and when it closes. (Measured and
+   not kept, two UAVs in 10 m layers, the five routes, seeds 1-10, with the packages of
+   ``constraints.txt``, against 57 slots lost of 8,542 by this rule: a gap foreseen, the relay
+   holding the zone of the first later slot the assigned UAV's plan in force misses, 71; the gap
+   rule after the turn and road-turn rules, so that a relay waiting past a turn stays there, 73.)
 1. **the branch its rank names**, when the target's prediction is a mixture over routes
    (:meth:`~covert_sumo.prediction.Prediction.mixture`, a road-network predictor) that keeps more
    branches than that rank: the zones of ``prediction.branches[rank]`` alone. The branches are
