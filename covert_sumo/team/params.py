@@ -112,6 +112,9 @@ class Team(Section):
     relay_fill_gaps: bool = param(True, help="a relay holds its target's coming zone while the UAV assigned to it "
                                              "plans to end the coming slot outside its zone (a recovery or its "
                                              "approach), replanning every slot of that gap")
+    relay_by_coverage: bool = param(True, help="with several targets, relays are dealt to the targets in order of "
+                                                "the share of their slots covered so far, the least covered first "
+                                                "(off: relay r serves target r mod M)")
     relay_turn_rad: float = param(math.pi / 4.0, unit="rad", ge=0.0, le=math.pi,
                                   help="a relay without a branch to cover waits behind the road after a coming turn "
                                        "sharper than this (the predicted heading change over the horizon; pi: never)")

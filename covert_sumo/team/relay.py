@@ -1,12 +1,20 @@
 """What a UAV without a target flies: the relay rule (SPEC §11, issue 14).
 
 At every team replan the UAVs that no target was assigned to are relays, numbered r = 0, 1, ...
-in UAV order; relay r serves target r mod M (M targets) with rank ``r // M + 1``. (Measured and not
-kept: dealing the relays first to the targets whose relay would have a branch, a turn or a road
-turn to cover, keeping its target otherwise: three UAVs in 10 m layers on the ``team-split-best``
-routes and seeds, both targets >= 95 % after the split in 13 of 15 runs over the five routes either
-way, pooled 98.86 % against 98.58 %, and west-oakland-3's lesser target 57.6 % against 66.1 %.) It
-plans in:
+in UAV order; relay r serves the target ``order[r mod M]`` (M targets) with rank ``r // M + 1``
+(:func:`relay_target`). With ``[team] relay_by_coverage`` (the default) ``order`` is the targets by
+the share of their slots some UAV covered so far, the least covered first (:func:`relay_order`: the
+team's own count from the measured target poses; a target never covered yet counts 0, ties go to
+the lower target index), so a spare UAV helps the target the team is losing; off, it is 0, 1, ...
+(relay 0 always serves target 0). Three UAVs, two targets that part, in 10 m layers (the
+``team-split-best`` routes and seeds, the packages of ``constraints.txt``): both targets >= 95 %
+after the split in 15 of 15 runs over the five routes other than west-oakland-3 against 13 of 15,
+63 against 72 slots lost of 4,995; on west-oakland-3, whose target 0 outruns Vmax, 47 lost either
+way. (Measured and not kept: dealing the relays first to the targets whose relay would have a
+branch, a turn or a road turn to cover, keeping its target otherwise: three UAVs in 10 m layers on
+the ``team-split-best`` routes and seeds, with the packages of 15 December, not recorded: both
+targets >= 95 % after the split in 13 of 15 runs over the five routes either way, pooled 98.86 %
+against 98.58 %, and west-oakland-3's lesser target 57.6 % against 66.1 %.) It plans in:
 
 0. **the target's coming zone, while the UAV assigned to it misses it** (with ``[team]
    relay_fill_gaps``): when the assigned UAV's decision, stepped before the relay's this slot, ends
@@ -57,7 +65,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -67,9 +75,21 @@ from ..prediction import FloatArray, Prediction, TargetObservation
 from ..zones import FlightZone
 
 
-def relay_target(relay: int, targets: int) -> tuple[int, int]:
-    """(target, rank) of relay ``relay`` (0-based among the UAVs without a target) of ``targets`` targets."""
-    return relay % targets, relay // targets + 1
+def relay_order(covered: Sequence[int], tracked: Sequence[int]) -> list[int]:
+    """The targets in the order relays are dealt to them: the least covered share ``covered / tracked`` first.
+
+    Per target, ``covered`` slots of its ``tracked`` ones (0 tracked: never covered yet, share 0);
+    equal shares keep the lower target index first.
+    """
+    return sorted(range(len(covered)), key=lambda j: (covered[j] / tracked[j] if tracked[j] else 0.0, j))
+
+
+def relay_target(relay: int, targets: int, order: Sequence[int] = ()) -> tuple[int, int]:
+    """(target, rank) of relay ``relay`` (0-based among the UAVs without a target) of ``targets`` targets.
+
+    ``order``: the targets in the order relays are dealt to them (:func:`relay_order`; default 0, 1, ...).
+    """
+    return (order[relay % targets] if order else relay % targets), relay // targets + 1
 
 
 def offset_prediction(prediction: Prediction, offset_m: float) -> Prediction:

@@ -16,7 +16,9 @@ target, with one predictor per target), like the single tracker.
   to one whose plan does not. A member assigned to a target it probed flies that probe (it is
   the plan it would make), unless it has discs to keep and the probe is a recovery or enters one.
 - **Roles** (:mod:`covert_sumo.team.relay`): an assigned UAV plans in its target's zones (predicted
-  by that target's predictor, which the member then holds), the others are relays.
+  by that target's predictor, which the member then holds), the others are relays, dealt to the
+  targets least covered so far first (``team.relay_by_coverage``; the team counts each target's
+  covered slots from the measured poses, as the team metrics do).
 - **Separation** (:mod:`covert_sumo.team.separation`): members plan in priority order, the
   assigned ones first (by target), then the relays in UAV order. A member that replans plans in
   zones less the discs around the plans in force of the members before it, and around the point
@@ -64,10 +66,10 @@ from ..planners import make_planner
 from ..planners.plan import TRACK, Plan, Planner, UavState, WarmStart
 from ..prediction import PREDICTORS, Prediction, PredictionContext, Predictor, RoadAheadPredictor, TargetObservation
 from ..roads import Polyline, constant_speed_track
-from ..zones import FlightZone, ZoneShape
+from ..zones import FlightZone, ZoneShape, feasible_zone
 from .assignment import Assignment, assign, hand_offs, leaves_zones, plan_cost
 from .params import Team
-from .relay import relay_target, relay_zones
+from .relay import relay_order, relay_target, relay_zones
 from .separation import clear_of, disc_penetration_m, planned_points, planning_radius_m, separated, strict
 
 FloatArray = npt.NDArray[np.float64]
@@ -200,6 +202,9 @@ class TeamTracker:
     roles: list[list[SlotRole]] = field(default_factory=list)  # per member, per slot
     starts: list[UavState] = field(default_factory=list)
     step_ms: list[float] = field(default_factory=list)  # per slot: wall time of the team's step (probes, plans) [ms]
+    # per target, from the measured poses: slots some member ended in its nominal zone, and slots since it first did
+    covered_seen: list[int] = field(default_factory=list)
+    tracked_seen: list[int] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         self.member_limits = member_limits(self.limits, len(self.members))
@@ -218,6 +223,7 @@ class TeamTracker:
         self.roles = [[] for _ in self.members]
         self.starts = [m.state for m in self.members]
         self.hand_offs_per_target = [0] * self.targets
+        self.covered_seen, self.tracked_seen = [0] * self.targets, [0] * self.targets
 
     @property
     def targets(self) -> int:
@@ -252,8 +258,9 @@ class TeamTracker:
         for target, uav in enumerate(new):
             if uav is not None:
                 self.seats[uav].target, self.seats[uav].rank = target, 0
+        order = relay_order(self.covered_seen, self.tracked_seen) if self.team.relay_by_coverage else ()
         for r, uav in enumerate(relays):
-            self.seats[uav].target, self.seats[uav].rank = relay_target(r, self.targets)
+            self.seats[uav].target, self.seats[uav].rank = relay_target(r, self.targets, order)
         if self.predictors:
             for member, seat in zip(self.members, self.seats, strict=True):
                 member.predictor = self.predictors[seat.target]
@@ -314,6 +321,8 @@ class TeamTracker:
         seen = [observations] if isinstance(observations, TargetObservation) else list(observations)
         if len(seen) != self.targets:
             raise ValueError(f"TeamTracker.step: {len(seen)} observations for {self.targets} targets")
+        if self.decisions[0]:
+            self._count_coverage(seen)
         reasons = [m.replan_due(seen[seat.target]) for m, seat in zip(self.members, self.seats, strict=True)]
         if self.assignment is None or any(reasons[u] for u in self.assignment if u is not None):
             roles = [(seat.target, seat.rank) for seat in self.seats]
@@ -337,6 +346,20 @@ class TeamTracker:
                 earlier.append(i)
         self.step_ms.append((time.perf_counter() - t0) * 1e3)
         return self.decisions[0][-1]
+
+    def _count_coverage(self, seen: Sequence[TargetObservation]) -> None:
+        """Count the slot just flown for each target: covered if some member is now in its pose's nominal zone.
+
+        As the team metrics count it (:func:`covert_sumo.team.metrics.presence`), from the measured
+        poses: what the relays are dealt by (:func:`~covert_sumo.team.relay.relay_order`).
+        """
+        shape = self.members[0].shape
+        for j, observation in enumerate(seen):
+            zone = feasible_zone((observation.x, observation.y), observation.heading, shape)
+            covered = any(bool(zone.contains(m.state.x, m.state.y)) for m in self.members)
+            if covered or self.tracked_seen[j]:
+                self.tracked_seen[j] += 1
+                self.covered_seen[j] += covered
 
     def _waves(self) -> list[list[int]]:
         """The members in planning priority (:meth:`order`), grouped into the waves whose plans run in parallel.

@@ -14,7 +14,7 @@ from covert_sumo.model import Mission, synthetic
 from covert_sumo.planners.plan import RECOVERY, Plan, Planner, UavState, WarmStart
 from covert_sumo.prediction import PredictedBranch, Prediction, TargetObservation
 from covert_sumo.roads import paper_road
-from covert_sumo.team.metrics import flown_tracks, team_summary
+from covert_sumo.team.metrics import flown_tracks, presence, team_summary
 from covert_sumo.team.relay import (
     AHEAD,
     BRANCH,
@@ -22,6 +22,7 @@ from covert_sumo.team.relay import (
     OFFSET,
     ROAD_TURN,
     TURN,
+    relay_order,
     relay_rule,
     relay_target,
     relay_zones,
@@ -155,6 +156,10 @@ def test_relay_rule_takes_the_next_branch_else_the_offset_track() -> None:
     assert zones[0].qx == pytest.approx(-30.0) and [z.qx for z in zones[1:]] == pytest.approx([-25.0, -20.0, -15.0])
     assert zones[1] == feasible_zone((-25.0, 0.0), 0.0, mission.zone)
     assert relay_target(0, 1) == (0, 1) and relay_target(1, 1) == (0, 2) and relay_target(3, 2) == (1, 2)
+    assert relay_target(0, 2, [1, 0]) == (1, 1) and relay_target(3, 2, [1, 0]) == (0, 2)
+    assert relay_order([9, 5], [10, 10]) == [1, 0] and relay_order([5, 5], [10, 10]) == [0, 1]  # ties: lower index
+    assert relay_order([5, 0], [10, 0]) == [1, 0] and relay_order([0, 9], [0, 10]) == [0, 1]  # never covered: 0
+    assert relay_order([3, 3, 2], [3, 4, 2]) == [1, 0, 2]
     after = np.array([[5.0, 20.0, np.pi / 2]])
     turning = Prediction(np.vstack([straight[:2], left[2:], after]), np.zeros(h + 1), np.zeros(h + 1))  # turns left
     zones = relay_zones(tracker, obs, turning, rank=1, offset_m=0.0, turn_rad=np.pi / 4)
@@ -317,8 +322,21 @@ def test_two_targets_that_split_get_their_own_uavs_and_keep_the_separation() -> 
         assert summary["slots_below_separation"] == 0
         if uavs >= 2:  # measured 0.84 (the UAV of the turning target keeps apart from the other until they part)
             assert min(t["coverage"] for t in targets) >= 0.8
-        if uavs == 3:  # the spare UAV relays for target 0 (relay 0 of 2 targets) at some point
-            assert any(not r.assigned and r.target == 0 and r.rank == 1 for roles in flight.roles for r in roles)
+        if uavs == 3:  # the spare UAV relays for the target covered least so far, counted from the flown poses
+            uav_xy = np.stack([r.uav_pose[:, :2] for r in flight.results])
+            covered = [presence(uav_xy, t, mission.zone).any(axis=0) for t in tracks]  # per target, per slot
+            dealt = 0
+            for k in range(1, len(tracks[0]) - 1):  # a relay's new target is dealt at a team replan at slot k
+                for u in range(uavs):
+                    now, before = flight.roles[u][k], flight.roles[u][k - 1]
+                    if now.assigned or (now.target, now.rank) == (before.target, before.rank):
+                        continue
+                    firsts = [int(np.argmax(c[:k])) if c[:k].any() else k for c in covered]  # first covered slot
+                    order = relay_order([int(c[f:k].sum()) for c, f in zip(covered, firsts, strict=True)],
+                                        [k - f for f in firsts])
+                    assert now.target == order[0], (k, u, order)
+                    dealt += 1
+            assert dealt >= 1
         shares[uavs] = summary["coverage_share"]
     # measured 0.67, 0.98, 0.94: a third UAV (a relay of target 0) costs the assigned ones the coming slot's disc
     # around its plan in force (covert_sumo.team.tracker, Separation), so it need not add coverage here
