@@ -47,11 +47,19 @@ def test_the_split_and_relay_sections_read_their_batches(tmp_path) -> None:
                                'seed = [1]\n"team.uavs" = [2]\n"team.targets" = [2]', max_slots=40)
     lines, _ = section_team_split(load_batch(results, "team-split"))
     row = next(line.split(" | ") for line in lines if line.startswith("| all routes |"))
-    assert row[1] == "2" and row[2] == "1"
-    lesser, least = (float(v.rstrip(" %")) for v in row[3].split(", "))
+    assert row[1] == "2" and row[2] == "–" and row[3] == "1"  # two UAVs for two targets: no relay
+    lesser, least = (float(v.rstrip(" %")) for v in row[4].split(", "))
     assert lesser == least and 0.0 <= lesser <= 100.0  # one run: its mean is its least
-    assert row[4] == ("1 of 1" if lesser >= 95.0 else "0 of 1") and row[9].startswith("0")
+    assert row[5] == ("1 of 1" if lesser >= 95.0 else "0 of 1") and row[10].startswith("0")
     assert any(line.startswith("The issue's target, each target ≥ 95 %") for line in lines)
+    results = t_junction_batch(tmp_path / "dealt", "team-split", ["route", "team.uavs", "team.relay_by_coverage"],
+                               'seed = [1]\n"team.uavs" = [3]\n"team.targets" = [2]\n'
+                               '"team.relay_by_coverage" = [true, false]', max_slots=20)
+    lines, _ = section_team_split(load_batch(results, "team-split"))
+    rows = [line.split(" | ") for line in lines if line.startswith("| all routes |")]
+    assert [(row[1], row[2], row[3]) for row in rows] == [("3", "by coverage", "1"), ("3", "r mod M", "1")]
+    verdict = next(line for line in lines if line.startswith("The issue's target"))
+    assert "3 UAVs, relays by coverage: " in verdict and "3 UAVs, relays r mod M: " in verdict
     results = t_junction_batch(tmp_path / "relay", "team-relay", ["team.relay_offset_m", "team.relay_turn_rad"],
                                'seed = [1]\n"team.uavs" = [2]\n"team.relay_offset_m" = [0.0, -60.0]\n'
                                '"team.relay_turn_rad" = [0.7853981633974483, 3.141592653589793]', max_slots=20)

@@ -9,6 +9,7 @@ and the issue's targets are stated beside the numbers with a verdict computed fr
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -139,30 +140,33 @@ def section_team_split(b: Batch | None, scenario: str = "team-split", flown: str
             "from the one that ends at the first observation past the parting to the end, tracked or not. 'Lesser "
             "target': per run the lower of the two targets' coverage after the split (mean and least over runs); "
             "'both ≥ 95 %': runs in which each target is covered in at least 95 % of its slots after the split; "
-            "coverage: both targets' tracked slots, pooled over runs.", "",
-            "| routes | UAVs | runs | lesser target after the split (mean, least) | both ≥ 95 % | coverage | "
-            "hand-offs / run | exposure | least distance | slots below separation |",
-            "|---|---|---|---|---|---|---|---|---|---|"]
+            "coverage: both targets' tracked slots, pooled over runs; relays dealt: to the target least covered "
+            "so far (`relay_by_coverage`, the default) or relay r to target r mod M (–: no relay, or not set).", "",
+            "| routes | UAVs | relays dealt | runs | lesser target after the split (mean, least) | both ≥ 95 % | "
+            "coverage | hand-offs / run | exposure | least distance | slots below separation |",
+            "|---|---|---|---|---|---|---|---|---|---|---|"]
     met = []
     for name, members in [("all routes", [str(r) for r in b.values("route")]),
                           *_route_groups([str(r) for r in b.values("route")])]:
-        for uavs in b.values("team.uavs"):
-            ms = [r["metrics"] for r in b.finished_rows(**{"team.uavs": uavs}) if r["labels"]["route"] in members]
+        for uavs, dealt in itertools.product(b.values("team.uavs"), b.values("team.relay_by_coverage")):
+            ms = [r["metrics"] for r in b.finished_rows(**{"team.uavs": uavs, "team.relay_by_coverage": dealt})
+                  if r["labels"]["route"] in members]
             lesser = [float(m["coverage_after_split_min"]) for m in ms
                       if isinstance(m.get("coverage_after_split_min"), (int, float))]
             if not ms:
                 continue
+            how = ("by coverage" if dealt else "r mod M") if isinstance(dealt, bool) else "–"
             covered = sum(t["covered_slots"] for m in ms for t in m["team"]["targets"])
             tracked = sum(t["tracked_slots"] for m in ms for t in m["team"]["targets"])
             both = sum(v >= SPLIT_TARGET for v in lesser)
             least, below = _separation(ms)
             cell = f"{100 * np.mean(lesser):.1f} %, {100 * min(lesser):.1f} %" if lesser else "–"
-            out.append(f"| {name} | {uavs} | {len(ms)} | {cell} | {both} of {len(ms)} | "
+            out.append(f"| {name} | {uavs} | {how} | {len(ms)} | {cell} | {both} of {len(ms)} | "
                        f"{100 * covered / max(tracked, 1):.2f} % | "
                        f"{_hand_offs(ms):.1f} | {_exposure(ms)} | {least} | "
                        f"{below} |")
             if name == "all routes":
-                met.append(f"{uavs} UAVs: {both} of {len(ms)} runs")
+                met.append(f"{uavs} UAVs{'' if how == '–' else f', relays {how}'}: {both} of {len(ms)} runs")
     if met:
         out += ["", f"The issue's target, each target ≥ {100 * SPLIT_TARGET:.0f} % after the split: "
                 + "; ".join(met) + "."]
