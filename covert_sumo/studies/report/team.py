@@ -141,7 +141,7 @@ def section_team_split(b: Batch | None, scenario: str = "team-split", flown: str
             "target': per run the lower of the two targets' coverage after the split (mean and least over runs); "
             "'both ≥ 95 %': runs in which each target is covered in at least 95 % of its slots after the split; "
             "coverage: both targets' tracked slots, pooled over runs; relays dealt: to the target least covered "
-            "so far (`relay_by_coverage`, the default) or relay r to target r mod M (–: no relay, or not set).", "",
+            "so far (`relay_by_coverage`, the default) or relay r to target r mod M (–: no relay).", "",
             "| routes | UAVs | relays dealt | runs | lesser target after the split (mean, least) | both ≥ 95 % | "
             "coverage | hand-offs / run | exposure | least distance | slots below separation |",
             "|---|---|---|---|---|---|---|---|---|---|---|"]
@@ -155,7 +155,8 @@ def section_team_split(b: Batch | None, scenario: str = "team-split", flown: str
                       if isinstance(m.get("coverage_after_split_min"), (int, float))]
             if not ms:
                 continue
-            how = ("by coverage" if dealt else "r mod M") if isinstance(dealt, bool) else "–"
+            relays = int(uavs) > len(ms[0]["team"]["targets"])  # more UAVs than targets: some relay
+            how = ("by coverage" if dealt else "r mod M") if relays and isinstance(dealt, bool) else "–"
             covered = sum(t["covered_slots"] for m in ms for t in m["team"]["targets"])
             tracked = sum(t["tracked_slots"] for m in ms for t in m["team"]["targets"])
             both = sum(v >= SPLIT_TARGET for v in lesser)
