@@ -14,13 +14,18 @@ zones, so the penalty decides only among the probes made once one does not. The 
 the five routes other than west-oakland-3, seeds 1-3; REPORT, "A team of UAVs: where the relay
 waits"); ``relay_ahead`` changed nothing on west-oakland-3 (``scenarios/team-ahead.toml``), so it is off.
 The road look-ahead (``relay_turn_ahead_m`` 80 m) and gap filling (``relay_fill_gaps``) are on: with
-both, two UAVs at one altitude covered 98.99 % pooled over the five routes with the route known and
-98.33 % with it hidden (``scenarios/team.toml``), against 98.60 % and 98.22 % with neither
-(``scenarios/team-rules.toml``; seeds 1-10; REPORT, "the relay rules before"). A relay zone margin
+both, two UAVs at one altitude covered 98.93 % pooled over the five routes with the route known
+(``scenarios/team.toml``), against 98.57 % with neither (``scenarios/team-rules.toml``; seeds 1-10;
+REPORT, "the relay rules before"); with the route hidden they gain nothing, 98.26 % against 98.28 %
+(with the packages of 15 December: 98.99 % and 98.33 % against 98.60 % and 98.22 %). The numbers of
+``team-relay`` and ``team-ahead`` above are from those packages too. A relay zone margin
 (the relay's zones shrunk by 3-9 m more) was measured and removed (two UAVs in layers, before the
 layers stopped replanning for horizontal closeness; ``git show d8503d1:results/REPORT.md``, "the
 relay's zone margin and gap filling"): it raised coverage from 99.15 % to at most 99.30 % without
-gap filling, and with it lowered it (99.33 % at 6 m against 99.38 %).
+gap filling, and with it lowered it (99.33 % at 6 m against 99.38 %). Dealing the relays by coverage
+(``relay_by_coverage``) kept both of two targets that part >= 95 % after the split in every run of
+three UAVs over the five routes, 15 of 15, against 12 of 15 at one altitude and 13 of 15 in layers
+with relay r serving target r mod M (``scenarios/team-split.toml``, ``team-split-best.toml``).
 """
 
 from __future__ import annotations
