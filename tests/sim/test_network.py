@@ -106,7 +106,7 @@ def test_default_cache_dir_falls_back_to_home(tmp_path: Path, monkeypatch: pytes
     ("page.osm", b"<html><body>not a map</body></html>", "<html>"),
     ("binary.osm", WEST_OAKLAND_OSM.read_bytes(), "not XML"),
     ("empty.osm", b"", "not XML"),
-    ("page.osm.gz", gzip.compress(b"<?xml version='1.0'?><net/>"), "<net>"),
+    ("page.osm.gz", gzip.compress(b"<?xml version='1.0'?><net/>", mtime=0), "<net>"),
     ("map.txt", b"<osm/>", "unsupported map file type"),
 ])
 def test_bad_input_raises_input_file_error(tmp_path: Path, name: str, content: bytes, message: str) -> None:
