@@ -4,9 +4,9 @@ The flown plans are a chaotic function of the floating-point results: the DP's t
 cut-off turn a last-bit difference into another plan, and the run diverges from there. The same
 code and seeds in another environment give other runs: the ``team-best`` batch measured with two
 sets of packages (README, the set-up) differed in 85 of its 120 runs, and its 50 runs with gap
-filling on the five routes lost 57 against 50 of 8,542 slots. So a result records every package that computes it and
-the processor (whose instruction set selects numpy's and LLVM's code paths); ``constraints.txt``
-pins the packages ``make`` installs.
+filling on the five routes lost 57 against 50 of 8,542 slots. So a result records every package
+that computes it and the processor (whose instruction set selects numpy's and LLVM's code paths);
+``constraints.txt`` pins the packages ``make`` installs.
 """
 
 from __future__ import annotations
