@@ -505,6 +505,8 @@ def test_a_batch_status_line_names_the_packages_its_sessions_ran_with():
     assert packages_line([{"ran": 4, "code": {"git_commit": "a" * 40}}]) == "package versions not recorded"
     assert packages_line([{"ran": 1, "code": {"versions": {**versions, "numpy": "2.3.1"}}}, ran]) == \
         "packages differ between sessions: numpy 2.3.1 (now 2.4.6)"
+    assert packages_line([{"ran": 2, "code": {"git_commit": "a" * 40}}, ran]) == \
+        "package versions not recorded by 1 of 2 sessions, the others': python 3.11.7, numpy 2.4.6; x86_64 AMD EPYC"
 
 
 def test_planning_slots_before_a_swing():

@@ -107,13 +107,15 @@ class Batch:
 
 def packages_line(batch_sessions: list[dict[str, Any]]) -> str:
     """The packages and processor recorded by the sessions that ran runs (``code_version``'s ``versions``)."""
-    recorded = [s["code"]["versions"] for s in batch_sessions if s.get("ran") and (s.get("code") or {}).get("versions")]
+    ran = [s for s in batch_sessions if s.get("ran")]
+    recorded = [s["code"]["versions"] for s in ran if (s.get("code") or {}).get("versions")]
     if not recorded:
         return "package versions not recorded"
     changes = package_changes(recorded[:-1], recorded[-1])
-    if changes:
-        return f"packages differ between sessions: {', '.join(changes)}"
-    return describe(recorded[-1])
+    line = f"packages differ between sessions: {', '.join(changes)}" if changes else describe(recorded[-1])
+    unrecorded = len(ran) - len(recorded)
+    return f"package versions not recorded by {unrecorded} of {len(ran)} sessions, the others': {line}" \
+        if unrecorded else line
 
 
 def labels_equal(a: Any, b: Any) -> bool:
