@@ -9,16 +9,16 @@ The switch penalty's default, 5000 m, was chosen over 100 m on the six known rou
 predictors, two UAVs, when every team replan probed every pair: fewer hand-offs per run at equal or
 better pooled coverage. Now the incumbents keep their targets while their probes stay in their
 zones, so the penalty decides only among the probes made once one does not. The relay defaults
-(``relay_offset_m`` 0, ``relay_turn_rad`` pi/4) covered the most, 98.94 % pooled, against an offset
-60 m behind the target and no turn rule (98.10-98.52 %) in ``scenarios/team-relay.toml`` (two UAVs,
+(``relay_offset_m`` 0, ``relay_turn_rad`` pi/4) covered the most, 98.82 % pooled, against an offset
+60 m behind the target and no turn rule (98.22-98.67 %) in ``scenarios/team-relay.toml`` (two UAVs,
 the five routes other than west-oakland-3, seeds 1-3; REPORT, "A team of UAVs: where the relay
-waits"); ``relay_ahead`` changed nothing on west-oakland-3 (``scenarios/team-ahead.toml``), so it is off.
+waits"); ``relay_ahead`` did not help on west-oakland-3 (78.86 % against 79.00 %,
+``scenarios/team-ahead.toml``), so it is off.
 The road look-ahead (``relay_turn_ahead_m`` 80 m) and gap filling (``relay_fill_gaps``) are on: with
 both, two UAVs at one altitude covered 98.93 % pooled over the five routes with the route known
 (``scenarios/team.toml``), against 98.57 % with neither (``scenarios/team-rules.toml``; seeds 1-10;
 REPORT, "the relay rules before"); with the route hidden they gain nothing, 98.26 % against 98.28 %
-(with the packages of 15 December: 98.99 % and 98.33 % against 98.60 % and 98.22 %). The numbers of
-``team-relay`` and ``team-ahead`` above are from those packages too. A relay zone margin
+(with the packages of 15 December: 98.99 % and 98.33 % against 98.60 % and 98.22 %). A relay zone margin
 (the relay's zones shrunk by 3-9 m more) was measured and removed (two UAVs in layers, before the
 layers stopped replanning for horizontal closeness; ``git show d8503d1:results/REPORT.md``, "the
 relay's zone margin and gap filling"): it raised coverage from 99.15 % to at most 99.30 % without
