@@ -43,7 +43,7 @@ from datetime import datetime
 from typing import Any, ClassVar
 
 from .config import Disguise, PlannerConfig, UavLimits
-from .control import Control
+from .control import MAX_ZONE_MARGIN_M, Control
 from .errors import ConfigError
 from .params import Section, build, fields_of, merge, nest, param, section, to_dict
 from .planners import PLANNERS
@@ -304,6 +304,12 @@ class Mission(Section):
                               f"{team.separation_m:g} m: layers closer than the separation do not separate the UAVs; "
                               "accepted is layer_spacing_m = 0 (one altitude, horizontal separation) or "
                               f"layer_spacing_m >= {team.separation_m:g}")
+        margin = self.control.planning_margin_m + team.zone_margin_m
+        if team.uavs > 1 and margin > MAX_ZONE_MARGIN_M:
+            raise ConfigError(f"team.zone_margin_m = {team.zone_margin_m:g} m with control.zone_margin_m = "
+                              f"{self.control.planning_margin_m:g} m: a team's UAVs plan in zones shrunk by both, "
+                              f"{margin:g} m, more than the {MAX_ZONE_MARGIN_M:g} m that leave a zone; accepted is "
+                              f"team.zone_margin_m <= {MAX_ZONE_MARGIN_M - self.control.planning_margin_m:g}")
         if team.uavs > 1 and not team.layered:
             self._check_starts()
 

@@ -83,9 +83,8 @@ from typing import Any
 import numpy as np
 import sumolib
 
-from covert_sumo.control import make_flight
 from covert_sumo.errors import ConfigError, RouteError, SimulationError
-from covert_sumo.mission import CovertTracker, SlotDecision, finish_mission, planning_w_max, true_branch_weights
+from covert_sumo.mission import CovertTracker, SlotDecision, finish_mission, true_branch_weights
 from covert_sumo.model import DEFAULT_ROUTE, Mission, Simulation
 from covert_sumo.planners import UavState, make_planner
 from covert_sumo.prediction import PREDICTORS, TRUE_TRACK, OraclePredictor, Predictor, TargetObservation
@@ -98,7 +97,7 @@ from covert_sumo.sim.routes import AUTO_ROUTE_MAX_SPEED_MPS, KNOWN_ROUTE_OSM, KN
 from covert_sumo.sim.session import END_DETAILS, SlotTracker, SumoSession, default_connection
 from covert_sumo.sim.split import split_routes
 from covert_sumo.sim.tracking import SumoTracker
-from covert_sumo.team.tracker import TeamTracker, finish_team, team_starts
+from covert_sumo.team.tracker import TeamTracker, finish_team, member_flight, team_starts
 from covert_sumo.terrain import uav_altitudes, view_metrics, view_summary
 from covert_sumo.vehicles import vehicle
 
@@ -320,8 +319,7 @@ def run_mission(mission: Mission, connection: ModuleType | None = None,
         limits = mission.uav_limits(i)
         planner = make_planner(mission.planner.name, limits, mission.disguise, mission.planner.options,
                                mission.seed + i)
-        flight = make_flight(limits, planning_w_max(mission, i), mission.control, mission.wind, mission.seed + i)
-        return SumoTracker(planner, predictor, mission.zone, start, replanning.mode, flight=flight,
+        return SumoTracker(planner, predictor, mission.zone, start, replanning.mode, flight=member_flight(mission, i),
                            deviation_share=replanning.deviation_share, signal_trigger=replanning.on_signal_change,
                            route_known=isinstance(predictor, (RouteAwarePredictor, OraclePredictor)),
                            on_slot=on_slot if i == 0 else None)

@@ -30,10 +30,12 @@ with relay r serving target r mod M (``scenarios/team-split.toml``, ``team-split
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
 from ..config import MAX_V_MAX, MIN_V_MAX, MIN_W_MAX
+from ..control import MAX_ZONE_MARGIN_M, Control
 from ..errors import ConfigError
 from ..params import Section, param
 from ..vehicles import vehicle_names
@@ -120,6 +122,12 @@ class Team(Section):
     relay_by_coverage: bool = param(True, help="with several targets, relays are dealt to the targets in order of "
                                                 "the share of their slots covered so far, the least covered first "
                                                 "(off: relay r serves target r mod M)")
+    zone_margin_m: float = param(0.0, unit="m", ge=0.0, le=MAX_ZONE_MARGIN_M,
+                                 help="with two or more UAVs, every UAV plans in predicted zones shrunk by this much "
+                                      "more than control.zone_margin_m (added to the prediction's radius e), so a "
+                                      "target a little off its prediction, braking into a turn or starting from a "
+                                      "stop, still has the UAV in its zone (0: a lone UAV's zones; 2 m gains with "
+                                      "the route known and loses with it hidden, module docstring)")
     relay_turn_rad: float = param(math.pi / 4.0, unit="rad", ge=0.0, le=math.pi,
                                   help="a relay without a branch to cover waits behind the road after a coming turn "
                                        "sharper than this (the predicted heading change over the horizon; pi: never)")
@@ -133,6 +141,15 @@ class Team(Section):
         if any(r.strip() in ("", "auto") for r in self.routes):
             raise ConfigError(f"routes = {list(self.routes)!r}: accepted are known route names or edge IDs separated "
                               "by spaces (not 'auto' or empty: leave routes out for seeded split routes)")
+
+    def member_control(self, control: Control) -> Control:
+        """The ``[control]`` every UAV of the team flies with: ``control`` with ``zone_margin_m`` added when K >= 2.
+
+        A lone UAV (K = 1) flies ``control`` itself, so its mission stays the single-UAV one.
+        """
+        if self.uavs < 2 or self.zone_margin_m == 0.0:
+            return control
+        return dataclasses.replace(control, zone_margin_m=control.planning_margin_m + self.zone_margin_m)
 
     def start_offsets_m(self) -> list[tuple[float, float, float]]:
         """Per UAV, its start relative to UAV 0's: (forward [m], left [m], heading [rad]); UAV 0's is (0, 0, 0)."""

@@ -59,7 +59,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..config import Disguise, UavLimits
-from ..control import make_flight
+from ..control import Flight, make_flight
 from ..mission import PAPER_START, CovertTracker, MissionResult, SlotDecision, finish_mission, planning_w_max
 from ..model import Mission
 from ..planners import make_planner
@@ -509,6 +509,16 @@ def fly_team_track(tracks: FloatArray | Sequence[FloatArray], members: Sequence[
     return finish_team([t[:n] for t in poses], tracker, disguise, shape, wind_mps)
 
 
+def member_flight(mission: Mission, i: int) -> Flight | None:
+    """UAV ``i``'s :class:`~covert_sumo.control.Flight` (None: exact flight in calm air).
+
+    Its own limits and seed (``mission.seed + i``), the team's control
+    (:meth:`~covert_sumo.team.params.Team.member_control`: with ``team.zone_margin_m`` for K >= 2).
+    """
+    control = mission.team.member_control(mission.control)
+    return make_flight(mission.uav_limits(i), planning_w_max(mission, i), control, mission.wind, mission.seed + i)
+
+
 def fly_team_synthetic(mission: Mission, road: Polyline, start: UavState = PAPER_START) -> TeamFlight:
     """Fly ``mission``'s team on a synthetic ``road`` (as :func:`~covert_sumo.mission.fly_synthetic` flies one UAV).
 
@@ -525,7 +535,7 @@ def fly_team_synthetic(mission: Mission, road: Polyline, start: UavState = PAPER
         limits = mission.uav_limits(i)
         planner = make_planner(mission.planner.name, limits, mission.disguise, mission.planner.options,
                                mission.seed + i)
-        flight = make_flight(limits, planning_w_max(mission, i), mission.control, mission.wind, mission.seed + i)
-        members.append(CovertTracker(planner, predictor, mission.zone, s, mission.replanning.mode, flight=flight))
+        members.append(CovertTracker(planner, predictor, mission.zone, s, mission.replanning.mode,
+                                     flight=member_flight(mission, i)))
     return fly_team_track(track, members, mission.team, mission.team_limits(), mission.disguise, mission.zone,
                           mission.wind.velocity_mps)

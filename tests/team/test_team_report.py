@@ -10,6 +10,7 @@ from covert_sumo.studies.report.team import (
     section_team_ahead,
     section_team_best,
     section_team_layers,
+    section_team_margin,
     section_team_mixed,
     section_team_relay,
     section_team_rules,
@@ -119,15 +120,18 @@ def test_the_mixed_and_best_sections_set_their_runs_beside_the_team_batch(tmp_pa
     assert row[5].endswith("(1)") and row[6].endswith("(1)") and row[7] in ("0 of 1", "1 of 1")
     assert row[9] == "0 |"
     assert section_team_mixed(None, None)[0][2].startswith("Not measured")
-    best = t_junction_batch(tmp_path / "best", "team-best", ["team.relay_fill_gaps", "route"],
+    best = t_junction_batch(tmp_path / "best", "team-best", ["team.zone_margin_m", "team.relay_fill_gaps", "route"],
                             'seed = [1]\n"team.uavs" = [2]\n"team.layer_spacing_m" = [10.0]\n'
-                            '"team.relay_fill_gaps" = [true, false]', max_slots=25)
+                            '"team.zone_margin_m" = [2.0, 0.0]\n"team.relay_fill_gaps" = [true, false]', max_slots=25)
     lines, _ = section_team_best(load_batch(best, "team-best"), load_batch(same, "team"))
     rows = {row[1]: row for row in (line.split(" | ") for line in lines if line.startswith("| five routes |"))}
-    assert set(rows) == {"one altitude", "layers, gap filling on", "layers, gap filling off"}
+    assert list(rows) == ["one altitude", "layers, zone margin 2 m, gap filling on",
+                          "layers, zone margin 2 m, gap filling off", "layers, gap filling on",
+                          "layers, gap filling off"]  # no margin named at 0 m
     coverages = {k: float(row[3].rstrip(" %")) for k, row in rows.items()}
     assert all(row[2] == "1" and 0.0 < coverages[k] <= 100.0 and row[6] == "0 |" for k, row in rows.items())
-    assert rows["one altitude"][5] == "–" and rows["layers, gap filling on"][5] in ("0 of 1", "1 of 1")
+    assert rows["one altitude"][5] == "–"
+    assert rows["layers, zone margin 2 m, gap filling on"][5] in ("0 of 1", "1 of 1")
     verdict = next(line for line in lines if line.startswith("The issue's target"))
     top = max(coverages.values())
     assert f"best {top:.2f} %" in verdict and ("not met" in verdict) == (top < 99.5)
@@ -144,3 +148,19 @@ def test_the_rules_section_sets_the_defaults_beside_the_rules_before(tmp_path) -
     assert set(rows) == {"rules before", "defaults"} and "Route known:" in lines
     assert rows["defaults"][2] == "1" and rows["defaults"][5] in ("0 of 1", "1 of 1")
     assert section_team_rules(None, None)[0][2].startswith("Not measured")
+
+
+def test_the_margin_section_sets_each_margin_run_beside_its_twin_without(tmp_path) -> None:
+    margin = t_junction_batch(tmp_path / "margin", "team-margin",
+                              ["team.layer_spacing_m", "predictor", "team.zone_margin_m", "route"],
+                              'seed = [1]\n"team.uavs" = [2]\npredictor = ["route-aware", "road-network"]\n'
+                              '"team.zone_margin_m" = [2.0]', max_slots=25)
+    same = t_junction_batch(tmp_path / "same", "team", ["route", "predictor", "team.uavs"],
+                            'seed = [1]\npredictor = ["route-aware"]\n"team.uavs" = [1, 2]', max_slots=25)
+    lines, _ = section_team_margin(load_batch(margin, "team-margin"), load_batch(same, "team"))
+    assert "one altitude, route known:" in lines and "one altitude, route hidden:" not in lines  # no twin: no table
+    table = lines[lines.index("one altitude, route known:"):]
+    rows = [line.split(" | ") for line in table if line.startswith("| five routes |")][:2]
+    assert [row[1] for row in rows] == ["0 m", "2 m"] and all(row[2] == "1" for row in rows)
+    assert rows[0][5] == "–" and rows[1][5] in ("0 of 1", "1 of 1")
+    assert section_team_margin(None, None)[0][2].startswith("Not measured")

@@ -1,7 +1,8 @@
 """The REPORT's team sections (issue 14): 1-3 UAVs, two targets that part, relays, altitude layers, a mixed team.
 
 From the batches of ``scenarios/team.toml``, ``team-split.toml``, ``team-relay.toml``, ``team-layers.toml``,
-``team-ahead.toml``, ``team-mixed.toml``, ``team-turn-ahead.toml``, ``team-best.toml`` and ``team-rules.toml``;
+``team-ahead.toml``, ``team-mixed.toml``, ``team-turn-ahead.toml``, ``team-best.toml``, ``team-rules.toml`` and
+``team-margin.toml``;
 each table
 is recomputed from the runs' ``summary.json`` (``metrics.team``, :mod:`covert_sumo.team.metrics`),
 and the issue's targets are stated beside the numbers with a verdict computed from them.
@@ -274,21 +275,54 @@ def section_team_mixed(b: Batch | None, same: Batch | None) -> tuple[list[str], 
 
 
 def section_team_best(b: Batch | None, same: Batch | None) -> tuple[list[str], list[Claim]]:
-    """Return two UAVs in altitude layers, gap filling on and off, beside one altitude (``team``)."""
-    out = _head("altitude layers and gap filling, the route known", "team-best", b)
+    """Return two UAVs in altitude layers, per zone margin gap filling on and off, beside one altitude (``team``)."""
+    out = _head("altitude layers, zone margin and gap filling, the route known", "team-best", b)
     if b is None:
         return out, []
     out += [
             "Two UAVs, one target, the route known, in 10 m altitude layers (the relay may share the target's "
-            "zone) at the `[team]` defaults, and with gap filling off. Beside them the `team` batch's runs of the "
-            "same routes and seeds with two UAVs at one altitude (the defaults). '≥ one altitude' pairs each run "
-            "with its twin at one altitude.", ""]
+            "zone) at the `[team]` defaults, with gap filling off, and with the team's 2 m zone margin "
+            "(`zone_margin_m`: every UAV plans in zones shrunk by 2 m more). Beside them the `team` batch's runs of "
+            "the same routes and seeds with two UAVs at one altitude (the defaults). '≥ one altitude' pairs each "
+            "run with its twin at one altitude.", ""]
     rows = same.finished_rows(predictor="route-aware") if same is not None else []
-    arms: list[Arm] = [("one altitude", [r for r in rows if int(r["labels"]["team.uavs"]) == 2]),
-                       *((f"layers, gap filling {'on' if fill else 'off'}", b.finished_rows(
-                           **{"team.relay_fill_gaps": fill})) for fill in b.values("team.relay_fill_gaps"))]
+    arms: list[Arm] = [("one altitude", [r for r in rows if int(r["labels"]["team.uavs"]) == 2])]
+    for margin in b.values("team.zone_margin_m"):  # None: a batch made before the team's zone margin
+        pinned = {} if margin is None else {"team.zone_margin_m": margin}
+        named = f"zone margin {margin:g} m, " if margin else ""
+        arms += [(f"layers, {named}gap filling {'on' if fill else 'off'}", runs)
+                 for fill in b.values("team.relay_fill_gaps")
+                 if (runs := b.finished_rows(**pinned, **{"team.relay_fill_gaps": fill}))]
     verdict = _verdict(arms)
     return out + _arms(arms, "one altitude") + ([""] + [verdict] if verdict else []) + [""], []
+
+
+def section_team_margin(b: Batch | None, same: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return two UAVs with the team's 2 m zone margin beside none: one altitude (``team``'s runs) and layers."""
+    out = _head("the team's zone margin", "team-margin", b)
+    if b is None:
+        return out, []
+    out += [
+            "Two UAVs, one target, with `[team] zone_margin_m` 2 m (every UAV plans in predicted zones shrunk by "
+            "2 m more, added to the prediction's radius e) and without (0, the default): at one altitude the "
+            "margin's runs beside the `team` batch's two-UAV runs of the same routes and seeds, and in 10 m "
+            "altitude layers with the route hidden (route known in layers: the section above). '≥ no margin' "
+            "pairs each run with its twin without the margin.", ""]
+    rows = same.finished_rows() if same is not None else []
+    for layers, predictor, label in ((0.0, "route-aware", "one altitude, route known"),
+                                     (0.0, "road-network", "one altitude, route hidden"),
+                                     (10.0, "road-network", "10 m layers, route hidden")):
+        margin = {f"{m:g} m": b.finished_rows(predictor=predictor, **{"team.layer_spacing_m": layers,
+                                                                       "team.zone_margin_m": m})
+                  for m in b.values("team.zone_margin_m")}
+        if not layers:
+            margin["0 m"] = [r for r in rows if r["labels"]["predictor"] == predictor
+                             and int(r["labels"]["team.uavs"]) == 2]
+        arms: list[Arm] = [(name, margin[name]) for name in ("0 m", "2 m") if margin.get(name)]
+        if len(arms) < 2:
+            continue
+        out += [f"{label}:", "", *_arms(arms, "0 m", title="zone margin", better="≥ no margin"), ""]
+    return out, []
 
 
 @dataclass(frozen=True)
