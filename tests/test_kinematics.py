@@ -36,8 +36,8 @@ def bearing_of(x, y, h, xn, yn):
 @pytest.mark.parametrize("params", [PAPER, dict(slot_s=0.5, v_max=15.0, w_max=1.5),
                                     dict(slot_s=1.0, v_max=30.0, w_max=2.5),
                                     dict(slot_s=1.0, v_max=30.0, w_max=0.5, v_min=12.0)])  # the fixed-wing
-def test_fast_solver_matches_reference_on_100k_random_transitions(params):
-    n = 100_000 if params is PAPER else 10_000
+def test_fast_solver_matches_reference_on_random_transitions(params):
+    n = 30_000 if params is PAPER else 10_000  # 60,000 in all: the scalar reference takes ~1 ms each
     total_turn = params["w_max"] * params["slot_s"]
     x, y, h, xn, yn = random_transitions(n, seed=7, spread_rad=min(0.75, total_turn),
                                          reach_m=1.3 * params["v_max"] * params["slot_s"])

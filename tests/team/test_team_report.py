@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
+import pytest
 from cli_helpers import t_junction_batch
 
 from covert_sumo.studies.report.analysis import load_batch
@@ -17,6 +20,13 @@ from covert_sumo.studies.report.team import (
     section_team_split,
     section_team_turn_ahead,
 )
+
+
+@pytest.fixture(scope="module")
+def same_team(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A `team` batch on the T junction, route known, one and two UAVs: the twin the other sections pair with."""
+    return t_junction_batch(tmp_path_factory.mktemp("same"), "team", ["route", "predictor", "team.uavs"],
+                            'seed = [1]\npredictor = ["route-aware"]\n"team.uavs" = [1, 2]', max_slots=25)
 
 
 def test_the_team_section_pools_a_team_batch(tmp_path) -> None:
@@ -108,12 +118,10 @@ def test_the_ahead_sections_pair_the_seeds_with_and_without_the_rule(tmp_path) -
         assert section(None)[0][2].startswith("Not measured")
 
 
-def test_the_mixed_and_best_sections_set_their_runs_beside_the_team_batch(tmp_path) -> None:
+def test_the_mixed_and_best_sections_set_their_runs_beside_the_team_batch(tmp_path, same_team) -> None:
     mixed = t_junction_batch(tmp_path / "mixed", "team-mixed", ["route"],
                              'seed = [1]\n"team.uavs" = [2]\n"team.uav" = [[{model = "fixed-wing"}]]', max_slots=25)
-    same = t_junction_batch(tmp_path / "same", "team", ["route", "predictor", "team.uavs"],
-                            'seed = [1]\npredictor = ["route-aware"]\n"team.uavs" = [1, 2]', max_slots=25)
-    lines, _ = section_team_mixed(load_batch(mixed, "team-mixed"), load_batch(same, "team"))
+    lines, _ = section_team_mixed(load_batch(mixed, "team-mixed"), load_batch(same_team, "team"))
     row = next(line.split(" | ") for line in lines if line.startswith("| five routes |"))
     assert row[1] == "1" and 0.0 < float(row[2].rstrip(" %")) <= 100.0
     assert 0 <= int(row[3].rstrip(" %")) <= 100  # the fixed-wing's share of the assigned slots
@@ -123,7 +131,7 @@ def test_the_mixed_and_best_sections_set_their_runs_beside_the_team_batch(tmp_pa
     best = t_junction_batch(tmp_path / "best", "team-best", ["team.zone_margin_m", "team.relay_fill_gaps", "route"],
                             'seed = [1]\n"team.uavs" = [2]\n"team.layer_spacing_m" = [10.0]\n'
                             '"team.zone_margin_m" = [2.0, 0.0]\n"team.relay_fill_gaps" = [true, false]', max_slots=25)
-    lines, _ = section_team_best(load_batch(best, "team-best"), load_batch(same, "team"))
+    lines, _ = section_team_best(load_batch(best, "team-best"), load_batch(same_team, "team"))
     rows = {row[1]: row for row in (line.split(" | ") for line in lines if line.startswith("| five routes |"))}
     assert list(rows) == ["one altitude", "layers, zone margin 2 m, gap filling on",
                           "layers, zone margin 2 m, gap filling off", "layers, gap filling on",
@@ -137,27 +145,23 @@ def test_the_mixed_and_best_sections_set_their_runs_beside_the_team_batch(tmp_pa
     assert f"best {top:.2f} %" in verdict and ("not met" in verdict) == (top < 99.5)
 
 
-def test_the_rules_section_sets_the_defaults_beside_the_rules_before(tmp_path) -> None:
+def test_the_rules_section_sets_the_defaults_beside_the_rules_before(tmp_path, same_team) -> None:
     before = t_junction_batch(tmp_path / "rules", "team-rules", ["route", "predictor"],
                               'seed = [1]\npredictor = ["route-aware"]\n"team.uavs" = [2]\n'
                               '"team.relay_turn_ahead_m" = [0.0]\n"team.relay_fill_gaps" = [false]', max_slots=25)
-    same = t_junction_batch(tmp_path / "same", "team", ["route", "predictor", "team.uavs"],
-                            'seed = [1]\npredictor = ["route-aware"]\n"team.uavs" = [2]', max_slots=25)
-    lines, _ = section_team_rules(load_batch(before, "team-rules"), load_batch(same, "team"))
+    lines, _ = section_team_rules(load_batch(before, "team-rules"), load_batch(same_team, "team"))
     rows = {row[1]: row for row in (line.split(" | ") for line in lines if line.startswith("| five routes |"))}
     assert set(rows) == {"rules before", "defaults"} and "Route known:" in lines
     assert rows["defaults"][2] == "1" and rows["defaults"][5] in ("0 of 1", "1 of 1")
     assert section_team_rules(None, None)[0][2].startswith("Not measured")
 
 
-def test_the_margin_section_sets_each_margin_run_beside_its_twin_without(tmp_path) -> None:
+def test_the_margin_section_sets_each_margin_run_beside_its_twin_without(tmp_path, same_team) -> None:
     margin = t_junction_batch(tmp_path / "margin", "team-margin",
                               ["team.layer_spacing_m", "predictor", "team.zone_margin_m", "route"],
                               'seed = [1]\n"team.uavs" = [2]\npredictor = ["route-aware", "road-network"]\n'
                               '"team.zone_margin_m" = [2.0]', max_slots=25)
-    same = t_junction_batch(tmp_path / "same", "team", ["route", "predictor", "team.uavs"],
-                            'seed = [1]\npredictor = ["route-aware"]\n"team.uavs" = [1, 2]', max_slots=25)
-    lines, _ = section_team_margin(load_batch(margin, "team-margin"), load_batch(same, "team"))
+    lines, _ = section_team_margin(load_batch(margin, "team-margin"), load_batch(same_team, "team"))
     assert "one altitude, route known:" in lines and "one altitude, route hidden:" not in lines  # no twin: no table
     table = lines[lines.index("one altitude, route known:"):]
     rows = [line.split(" | ") for line in table if line.startswith("| five routes |")][:2]
