@@ -26,6 +26,14 @@ gap filling, and with it lowered it (99.33 % at 6 m against 99.38 %). Dealing th
 (``relay_by_coverage``) kept both of two targets that part >= 95 % after the split in every run of
 three UAVs over the five routes, 15 of 15, against 12 of 15 at one altitude and 13 of 15 in layers
 with relay r serving target r mod M (``scenarios/team-split.toml``, ``team-split-best.toml``).
+The team's zone margin (``zone_margin_m``, every UAV's predicted zones shrunk by that much more)
+is off: 2 m lowers the slots lost with the route known and raises them with it hidden (two UAVs,
+the five routes other than west-oakland-3, seeds 1-10; REPORT, "the team's zone margin" and "altitude
+layers, zone margin and gap filling"): route known, 99.44 % against 99.33 % in 10 m layers (48
+against 57 of 8,542 slots lost; seeds 11-20, an experiment outside the scenarios: 45 against 55) and
+99.20 % against 98.93 % at one altitude; route hidden, 98.42 % against 98.58 % in layers and 98.19 %
+against 98.26 % at one altitude. It is meant for a target a few metres off its prediction, beyond
+the prediction's radius e (a UAV at the zone's edge is then out of the true zone).
 """
 
 from __future__ import annotations
@@ -127,7 +135,7 @@ class Team(Section):
                                       "more than control.zone_margin_m (added to the prediction's radius e), so a "
                                       "target a little off its prediction, braking into a turn or starting from a "
                                       "stop, still has the UAV in its zone (0: a lone UAV's zones; 2 m gains with "
-                                      "the route known and loses with it hidden, module docstring)")
+                                      "the route known and loses with it hidden: module docstring)")
     relay_turn_rad: float = param(math.pi / 4.0, unit="rad", ge=0.0, le=math.pi,
                                   help="a relay without a branch to cover waits behind the road after a coming turn "
                                        "sharper than this (the predicted heading change over the horizon; pi: never)")
