@@ -33,7 +33,10 @@ layers, zone margin and gap filling"): route known, 99.44 % against 99.33 % in 1
 against 57 of 8,542 slots lost; seeds 11-20, an experiment outside the scenarios: 45 against 55) and
 99.20 % against 98.93 % at one altitude; route hidden, 98.42 % against 98.58 % in layers and 98.19 %
 against 98.26 % at one altitude. It is meant for a target a few metres off its prediction, beyond
-the prediction's radius e (a UAV at the zone's edge is then out of the true zone).
+the prediction's radius e (a UAV at the zone's edge is then out of the true zone). (Measured and not
+kept, an experiment: the margin only on predictions of one route, not on a road-network mixture's
+branch zones; in layers with the route hidden 143 slots lost, against 135 with it everywhere and 121
+without.)
 """
 
 from __future__ import annotations
