@@ -139,9 +139,9 @@ class Team(Section):
     zone_margin_m: float = param(0.0, unit="m", ge=0.0, le=MAX_ZONE_MARGIN_M,
                                  help="with two or more UAVs, every UAV plans in predicted zones shrunk by this much "
                                       "more than control.zone_margin_m (added to the prediction's radius e), so a "
-                                      "target a little off its prediction, braking into a turn or starting from a "
-                                      "stop, still has the UAV in its zone (0: a lone UAV's zones; 2 m gains with "
-                                      "the route known and loses with it hidden: module docstring)")
+                                      "target a few metres off its prediction still has the UAV in its zone (0: a "
+                                      "lone UAV's zones; 2 m gains with the route known and loses with it hidden: "
+                                      "module docstring)")
     relay_turn_rad: float = param(math.pi / 4.0, unit="rad", ge=0.0, le=math.pi,
                                   help="a relay without a branch to cover waits behind the road after a coming turn "
                                        "sharper than this (the predicted heading change over the horizon; pi: never)")
