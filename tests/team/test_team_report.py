@@ -162,9 +162,27 @@ def test_the_margin_section_sets_each_margin_run_beside_its_twin_without(tmp_pat
                               'seed = [1]\n"team.uavs" = [2]\npredictor = ["route-aware", "road-network"]\n'
                               '"team.zone_margin_m" = [2.0]', max_slots=25)
     lines, _ = section_team_margin(load_batch(margin, "team-margin"), load_batch(same_team, "team"))
-    assert "one altitude, route known:" in lines and "one altitude, route hidden:" not in lines  # no twin: no table
-    table = lines[lines.index("one altitude, route known:"):]
+    assert "one target, one altitude, route known:" in lines  # route hidden: no twin, no table
+    assert "one target, one altitude, route hidden:" not in lines and "two targets that part:" not in lines
+    table = lines[lines.index("one target, one altitude, route known:"):]
     rows = [line.split(" | ") for line in table if line.startswith("| five routes |")][:2]
     assert [row[1] for row in rows] == ["0 m", "2 m"] and all(row[2] == "1" for row in rows)
     assert rows[0][5] == "–" and rows[1][5] in ("0 of 1", "1 of 1")
     assert section_team_margin(None, None)[0][2].startswith("Not measured")
+
+
+def test_the_margin_section_sets_two_targets_that_part_beside_the_split_batch(tmp_path) -> None:
+    grid = 'seed = [1]\n"team.uavs" = [2]\n"team.targets" = [2]'
+    margin = t_junction_batch(tmp_path / "margin", "team-margin",
+                              ["team.targets", "team.layer_spacing_m", "predictor", "team.zone_margin_m", "route"],
+                              grid + '\n"team.zone_margin_m" = [2.0]', max_slots=40)
+    split = t_junction_batch(tmp_path / "split", "team-split", ["route", "team.uavs"], grid, max_slots=40)
+    lines, _ = section_team_margin(load_batch(margin, "team-margin"), None, load_batch(split, "team-split"))
+    assert not any(line.startswith("one target") for line in lines)  # no one-target runs: no such table
+    rows = [line.split(" | ") for line in lines[lines.index("two targets that part:"):]
+            if line.startswith("| five routes |")]
+    assert [(row[1], row[2], row[3]) for row in rows] == [("one altitude", "0 m", "1"), ("one altitude", "2 m", "1")]
+    twin = next(line.split(" | ") for line in section_team_split(load_batch(split, "team-split"))[0]
+                if line.startswith("| five routes |"))
+    assert rows[0][4] == twin[4] and rows[0][5] == twin[5]  # the twin's lesser target and both >= 95 %, as there
+    assert rows[1][5] in ("0 of 1", "1 of 1") and rows[1][7] == "0 |"

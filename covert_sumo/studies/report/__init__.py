@@ -88,7 +88,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
             ("junctions",), ("city-sample",), ("vehicles",), ("team",), ("team-split",), ("team-relay",),
             ("team-layers", "team"), ("team-ahead",), ("team-mixed", "team"),
             ("team-turn-ahead",), ("team-best", "team"), ("team-split-best",),
-            ("team-rules", "team"), ("team-margin", "team"))
+            ("team-rules", "team"), ("team-margin", "team", "team-split", "team-split-best"))
     for names, part in zip(uses, (section_fig6(batches["paper-fig6"], report_dir),
                  section_fig8(batches["paper-fig8"], report_dir, batches["planners"]),
                  section_turns(batches["turns"], report_dir, "## Figs. 9–10: hand-made roads with large turns "
@@ -111,7 +111,8 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                  section_team_split(batches["team-split-best"], "team-split-best",
                                     "The UAVs fly in 10 m altitude layers (`scenarios/team-split-best.toml`). "),
                  section_team_rules(batches["team-rules"], batches["team"]),
-                 section_team_margin(batches["team-margin"], batches["team"])), strict=True):
+                 section_team_margin(batches["team-margin"], batches["team"], batches["team-split"],
+                                     batches["team-split-best"])), strict=True):
         incomplete = [batch for batch in (batches[name] for name in names) if batch is not None and not batch.complete]
         if not incomplete:
             sections.append(part[0])

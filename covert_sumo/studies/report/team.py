@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from covert_sumo.studies.report.analysis import Batch, tracked_slots
+from covert_sumo.studies.report.analysis import Batch, labels_equal, tracked_slots
 from covert_sumo.studies.report.sections import OUTRUN_ROUTE, Claim
 
 TEAM_PREDICTORS = (("route-aware", "route known"), ("road-network", "route hidden"))
@@ -297,32 +297,71 @@ def section_team_best(b: Batch | None, same: Batch | None) -> tuple[list[str], l
     return out + _arms(arms, "one altitude") + ([""] + [verdict] if verdict else []) + [""], []
 
 
-def section_team_margin(b: Batch | None, same: Batch | None) -> tuple[list[str], list[Claim]]:
-    """Return two UAVs with the team's 2 m zone margin beside none: one altitude (``team``'s runs) and layers."""
+def section_team_margin(b: Batch | None, same: Batch | None, split: Batch | None = None,
+                        split_layers: Batch | None = None) -> tuple[list[str], list[Claim]]:
+    """Return two UAVs with the team's 2 m zone margin beside none: one target, and two that part.
+
+    The runs without the margin at one altitude are ``same``'s (``team``), with two targets ``split``'s
+    (``team-split``) and ``split_layers``' (``team-split-best``).
+    """
     out = _head("the team's zone margin", "team-margin", b)
     if b is None:
         return out, []
     out += [
-            "Two UAVs, one target, with `[team] zone_margin_m` 2 m (every UAV plans in predicted zones shrunk by "
-            "2 m more, added to the prediction's radius e) and without (0, the default): at one altitude the "
+            "Two UAVs with `[team] zone_margin_m` 2 m (every UAV plans in predicted zones shrunk by 2 m more, "
+            "added to the prediction's radius e) and without (0, the default). One target: at one altitude the "
             "margin's runs beside the `team` batch's two-UAV runs of the same routes and seeds, and in 10 m "
-            "altitude layers with the route hidden (route known in layers: the section above). '≥ no margin' "
-            "pairs each run with its twin without the margin.", ""]
-    rows = same.finished_rows() if same is not None else []
-    for layers, predictor, label in ((0.0, "route-aware", "one altitude, route known"),
-                                     (0.0, "road-network", "one altitude, route hidden"),
-                                     (10.0, "road-network", "10 m layers, route hidden")):
-        margin = {f"{m:g} m": b.finished_rows(predictor=predictor, **{"team.layer_spacing_m": layers,
-                                                                       "team.zone_margin_m": m})
+            "altitude layers with the route hidden (route known in layers: the section above); '≥ no margin' "
+            "pairs each run with its twin without the margin. Two targets that part (routes known): beside the "
+            "two-UAV runs of `team-split` (one altitude) and `team-split-best` (layers), as their sections count "
+            "them.", ""]
+    rows = [r for r in b.finished_rows() if _targets(r) == 1]
+    twins = same.finished_rows() if same is not None else []
+    for layers, predictor, label in ((0.0, "route-aware", "one target, one altitude, route known"),
+                                     (0.0, "road-network", "one target, one altitude, route hidden"),
+                                     (10.0, "road-network", "one target, 10 m layers, route hidden")):
+        margin = {f"{m:g} m": [r for r in rows if r["labels"].get("predictor") == predictor
+                               and labels_equal(r["labels"].get("team.layer_spacing_m"), layers)
+                               and labels_equal(r["labels"].get("team.zone_margin_m"), m)]
                   for m in b.values("team.zone_margin_m")}
         if not layers:
-            margin["0 m"] = [r for r in rows if r["labels"]["predictor"] == predictor
+            margin["0 m"] = [r for r in twins if r["labels"]["predictor"] == predictor
                              and int(r["labels"]["team.uavs"]) == 2]
         arms: list[Arm] = [(name, margin[name]) for name in ("0 m", "2 m") if margin.get(name)]
         if len(arms) < 2:
             continue
         out += [f"{label}:", "", *_arms(arms, "0 m", title="zone margin", better="≥ no margin"), ""]
+    parted = [r for r in b.finished_rows() if _targets(r) == 2]
+    table = []
+    for layers, twin in ((0.0, split), (10.0, split_layers)):
+        without = twin.finished_rows(**{"team.uavs": 2}) if twin is not None else []
+        with_margin = [r for r in parted if labels_equal(r["labels"].get("team.layer_spacing_m"), layers)]
+        if not (without and with_margin):
+            continue
+        where = "10 m layers" if layers else "one altitude"
+        routes = list(dict.fromkeys(str(r["labels"]["route"]) for r in with_margin))
+        for name, members in _route_groups(routes):
+            for named, runs in (("0 m", without), ("2 m", with_margin)):
+                ms = [r["metrics"] for r in runs if r["labels"]["route"] in members]
+                lesser = [float(m["coverage_after_split_min"]) for m in ms
+                          if isinstance(m.get("coverage_after_split_min"), (int, float))]
+                if not lesser:
+                    continue
+                both = sum(v >= SPLIT_TARGET for v in lesser)
+                table.append(f"| {name} | {where} | {named} | {len(ms)} | {100 * np.mean(lesser):.1f} %, "
+                             f"{100 * min(lesser):.1f} % | {both} of {len(ms)} | {100 * _pooled(ms):.2f} % | "
+                             f"{_separation(ms)[1]} |")
+    if table:
+        out += ["two targets that part:", "",
+                "| routes | team | zone margin | runs | lesser target after the split (mean, least) | both ≥ 95 % | "
+                "coverage | slots below separation |", "|---|---|---|---|---|---|---|---|", *table, ""]
     return out, []
+
+
+def _targets(row: dict[str, Any]) -> int:
+    """The run's number of targets (a run labelled before ``team.targets`` was a group key: one)."""
+    value = row["labels"].get("team.targets")
+    return 1 if value is None else int(value)
 
 
 @dataclass(frozen=True)
