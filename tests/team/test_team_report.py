@@ -184,5 +184,5 @@ def test_the_margin_section_sets_two_targets_that_part_beside_the_split_batch(tm
     assert [(row[1], row[2], row[3]) for row in rows] == [("one altitude", "0 m", "1"), ("one altitude", "2 m", "1")]
     twin = next(line.split(" | ") for line in section_team_split(load_batch(split, "team-split"))[0]
                 if line.startswith("| five routes |"))
-    assert rows[0][4] == twin[4] and rows[0][5] == twin[5]  # the twin's lesser target and both >= 95 %, as there
+    assert (rows[0][4], rows[0][5], rows[0][6]) == (twin[4], twin[5], twin[6])  # lesser, both >= 95 %, both pooled
     assert rows[1][5] in ("0 of 1", "1 of 1") and rows[1][7] == "0 |"

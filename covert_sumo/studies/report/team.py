@@ -348,9 +348,11 @@ def section_team_margin(b: Batch | None, same: Batch | None, split: Batch | None
                 if not lesser:
                     continue
                 both = sum(v >= SPLIT_TARGET for v in lesser)
+                covered = sum(t["covered_slots"] for m in ms for t in m["team"]["targets"])
+                tracked = sum(t["tracked_slots"] for m in ms for t in m["team"]["targets"])
                 table.append(f"| {name} | {where} | {named} | {len(ms)} | {100 * np.mean(lesser):.1f} %, "
-                             f"{100 * min(lesser):.1f} % | {both} of {len(ms)} | {100 * _pooled(ms):.2f} % | "
-                             f"{_separation(ms)[1]} |")
+                             f"{100 * min(lesser):.1f} % | {both} of {len(ms)} | "
+                             f"{100 * covered / max(tracked, 1):.2f} % | {_separation(ms)[1]} |")
     if table:
         out += ["two targets that part:", "",
                 "| routes | team | zone margin | runs | lesser target after the split (mean, least) | both ≥ 95 % | "
