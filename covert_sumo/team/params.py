@@ -36,10 +36,10 @@ against 98.26 % at one altitude. It is meant for a target a few metres off its p
 the prediction's radius e (a UAV at the zone's edge is then out of the true zone). (Measured and not
 kept, an experiment: the margin only on predictions of one route, not on a road-network mixture's
 branch zones; in layers with the route hidden 143 slots lost, against 135 with it everywhere and 121
-without.) Two targets that part, two UAVs (the ``team-split`` routes and seeds, an experiment outside
-the scenarios, with ``control.zone_margin_m``, which flies the same margin): both >= 95 % after the
-split in 12 of 15 runs over the five routes at one altitude with 2 m, against 10 of 15 without, and
-13 against 12 of 15 in 10 m layers; 0 of 3 on west-oakland-3 either way.
+without.) Two targets that part, two UAVs (``scenarios/team-margin.toml`` beside ``team-split.toml``
+and ``team-split-best.toml``): both >= 95 % after the split in 12 of 15 runs over the five routes at
+one altitude with 2 m, against 10 of 15 without, and 13 against 12 of 15 in 10 m layers; 0 of 3 on
+west-oakland-3 either way.
 """
 
 from __future__ import annotations
