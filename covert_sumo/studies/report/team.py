@@ -327,8 +327,9 @@ def section_team_margin(b: Batch | None, same: Batch | None, split: Batch | None
         if not layers:
             margin["0 m"] = [r for r in twins if r["labels"]["predictor"] == predictor
                              and int(r["labels"]["team.uavs"]) == 2]
-        arms: list[Arm] = [(name, margin[name]) for name in ("0 m", "2 m") if margin.get(name)]
-        if len(arms) < 2:
+        arms: list[Arm] = [(name, runs) for name, runs in sorted(margin.items(), key=lambda kv: float(kv[0][:-2]))
+                           if runs]  # by margin, the 0 m twin first
+        if len(arms) < 2 or arms[0][0] != "0 m":  # nothing to set beside the runs without a margin
             continue
         out += [f"{label}:", "", *_arms(arms, "0 m", title="zone margin", better="≥ no margin"), ""]
     parted = [r for r in b.finished_rows() if _targets(r) == 2]
