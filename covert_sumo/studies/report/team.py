@@ -152,19 +152,13 @@ def section_team_split(b: Batch | None, scenario: str = "team-split", flown: str
         for uavs, dealt in itertools.product(b.values("team.uavs"), b.values("team.relay_by_coverage")):
             ms = [r["metrics"] for r in b.finished_rows(**{"team.uavs": uavs, "team.relay_by_coverage": dealt})
                   if r["labels"]["route"] in members]
-            lesser = [float(m["coverage_after_split_min"]) for m in ms
-                      if isinstance(m.get("coverage_after_split_min"), (int, float))]
             if not ms:
                 continue
             relays = int(uavs) > len(ms[0]["team"]["targets"])  # more UAVs than targets: some relay
             how = ("by coverage" if dealt else "r mod M") if relays and isinstance(dealt, bool) else "–"
-            covered = sum(t["covered_slots"] for m in ms for t in m["team"]["targets"])
-            tracked = sum(t["tracked_slots"] for m in ms for t in m["team"]["targets"])
-            both = sum(v >= SPLIT_TARGET for v in lesser)
+            cells, both = _after_split(ms)
             least, below = _separation(ms)
-            cell = f"{100 * np.mean(lesser):.1f} %, {100 * min(lesser):.1f} %" if lesser else "–"
-            out.append(f"| {name} | {uavs} | {how} | {len(ms)} | {cell} | {both} of {len(ms)} | "
-                       f"{100 * covered / max(tracked, 1):.2f} % | "
+            out.append(f"| {name} | {uavs} | {how} | {len(ms)} | {' | '.join(cells)} | "
                        f"{_hand_offs(ms):.1f} | {_exposure(ms)} | {least} | "
                        f"{below} |")
             if name == "all routes":
@@ -344,21 +338,29 @@ def section_team_margin(b: Batch | None, same: Batch | None, split: Batch | None
         for name, members in _route_groups(routes):
             for named, runs in (("0 m", without), ("2 m", with_margin)):
                 ms = [r["metrics"] for r in runs if r["labels"]["route"] in members]
-                lesser = [float(m["coverage_after_split_min"]) for m in ms
-                          if isinstance(m.get("coverage_after_split_min"), (int, float))]
-                if not lesser:
-                    continue
-                both = sum(v >= SPLIT_TARGET for v in lesser)
-                covered = sum(t["covered_slots"] for m in ms for t in m["team"]["targets"])
-                tracked = sum(t["tracked_slots"] for m in ms for t in m["team"]["targets"])
-                table.append(f"| {name} | {where} | {named} | {len(ms)} | {100 * np.mean(lesser):.1f} %, "
-                             f"{100 * min(lesser):.1f} % | {both} of {len(ms)} | "
-                             f"{100 * covered / max(tracked, 1):.2f} % | {_separation(ms)[1]} |")
+                if ms:
+                    table.append(f"| {name} | {where} | {named} | {len(ms)} | {' | '.join(_after_split(ms)[0])} | "
+                                 f"{_separation(ms)[1]} |")
     if table:
         out += ["two targets that part:", "",
                 "| routes | team | zone margin | runs | lesser target after the split (mean, least) | both ≥ 95 % | "
                 "coverage | slots below separation |", "|---|---|---|---|---|---|---|---|", *table, ""]
     return out, []
+
+
+def _after_split(ms: list[dict[str, Any]]) -> tuple[tuple[str, str, str], int]:
+    """Two targets that part: the cells (lesser target after the split, both >= 95 %, coverage) and that count.
+
+    Lesser: per run the lower of the two targets' coverage after the split (mean and least over runs);
+    coverage: both targets' covered over tracked slots, pooled over runs.
+    """
+    lesser = [float(m["coverage_after_split_min"]) for m in ms
+              if isinstance(m.get("coverage_after_split_min"), (int, float))]
+    both = sum(v >= SPLIT_TARGET for v in lesser)
+    covered = sum(t["covered_slots"] for m in ms for t in m["team"]["targets"])
+    tracked = sum(t["tracked_slots"] for m in ms for t in m["team"]["targets"])
+    cell = f"{100 * np.mean(lesser):.1f} %, {100 * min(lesser):.1f} %" if lesser else "–"
+    return (cell, f"{both} of {len(ms)}", f"{100 * covered / max(tracked, 1):.2f} %"), both
 
 
 def _targets(row: dict[str, Any]) -> int:
