@@ -4,8 +4,8 @@ Private module: ``kinematics.solve_slots`` and ``planners.dp`` call these. The m
 the one in ``kinematics`` (module docstring there); ``kinematics.solve_slot_reference``
 (brentq on (25)), ``planners.dp.cone_pairs_reference`` (dense numpy) and
 ``planners.dp.relax_stage_reference`` (numpy over :func:`cone_pairs`' transitions) are the slow
-references they are tested against. They release the GIL (``nogil``), so a team's planners
-can run in threads at once (:mod:`covert_sumo.team.tracker`).
+references they are tested against. The DP stage (:func:`relax_stage`) runs on numba's threads
+(``parallel``; ``numba.set_num_threads`` sets how many); its result does not depend on how many.
 """
 
 from __future__ import annotations
@@ -122,19 +122,21 @@ def _cone_cells(x: float, y: float, heading: float, half_cone: float, reach: flo
 def _label_pairs(x: float, y: float, heading: float, half_cone: float, tan_cut: float, reach: float,
                  buckets: tuple[float, float, int, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], cell: float,
                  tan_half: float, v_min: float, v_max: float, w_max: float, v_step: float, tau_grid: np.ndarray,
-                 inv_c_grid: np.ndarray, out_j: np.ndarray, out_speed: np.ndarray, out_heading: np.ndarray) -> int:
+                 inv_c_grid: np.ndarray, out_k: np.ndarray, out_speed: np.ndarray, out_heading: np.ndarray,
+                 part: int = 0, parts: int = 1) -> int:
     """Feasible transitions of one label at x, y [m], heading [rad] into the bucketed candidates (:func:`_buckets`).
 
-    Writes candidate index, speed [m/s] and final heading [rad] of each to the front of the ``out_*`` arrays (room for
-    every candidate), ordered by cell, then by candidate index; returns how many. A pair is solved only inside the
-    exact cone (in front, |left| <= tan_cut * ahead, within reach [m]) and kept when v_min <= nu <= v_max.
+    Writes the candidate's position in the buckets' ``order``, speed [m/s] and final heading [rad] of each to the
+    front of the ``out_*`` arrays (room for every candidate), ordered by cell, then by candidate index (so by
+    position); returns how many. A pair is solved only inside the exact cone (in front, |left| <= tan_cut * ahead,
+    within reach [m]) and kept when v_min <= nu <= v_max. Only the cell columns ix = part (mod parts) are searched.
     """
     x0, y0, nx, ny, order, sx, sy, start = buckets
     ix0, ix1, iy0, iy1 = _cone_cells(x, y, heading, half_cone, reach, x0, y0, cell, nx, ny)
     ch, sh = math.cos(heading), math.sin(heading)
     reach2 = reach * reach
     n = 0
-    for ix in range(ix0, ix1 + 1):
+    for ix in range(ix0 + (part - ix0) % parts, ix1 + 1, parts):
         for iy in range(iy0, iy1 + 1):
             c = ix * ny + iy
             for k in range(start[c], start[c + 1]):
@@ -149,7 +151,7 @@ def _label_pairs(x: float, y: float, heading: float, half_cone: float, tan_cut: 
                                                inv_c_grid)
                 if not speed <= v_max:
                     continue
-                out_j[n], out_speed[n], out_heading[n] = order[k], speed, heading + sign * tau
+                out_k[n], out_speed[n], out_heading[n] = k, speed, heading + sign * tau
                 n += 1
     return n
 
@@ -173,7 +175,7 @@ def cone_pairs(px: np.ndarray, py: np.ndarray, ph: np.ndarray, cx: np.ndarray, c
     cell = reach / 4.0
     buckets = _buckets(cx, cy, cell)
     half_cone = math.atan(tan_cut)
-    one_j, one_speed, one_heading = np.empty(n_c, dtype=np.int64), np.empty(n_c), np.empty(n_c)  # one label's
+    one_k, one_speed, one_heading = np.empty(n_c, dtype=np.int64), np.empty(n_c), np.empty(n_c)  # one label's
     cap = 1024
     li = np.empty(cap, dtype=np.int64)
     mj = np.empty(cap, dtype=np.int64)
@@ -182,12 +184,12 @@ def cone_pairs(px: np.ndarray, py: np.ndarray, ph: np.ndarray, cx: np.ndarray, c
     n = 0
     for i in range(n_l):
         m = _label_pairs(px[i], py[i], ph[i], half_cone, tan_cut, reach, buckets, cell, tan_half, v_min, v_max,
-                         w_max, v_step, tau_grid, inv_c_grid, one_j, one_speed, one_heading)
+                         w_max, v_step, tau_grid, inv_c_grid, one_k, one_speed, one_heading)
         if n + m > cap:
             cap = max(2 * cap, n + m)
             li, mj, sp, fh = _grow(li, cap), _grow(mj, cap), _grow(sp, cap), _grow(fh, cap)
         li[n:n + m] = i
-        mj[n:n + m] = one_j[:m]
+        mj[n:n + m] = buckets[4][one_k[:m]]
         sp[n:n + m] = one_speed[:m]
         fh[n:n + m] = one_heading[:m]
         n += m
@@ -202,12 +204,59 @@ def _grow(a: np.ndarray, cap: int) -> np.ndarray:
 
 
 @numba.njit(cache=True, nogil=True)
+def _relax_part(part: int, parts: int, px: np.ndarray, py: np.ndarray, ph: np.ndarray, prev_cost: np.ndarray,
+                prev_paper: np.ndarray, prev_alpha: np.ndarray, prev_dist: np.ndarray, alpha_c: np.ndarray,
+                dist_c: np.ndarray, rows_prev: np.ndarray, rows_cur: np.ndarray, lam_w: np.ndarray, eta: float,
+                length_w: float, slot_s: float, penalty_c: np.ndarray, n_bins: int, bin_scale: float,
+                buckets: tuple[float, float, int, int, np.ndarray, np.ndarray, np.ndarray, np.ndarray], cell: float,
+                half_cone: float, tan_cut: float, reach: float, tan_half: float, v_min: float, v_max: float,
+                w_max: float, v_step: float, tau_grid: np.ndarray, inv_c_grid: np.ndarray, key_i: np.ndarray,
+                key_cost: np.ndarray, key_heading: np.ndarray, key_nan: np.ndarray, pap_i: np.ndarray,
+                pap_cost: np.ndarray, pap_heading: np.ndarray, pap_nan: np.ndarray) -> int:
+    """:func:`relax_stage`'s transitions into the candidates of cell columns ix = part (mod parts); returns how many.
+
+    Each is folded into the winner of its key (``key_*``, per candidate * n_bins + bin: label, cost, heading, NaN
+    seen; label -1: none yet) and, from a paper label, of its candidate (``pap_*``). A key's transitions come
+    label by label, so the first cheapest is the first in :func:`cone_pairs`' order. Parts touch disjoint keys.
+    """
+    order = buckets[4]
+    one_k, one_speed, one_heading = np.empty(len(order), dtype=np.int64), np.empty(len(order)), np.empty(len(order))
+    two_pi = 2.0 * math.pi
+    soft = len(penalty_c) > 0
+    n = 0
+    for i in range(len(px)):
+        m = _label_pairs(px[i], py[i], ph[i], half_cone, tan_cut, reach, buckets, cell, tan_half, v_min, v_max,
+                         w_max, v_step, tau_grid, inv_c_grid, one_k, one_speed, one_heading, part, parts)
+        for q in range(m):
+            j, heading = order[one_k[q]], one_heading[q]
+            c = prev_cost[i] + length_w * one_speed[q] * slot_s
+            for p in range(len(lam_w)):
+                dalpha = abs(alpha_c[rows_cur[p], j] - prev_alpha[rows_prev[p], i])
+                ddist = abs(dist_c[rows_cur[p], j] - prev_dist[rows_prev[p], i])
+                c = c - lam_w[p] * (eta * min(dalpha, two_pi - dalpha) + ddist)
+            if soft:
+                c = c + penalty_c[j]
+            k = j * n_bins + np.int64(math.floor((heading + math.pi) * bin_scale)) % n_bins
+            if c != c:
+                key_nan[k] = True
+            elif key_i[k] < 0 or c < key_cost[k]:
+                key_i[k], key_cost[k], key_heading[k] = i, c, heading
+            if prev_paper[i]:
+                if c != c:
+                    pap_nan[j] = True
+                elif pap_i[j] < 0 or c < pap_cost[j]:
+                    pap_i[j], pap_cost[j], pap_heading[j] = i, c, heading
+        n += m
+    return n
+
+
+@numba.njit(cache=True, nogil=True, parallel=True)
 def relax_stage(px: np.ndarray, py: np.ndarray, ph: np.ndarray, prev_cost: np.ndarray, prev_paper: np.ndarray,
                 prev_alpha: np.ndarray, prev_dist: np.ndarray, cx: np.ndarray, cy: np.ndarray, alpha_c: np.ndarray,
                 dist_c: np.ndarray, rows_prev: np.ndarray, rows_cur: np.ndarray, lam_w: np.ndarray, eta: float,
                 length_w: float, slot_s: float, penalty_c: np.ndarray, n_bins: int, bin_scale: float, beam: int,
                 tan_cut: float, reach: float, tan_half: float, v_min: float, v_max: float, w_max: float,
-                v_step: float, tau_grid: np.ndarray, inv_c_grid: np.ndarray
+                v_step: float, tau_grid: np.ndarray, inv_c_grid: np.ndarray, parts: int
                 ) -> tuple[int, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """One DP stage: :func:`cone_pairs`' transitions, their costs and the ones kept, without storing them all.
 
@@ -220,6 +269,9 @@ def relax_stage(px: np.ndarray, py: np.ndarray, ph: np.ndarray, prev_cost: np.nd
     :func:`cone_pairs`' order, and a key with a NaN cost keeps none (numpy's ``minimum.at`` semantics). When more
     than ``beam`` are kept: the ``beam`` cheapest (stable order) and every paper one. Kept ones come out in
     transition order.
+
+    The candidates are dealt to ``parts`` searches by cell column (:func:`_relax_part`), run in parallel; they
+    touch disjoint keys, so the result does not depend on ``parts``.
     """
     n_l, n_c = len(px), len(cx)
     if n_c == 0 or n_l == 0:
@@ -228,60 +280,59 @@ def relax_stage(px: np.ndarray, py: np.ndarray, ph: np.ndarray, prev_cost: np.nd
     cell = reach / 4.0
     buckets = _buckets(cx, cy, cell)
     half_cone = math.atan(tan_cut)
-    one_j, one_speed, one_heading = np.empty(n_c, dtype=np.int64), np.empty(n_c), np.empty(n_c)  # one label's
-    two_pi = 2.0 * math.pi
-    soft = len(penalty_c) > 0
     n_keys = n_c * n_bins
-    # per key (candidate * n_bins + bin) and, for the paper DP, per candidate: the first cheapest transition so far
-    key_t, key_i = np.full(n_keys, -1, dtype=np.int64), np.empty(n_keys, dtype=np.int64)
-    key_cost, key_heading, key_nan = np.empty(n_keys), np.empty(n_keys), np.zeros(n_keys, dtype=np.bool_)
-    pap_t, pap_i = np.full(n_c, -1, dtype=np.int64), np.empty(n_c, dtype=np.int64)
-    pap_cost, pap_heading, pap_nan = np.empty(n_c), np.empty(n_c), np.zeros(n_c, dtype=np.bool_)
-    n = 0
-    for i in range(n_l):
-        m = _label_pairs(px[i], py[i], ph[i], half_cone, tan_cut, reach, buckets, cell, tan_half, v_min, v_max,
-                         w_max, v_step, tau_grid, inv_c_grid, one_j, one_speed, one_heading)
-        for q in range(m):
-            j, heading = one_j[q], one_heading[q]
-            c = prev_cost[i] + length_w * one_speed[q] * slot_s
-            for p in range(len(lam_w)):
-                dalpha = abs(alpha_c[rows_cur[p], j] - prev_alpha[rows_prev[p], i])
-                ddist = abs(dist_c[rows_cur[p], j] - prev_dist[rows_prev[p], i])
-                c = c - lam_w[p] * (eta * min(dalpha, two_pi - dalpha) + ddist)
-            if soft:
-                c = c + penalty_c[j]
-            k = j * n_bins + np.int64(math.floor((heading + math.pi) * bin_scale)) % n_bins
-            if c != c:
-                key_nan[k] = True
-            elif key_t[k] < 0 or c < key_cost[k]:
-                key_t[k], key_i[k], key_cost[k], key_heading[k] = n + q, i, c, heading
-            if prev_paper[i]:
-                if c != c:
-                    pap_nan[j] = True
-                elif pap_t[j] < 0 or c < pap_cost[j]:
-                    pap_t[j], pap_i[j], pap_cost[j], pap_heading[j] = n + q, i, c, heading
-        n += m
-    # the kept transitions: every key's and every candidate's paper winner, merged in transition order
+    key_i, key_cost, key_heading, key_nan = _winners(n_keys)  # per key: candidate * n_bins + heading bin
+    pap_i, pap_cost, pap_heading, pap_nan = _winners(n_c)  # the paper DP's, per candidate
+    counts = np.empty(parts, dtype=np.int64)
+    for part in numba.prange(parts):
+        counts[part] = _relax_part(part, parts, px, py, ph, prev_cost, prev_paper, prev_alpha, prev_dist, alpha_c,
+                                   dist_c, rows_prev, rows_cur, lam_w, eta, length_w, slot_s, penalty_c, n_bins,
+                                   bin_scale, buckets, cell, half_cone, tan_cut, reach, tan_half, v_min, v_max,
+                                   w_max, v_step, tau_grid, inv_c_grid, key_i, key_cost, key_heading, key_nan,
+                                   pap_i, pap_cost, pap_heading, pap_nan)
+    return (counts.sum(),) + _kept(buckets[4], key_i, key_cost, key_heading, key_nan, pap_i, pap_cost, pap_heading,
+                                   pap_nan, n_bins, beam)
+
+
+@numba.njit(cache=True, nogil=True)
+def _winners(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Empty winners of :func:`_relax_part`, n of them: label (-1: none yet), cost, heading [rad], NaN seen."""
+    return np.full(n, -1, dtype=np.int64), np.empty(n), np.empty(n), np.zeros(n, dtype=np.bool_)
+
+
+@numba.njit(cache=True, nogil=True)
+def _kept(order: np.ndarray, key_i: np.ndarray, key_cost: np.ndarray, key_heading: np.ndarray, key_nan: np.ndarray,
+          pap_i: np.ndarray, pap_cost: np.ndarray, pap_heading: np.ndarray, pap_nan: np.ndarray, n_bins: int,
+          beam: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`relax_stage`'s kept transitions: label, candidate, heading [rad], cost, paper flag, in transition order.
+
+    A label's transitions come in the order of their candidates' positions in the buckets' ``order``, so a
+    transition's place is (label, position).
+    """
+    n_keys, n_c = len(key_i), len(pap_i)
+    position = np.empty(n_c, dtype=np.int64)
+    position[order] = np.arange(n_c)
     n_kept = 0
     for k in range(n_keys):
-        if key_t[k] >= 0 and not key_nan[k]:
+        if key_i[k] >= 0 and not key_nan[k]:
             n_kept += 1
     for j in range(n_c):
-        if pap_t[j] >= 0 and not pap_nan[j]:
+        if pap_i[j] >= 0 and not pap_nan[j]:
             n_kept += 1
     t_all = np.empty(n_kept, dtype=np.int64)
     i_all, j_all = np.empty(n_kept, dtype=np.int64), np.empty(n_kept, dtype=np.int64)
     h_all, c_all, paper_all = np.empty(n_kept), np.empty(n_kept), np.zeros(n_kept, dtype=np.bool_)
     e = 0
     for k in range(n_keys):
-        if key_t[k] >= 0 and not key_nan[k]:
-            t_all[e], i_all[e], j_all[e], h_all[e], c_all[e] = key_t[k], key_i[k], k // n_bins, key_heading[k], \
-                key_cost[k]
+        if key_i[k] >= 0 and not key_nan[k]:
+            j = k // n_bins
+            t_all[e], i_all[e], j_all[e], h_all[e], c_all[e] = key_i[k] * n_c + position[j], key_i[k], j, \
+                key_heading[k], key_cost[k]
             e += 1
     for j in range(n_c):
-        if pap_t[j] >= 0 and not pap_nan[j]:
-            t_all[e], i_all[e], j_all[e], h_all[e], c_all[e], paper_all[e] = pap_t[j], pap_i[j], j, pap_heading[j], \
-                pap_cost[j], True
+        if pap_i[j] >= 0 and not pap_nan[j]:
+            t_all[e], i_all[e], j_all[e], h_all[e], c_all[e], paper_all[e] = pap_i[j] * n_c + position[j], \
+                pap_i[j], j, pap_heading[j], pap_cost[j], True
             e += 1
     by_t = np.argsort(t_all, kind="mergesort")
     unique = np.ones(n_kept, dtype=np.bool_)  # a transition kept twice (both winners) is one label, a paper one
@@ -295,4 +346,4 @@ def relax_stage(px: np.ndarray, py: np.ndarray, ph: np.ndarray, prev_cost: np.nd
         cut = paper_all[chosen]
         cut[order[:beam]] = True
         chosen = chosen[cut]
-    return n, i_all[chosen], j_all[chosen], h_all[chosen], c_all[chosen], paper_all[chosen]
+    return i_all[chosen], j_all[chosen], h_all[chosen], c_all[chosen], paper_all[chosen]

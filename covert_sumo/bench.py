@@ -1,6 +1,6 @@
 """``covert-sumo bench``: throughput of the one-slot solvers and replan latency of the DP planner.
 
-Measures, in one run on this machine (single process; the numpy kernels are single-threaded):
+Measures, in one run on this machine (single process; the DP stage runs on numba's threads, one per core):
 transitions per second of the fast batch solver and of the brentq reference, their
 ratio, the replan latency (median, p95) of the ``heading`` DP in the default and a
 fine configuration, over the replans of a 90-slot mission on the paper's Road 1, and the
@@ -9,9 +9,9 @@ default SUMO mission (helsinki-1, seed 1) as it is (``route-aware``) and in the 
 fixed-wing vehicle model and 5 % planning margins, each with its median's ratio to the default's; and
 the team case: :data:`TEAM_UAVS` UAVs and :data:`TEAM_TARGETS` targets that part on the default mission
 (its route and a split, :mod:`covert_sumo.sim.split`), at one altitude and in altitude layers
-(:data:`TEAM_CASES`; in layers also on one thread), the per-slot wall time of their decisions (the
-probes in parallel threads, the assignment, the plans: in priority order at one altitude, in
-parallel waves in layers, :mod:`covert_sumo.team.tracker`) and the mission's real-time factor.
+(:data:`TEAM_CASES`; at one altitude also on one thread), the per-slot wall time of their decisions (the
+probes, the assignment, the plans in priority order, :mod:`covert_sumo.team.tracker`) and the mission's
+real-time factor.
 Prints figures only; nothing here asserts a timing.
 """
 
@@ -22,6 +22,7 @@ import platform
 import time
 from typing import Any
 
+import numba
 import numpy as np
 
 from . import __version__
@@ -30,7 +31,6 @@ from .experiments import synthetic_mission
 from .kinematics import solve_slot_reference, solve_slots
 from .model import Mission, PlannerChoice, SyntheticRoad, sumo
 from .sim.cosim import run_mission
-from .team import tracker as team_tracker
 from .versions import describe, software_versions
 
 
@@ -85,24 +85,23 @@ SUMO_CASES: dict[str, dict[str, Any]] = {
 TEAM_UAVS = 3  # the team case (issue 14): K UAVs ...
 TEAM_TARGETS = 2  # ... after M targets that part (the default mission's route and a split)
 LAYERS = {"team.layer_spacing_m": 10.0}
-# name: (mission values, threads of the team's plans: None the process's PROBE_WORKERS, 1 one after the other)
+# name: (mission values, numba threads of the DP stages: None as they are, one per core)
 TEAM_CASES: dict[str, tuple[dict[str, Any], int | None]] = {
-    "one altitude": ({}, None), "10 m layers": (LAYERS, None), "10 m layers, one thread": (LAYERS, 1)}
+    "one altitude": ({}, None), "10 m layers": (LAYERS, None), "one altitude, one thread": ({}, 1)}
 
 
 def team_latency(values: dict[str, Any], threads: int | None = None, uavs: int = TEAM_UAVS,
                  targets: int = TEAM_TARGETS) -> dict[str, float]:
     """Per-slot wall time [ms] of a team's decisions (probes, assignment, K plans) on the default SUMO mission.
 
-    ``threads``: the threads the probes and plans of a slot run on (:data:`covert_sumo.team.tracker.PROBE_WORKERS`
-    while the mission runs; None: as it is).
+    ``threads``: numba's threads while the mission runs, which the DP stages run on (None: as they are).
     """
-    workers = team_tracker.PROBE_WORKERS
-    team_tracker.PROBE_WORKERS = workers if threads is None else threads
+    workers = numba.get_num_threads()
+    numba.set_num_threads(workers if threads is None else threads)
     try:
         record = run_mission(sumo({"team.uavs": uavs, "team.targets": targets, **values}))
     finally:
-        team_tracker.PROBE_WORKERS = workers
+        numba.set_num_threads(workers)
     assert record.team is not None
     step_ms = np.array(record.team.step_ms)
     replanned = np.array([any(d[k].replan_reason for d in (r.decisions for r in record.team.results))

@@ -310,7 +310,7 @@ class CovertTracker:
     def step(self, observation: TargetObservation) -> SlotDecision:
         """Decide and fly one slot; advances the tracker's UAV state (:meth:`begin_step`, :meth:`plan_in`, ...).
 
-        A team calls those three, not this: a subclass extends them (as ``SumoTracker`` extends :meth:`end_step`).
+        A subclass extends those three (as ``SumoTracker`` extends :meth:`end_step`).
         """
         zones = self.begin_step(observation)
         return self.end_step(self.plan_in(zones) if zones is not None else None)
@@ -319,7 +319,7 @@ class CovertTracker:
         """A slot up to its plan: the zones to plan in if it replans (the prediction is made here), else None.
 
         :meth:`end_step` then flies the slot, given :meth:`plan_in`'s plan for these zones (None when
-        none were returned). A team plans several members' zones on threads of their own in between.
+        none were returned).
         """
         if self._pending is None or self._pending[0] is not observation:
             self.replan_due(observation)

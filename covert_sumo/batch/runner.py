@@ -101,20 +101,29 @@ def _worker_init() -> None:
 
 
 @contextlib.contextmanager
-def _single_threaded_children() -> Iterator[None]:
-    """Workers inherit one BLAS/OpenMP thread each (the parallelism is across runs)."""
-    names = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-    saved = {n: os.environ.get(n) for n in names}
-    for n in names:
-        os.environ.setdefault(n, "1")
+def _child_threads(jobs: int) -> Iterator[None]:
+    """Worker processes started meanwhile share the cores (unless the environment sets their threads).
+
+    Each gets the usable cores over ``jobs`` numba threads (the DP stages) and one BLAS/OpenMP thread.
+    """
+    threads = {"NUMBA_NUM_THREADS": str(max(_usable_cores() // jobs, 1)), "OMP_NUM_THREADS": "1",
+               "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    saved = {n: os.environ.get(n) for n in threads}
+    for n, v in threads.items():
+        os.environ.setdefault(n, v)
     try:
         yield
     finally:
-        for n, v in saved.items():
-            if v is None:
+        for n, old in saved.items():
+            if old is None:
                 os.environ.pop(n, None)
             else:
-                os.environ[n] = v
+                os.environ[n] = old
+
+
+def _usable_cores() -> int:
+    """The CPUs this process may run on."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
 
 
 Sink = Callable[[dict[str, Any]], None]
@@ -158,6 +167,13 @@ def _run_local(payloads: list[dict[str, Any]], jobs: int, sink: Sink,
     remaining runs go on in a fresh pool. When the first max(4, 2·jobs) runs all kill their
     workers and none has finished, the workers cannot run at all: RuntimeError.
     """
+    with _child_threads(jobs):  # the pools start their workers as runs are submitted
+        _run_passes(payloads, jobs, sink, worker)
+
+
+def _run_passes(payloads: list[dict[str, Any]], jobs: int, sink: Sink,
+                worker: Callable[[dict[str, Any]], dict[str, Any]]) -> None:
+    """:func:`_run_local`'s pools, one after the other."""
     queue = list(payloads)
     finished = crashed = 0
     while queue:
@@ -184,9 +200,8 @@ def _pool_pass(payloads: list[dict[str, Any]], jobs: int, sink: Sink,
 
     When a worker dies: (the runs in flight, the runs not started, the number finished in this pool).
     """
-    ctx = multiprocessing.get_context("spawn")
-    with _single_threaded_children():
-        pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_worker_init)
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_worker_init)
     procs: list[Any] = []
     clean = False
     upcoming = iter(payloads)
@@ -253,7 +268,7 @@ def _dask_client(scheduler: str, jobs: int) -> tuple[Any, Any]:
                           "(pip install 'covert_sumo[batch]')") from None
     import logging
 
-    with _single_threaded_children():
+    with _child_threads(jobs):
         if scheduler == "local":
             cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
                                    silence_logs=logging.ERROR)
@@ -421,7 +436,7 @@ def available_workers() -> tuple[int, int, int]:
         At least 1 worker: the usable cores, and no more than the available memory over
         :data:`WORKER_MEMORY_MB`.
     """
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    cores = _usable_cores()
     memory_mb = -1
     with contextlib.suppress(OSError, ValueError), open("/proc/meminfo", encoding="ascii") as stream:
         for line in stream:

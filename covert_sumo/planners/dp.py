@@ -31,6 +31,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import numpy.typing as npt
 
@@ -158,7 +159,7 @@ class _StageCost:
 
 
 def relax_stage(prev: _Labels, cand_x: FloatArray, cand_y: FloatArray, stage: _StageCost, bins: int, beam: int,
-                total_turn: float, limits: UavLimits, bearing_limit_rad: float | None = None,
+                total_turn: float, limits: UavLimits, bearing_limit_rad: float | None = None, parts: int | None = None,
                 ) -> tuple[int, IntArray, IntArray, FloatArray, FloatArray, npt.NDArray[np.bool_]]:
     """One DP stage (15) over the transitions of :func:`cone_pairs`, compiled, without storing every transition.
 
@@ -168,6 +169,9 @@ def relax_stage(prev: _Labels, cand_x: FloatArray, cand_y: FloatArray, stage: _S
     |d alpha| [rad] + |d d| [m]) between the rows it names; plus ``stage.penalty[j]`` in the soft search. Kept: the
     cheapest transition per (candidate, heading bin of ``bins``) and the paper DP's cheapest per candidate (ties: the
     first in :func:`cone_pairs`' order); over ``beam``, the ``beam`` cheapest and every paper label.
+
+    ``parts``: the searches the candidates are dealt to, run on numba's threads (None: one per thread); the
+    result is the same for any.
     """
     rows_prev = np.array([p[0] for p in stage.pairs], dtype=np.int64)
     rows_cur = np.array([p[1] for p in stage.pairs], dtype=np.int64)
@@ -176,7 +180,8 @@ def relax_stage(prev: _Labels, cand_x: FloatArray, cand_y: FloatArray, stage: _S
     return _kernels.relax_stage(prev.x, prev.y, prev.heading, prev.cost, prev.paper, prev.alpha, prev.dist,
                                 cand_x, cand_y, stage.alpha, stage.dist, rows_prev, rows_cur, lam_w, stage.eta,
                                 stage.length_w, limits.slot_s, penalty, bins, bins / (2.0 * math.pi), beam,
-                                *_cone_args(total_turn, limits, bearing_limit_rad))
+                                *_cone_args(total_turn, limits, bearing_limit_rad),
+                                numba.get_num_threads() if parts is None else parts)
 
 
 def relax_stage_reference(prev: _Labels, cand_x: FloatArray, cand_y: FloatArray, stage: _StageCost, bins: int,

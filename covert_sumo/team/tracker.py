@@ -27,11 +27,9 @@ target, with one predictor per target), like the single tracker.
   force comes within the disc radius of the plans before it replans (``team``). So the plans in
   force keep the separation, and a plan yields to a later member's only over the coming slot.
   With altitude layers (``team.layer_spacing_m`` >= ``separation_m``) the separation is vertical:
-  every member plans in the plain zones and none replans for coming near another, so the plans of
-  a slot run in parallel waves (:meth:`TeamTracker._waves`): the assigned members', then the relays'
-  (whose gap rule reads the assigned members' decisions), each on a thread of the probes' pool;
-  the decisions are those of one member after the other (tested). A plan's ``time_ms`` (``planner_ms``)
-  is then its wall time beside another plan's, longer than alone on a core.
+  every member plans in the plain zones and none replans for coming near another.
+- **Cores.** Members probe and plan one after the other; each plan's DP stages run on all of
+  numba's threads (:func:`covert_sumo.planners.dp.relax_stage`), with the same result on any number.
 - **Gaps** (``team.relay_fill_gaps``): a relay steps after the UAV assigned to its target; when that
   UAV's decision this slot is not in its zone (its plan ends the coming slot outside it), the relay
   plans in that coming zone held (:mod:`covert_sumo.team.relay`, rule 0), replanning every slot
@@ -49,10 +47,8 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
-import os
 import time
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -75,13 +71,6 @@ from .separation import clear_of, disc_penetration_m, planned_points, planning_r
 FloatArray = npt.NDArray[np.float64]
 TEAM_REPLAN = "team"  # replan reason of a member that replans because the team does
 ROAD_STEP_M = 5.0  # [m] between the poses a relay looks at on its target's road ahead
-# threads that plan a team's probes (one pool per process, made on first use): the CPUs this process may use
-PROBE_WORKERS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-
-
-@functools.cache
-def _probe_pool() -> ThreadPoolExecutor:
-    return ThreadPoolExecutor(PROBE_WORKERS, thread_name_prefix="team-probe")
 
 
 @dataclass
@@ -290,25 +279,9 @@ class TeamTracker:
 
     def _probes(self, pairs: Sequence[tuple[int, int]], observations: Sequence[TargetObservation]
                 ) -> dict[tuple[int, int], Plan]:
-        """The probe of each (uav, target) pair: predictions here, then the plans of different UAVs in parallel.
-
-        The predictors are shared (and keep state), so every prediction is made on this thread; each
-        UAV's plans then run on a worker of their own (the planners are the UAVs' own; the compiled
-        kernels release the GIL), on the process's :data:`PROBE_WORKERS` threads.
-        """
+        """The probe of each (uav, target) pair: every prediction first, then the plans."""
         inputs = {(u, j): self.members[u].probe_inputs(observations[j], self._predictor(j)) for u, j in pairs}
-        by_uav: dict[int, list[tuple[int, int]]] = {}
-        for u, j in pairs:
-            by_uav.setdefault(u, []).append((u, j))
-
-        def plan_all(uav_pairs: list[tuple[int, int]]) -> list[Plan]:
-            return [self.members[u].probe_plan(*inputs[u, j]) for u, j in uav_pairs]
-
-        if len(by_uav) < 2 or PROBE_WORKERS < 2:
-            return {pair: plan for group in by_uav.values() for pair, plan in zip(group, plan_all(group), strict=True)}
-        futures = {u: _probe_pool().submit(plan_all, group) for u, group in by_uav.items()}
-        return {pair: plan for u, group in by_uav.items()
-                for pair, plan in zip(group, futures[u].result(), strict=True)}
+        return {(u, j): self.members[u].probe_plan(*inputs[u, j]) for u, j in pairs}
 
     def order(self) -> list[int]:
         """Members in planning priority: the assigned ones by target, then the relays in UAV order."""
@@ -333,17 +306,12 @@ class TeamTracker:
                     reasons[i] = TEAM_REPLAN
         now = seen[0].slot
         earlier: list[int] = []  # members stepped before this one this slot (higher priority)
-        for wave in self._waves():
-            zones = {}
-            for i in wave:
-                self._seat(i, earlier, now, reasons[i])
-                zones[i] = self.members[i].begin_step(seen[self.seats[i].target])
-            plans = self._plan_wave({i: z for i, z in zones.items() if z is not None})
-            for i in wave:
-                self.decisions[i].append(self.members[i].end_step(plans.get(i)))
-                self._probed[i].ready = None
-                self.roles[i].append(SlotRole(self.seats[i].target, self.seats[i].rank))
-                earlier.append(i)
+        for i in self.order():
+            self._seat(i, earlier, now, reasons[i])
+            self.decisions[i].append(self.members[i].step(seen[self.seats[i].target]))
+            self._probed[i].ready = None
+            self.roles[i].append(SlotRole(self.seats[i].target, self.seats[i].rank))
+            earlier.append(i)
         self.step_ms.append((time.perf_counter() - t0) * 1e3)
         return self.decisions[0][-1]
 
@@ -361,19 +329,6 @@ class TeamTracker:
                 self.tracked_seen[j] += 1
                 self.covered_seen[j] += covered
 
-    def _waves(self) -> list[list[int]]:
-        """The members in planning priority (:meth:`order`), grouped into the waves whose plans run in parallel.
-
-        At one altitude each member plans against the plans made before it: one member per wave.
-        In altitude layers no plan depends on another's, but a relay's gap rule does on its target's
-        assigned UAV's decision this slot: the assigned members, then the relays.
-        """
-        order = self.order()
-        if not self.team.layered:
-            return [[i] for i in order]
-        assigned = [u for u in (self.assignment or ()) if u is not None]
-        return [wave for wave in (order[:len(assigned)], order[len(assigned):]) if wave]
-
     def _seat(self, i: int, earlier: Sequence[int], now: int, reason: str) -> None:
         """Member ``i``'s seat before it steps: the discs it keeps, a replan it must make, the probe it may fly."""
         seat, member = self.seats[i], self.members[i]
@@ -389,17 +344,6 @@ class TeamTracker:
             self._probed[i].ready = None  # with discs to keep: only an in-zone probe clear of them is the plan
         if seat.rank and self.team.relay_fill_gaps:
             self._watch_gap(i, reason)
-
-    def _plan_wave(self, zones: dict[int, list[FlightZone]]) -> dict[int, Plan]:
-        """Each member's plan in its zones (:meth:`~covert_sumo.mission.CovertTracker.plan_in`), in parallel.
-
-        Every plan uses only its member's planner and state, so the plans do not depend on the
-        threads (:data:`PROBE_WORKERS`, the probes' pool) they run on.
-        """
-        if len(zones) < 2 or PROBE_WORKERS < 2:
-            return {i: self.members[i].plan_in(z) for i, z in zones.items()}
-        futures = {i: _probe_pool().submit(self.members[i].plan_in, z) for i, z in zones.items()}
-        return {i: future.result() for i, future in futures.items()}
 
     def _watch_gap(self, i: int, reason: str) -> None:
         """Relay ``i``: whether its target's assigned UAV, stepped already this slot, misses the coming zone.

@@ -49,6 +49,15 @@ def test_compiled_stage_matches_reference_bit_for_bit(seed):
     _assert_identical(relax_stage(*args), relax_stage_reference(*args))
 
 
+@pytest.mark.parametrize("seed", range(60))
+def test_compiled_stage_is_the_same_for_any_number_of_parallel_parts(seed):
+    """The candidates dealt to 1-7 searches by cell column (on numba's threads): the reference's result each time."""
+    args = _random_stage(np.random.default_rng(3000 + seed))
+    ref = relax_stage_reference(*args)
+    for parts in range(1, 8):
+        _assert_identical(relax_stage(*args, parts=parts), ref)
+
+
 @pytest.mark.parametrize("seed", range(40))
 def test_compiled_stage_keeps_numpys_nan_and_inf_semantics(seed):
     """A key with a NaN cost keeps no label (np.minimum.at then ==); infinite costs are kept like finite ones."""
@@ -59,10 +68,12 @@ def test_compiled_stage_keeps_numpys_nan_and_inf_semantics(seed):
     cost[odd] = rng.choice([np.nan, np.inf, -np.inf], int(odd.sum()))
     labels = _Labels(labels.x, labels.y, labels.heading, cost, labels.alpha, labels.dist, labels.parent, labels.paper)
     with np.errstate(invalid="ignore"):  # the reference compares NaN costs
-        fast, ref = relax_stage(labels, *rest), relax_stage_reference(labels, *rest)
-    assert fast[0] == ref[0]
-    for a, b in zip(fast[1:], ref[1:], strict=True):
-        assert a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True)
+        ref = relax_stage_reference(labels, *rest)
+    for parts in (1, 3):
+        fast = relax_stage(labels, *rest, parts=parts)
+        assert fast[0] == ref[0]
+        for a, b in zip(fast[1:], ref[1:], strict=True):
+            assert a.dtype == b.dtype and np.array_equal(a, b, equal_nan=True)
 
 
 @pytest.mark.parametrize("seed", range(40))

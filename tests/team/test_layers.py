@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import csv
-from concurrent.futures import ThreadPoolExecutor
 
+import numba
 import numpy as np
 import pytest
 
 from covert_sumo.errors import ConfigError
 from covert_sumo.model import synthetic
-from covert_sumo.planners.plan import TRACK
 from covert_sumo.roads import paper_road
 from covert_sumo.team import tracker as tracker_module
 from covert_sumo.team.metrics import flown_tracks, team_summary
@@ -59,48 +58,26 @@ def test_layered_teams_plan_in_the_plain_zones_and_keep_the_separation_in_3d(see
     assert np.all(three_d >= flat) and np.all(three_d ** 2 <= flat ** 2 + (heights[-1] - heights[0]) ** 2 + 1e-6)
 
 
-class _Recording(ThreadPoolExecutor):
-    """A two-thread pool that records the name of every callable it is given."""
+@pytest.mark.parametrize(("road", "layers_m"), [("road1", 10.0), ("turn90", 10.0), ("turn90", 0.0)])
+def test_team_decisions_are_the_same_on_one_thread_as_on_all(road: str, layers_m: float) -> None:
+    """Three UAVs: the DP stages on numba's threads (candidates dealt by cell column) or on one, the same flight."""
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one core: numba has one thread")
+    mission = synthetic(road, 40, {"team.uavs": 3, "team.layer_spacing_m": layers_m, "seed": 3, **SMALL})
 
-    def __init__(self) -> None:
-        super().__init__(2)
-        self.names: list[str] = []
+    def fly(threads: int) -> list[list[tuple[object, ...]]]:
+        before = numba.get_num_threads()
+        numba.set_num_threads(threads)
+        try:
+            flight = fly_team_synthetic(mission, paper_road(road))
+        finally:
+            numba.set_num_threads(before)
+        return [[(d.uav_next.x, d.uav_next.y, d.uav_next.heading, d.speed, d.phase, d.replan_reason,
+                  d.plan.objective, d.plan.diagnostics.transitions) for d in r.decisions] for r in flight.results]
 
-    def submit(self, fn, /, *args, **kwargs):
-        self.names.append(fn.__name__)
-        return super().submit(fn, *args, **kwargs)
-
-
-@pytest.mark.parametrize("road", ["road1", "turn90"])
-def test_layered_members_plan_in_parallel_waves_with_the_sequential_results(road: str, monkeypatch) -> None:
-    """Three UAVs, one target: the two relays plan on two threads; every decision is that of one UAV after the other."""
-    mission = synthetic(road, 40, {"team.uavs": 3, "team.layer_spacing_m": 10.0, "seed": 3, **SMALL})
-    waves = tracker_module.TeamTracker._waves
-    gaps: list[int] = []  # per flight: relay replans in a slot its target's UAV misses (the gap rule reads it)
-
-    def fly(workers: int, one_by_one: bool) -> tuple[object, list[str]]:
-        pool = _Recording()
-        monkeypatch.setattr(tracker_module, "PROBE_WORKERS", workers)
-        monkeypatch.setattr(tracker_module, "_probe_pool", lambda: pool)
-        monkeypatch.setattr(tracker_module.TeamTracker, "_waves",  # the priority order, one member per wave
-                            (lambda self: [[i] for i in self.order()]) if one_by_one else waves)
-        flight = fly_team_synthetic(mission, paper_road(road))
-        pool.shutdown()
-        decisions = [[(d.uav_next.x, d.uav_next.y, d.uav_next.heading, d.speed, d.phase, d.replan_reason,
-                       d.plan.objective) for d in r.decisions]
-                     for r in flight.results]
-        missed = {k for r, roles in zip(flight.results, flight.roles, strict=True)
-                  for k, (d, role) in enumerate(zip(r.decisions, roles, strict=False))
-                  if role.assigned and d.phase != TRACK}
-        gaps.append(sum(role.rank > 0 and bool(d.replan_reason) and k in missed
-                        for r, roles in zip(flight.results, flight.roles, strict=True)
-                        for k, (d, role) in enumerate(zip(r.decisions, roles, strict=False))))
-        return decisions, pool.names
-
-    parallel, names = fly(2, one_by_one=False)
-    sequential, none = fly(2, one_by_one=True)
-    assert "plan_in" in names and "plan_in" not in none  # the relays' plans ran on the pool, in waves only
-    assert parallel == sequential and gaps[0] > 0
+    one = fly(1)
+    assert fly(numba.config.NUMBA_NUM_THREADS) == one
+    assert sum(bool(d[5]) for member in one for d in member) > 3  # members replanned
 
 
 def test_team_csv_carries_each_uavs_layer(tmp_path) -> None:
