@@ -1,6 +1,15 @@
-"""Suite-wide options: ``--runslow`` enables the long soak tests marked ``slow``."""
+"""Suite-wide options: ``--runslow`` enables the long soak tests marked ``slow``; xdist workers share the cores."""
 
+import os
+
+import numba
 import pytest
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Each of the xdist workers runs the DP stages on its share of numba's threads (one per core), not on all."""
+    workers = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    numba.set_num_threads(max(numba.config.NUMBA_NUM_THREADS // workers, 1))
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:

@@ -110,6 +110,29 @@ def test_the_data_has_a_zone_per_target_covered_at_the_slot_shown(run_dir: Path,
     assert only["target"] == "target" and set(only["covered"]) == set(only["covered_by"]) == {None}
 
 
+def _member_text(members: list[dict], k: int) -> str:
+    """What the info line says of the UAVs at observation k, from team.csv's rows (as the page should)."""
+    return "; ".join(f"{UAVS[m['uav']][0]}: {m['phase'][k] or 'end'}" + (f" ({m['role'][k]})" if m["role"][k] else "")
+                     + (f", replan: {m['replan'][k]}" if m["replan"][k] else "") for m in members)
+
+
+def test_the_data_has_every_uavs_phase_role_and_replan_per_slot(run_dir: Path) -> None:
+    members = _data(run_dir)["members"]
+    assert [m["uav"] for m in members] == list(UAVS)
+    team = {(int(r["uav"]), int(r["slot"])): r for r in _rows(run_dir / TEAM_CSV)}
+    for i, m in enumerate(members):
+        assert len(m["phase"]) == len(m["role"]) == len(m["replan"]) == SLOTS + 1
+        for k in range(SLOTS + 1):
+            row = team[i, k]
+            assert m["phase"][k] == row["phase"] and m["replan"][k] == row["replan_reason"]
+            expected = "" if not row["role"] else f"covers target {row['target']}" if row["role"] == "assigned" \
+                else f"relay {row['relay_rank']} for target {row['target']}"
+            assert m["role"][k] == expected, (i, k)
+    roles = {r for m in members for r in m["role"]}
+    assert {"covers target 0", "covers target 1"} <= roles  # two UAVs, two targets: both assigned
+    assert any(m["phase"][k] != members[0]["phase"][k] for m in members[1:] for k in range(SLOTS))
+
+
 def _chromium(tmp_path: Path, page: Path, k: int) -> str:
     profile = tmp_path / f"profile-{k}"
     result = subprocess.run([str(CHROMIUM), "--headless", "--no-sandbox", "--disable-gpu", "--no-first-run",
@@ -159,6 +182,7 @@ def test_the_page_draws_every_targets_zone_and_the_uav_covering_it(run_dir: Path
         info = re.search(r'<span id="info">([^<]*)</span>', dom).group(1)
         assert ", ".join(f"{z['label']}: " + (f"covered by {UAVS[z['covered_by'][k]][0]}" if z["covered"][k]
                                                else "not covered") for z in zones) in info
+        assert info.endswith("; " + _member_text(data["members"], k))  # every UAV's phase, role, replan
         assert _tag(dom, "path", "zone") is None and _tag(dom, "line", "sight") is None  # UAV 0's zone: not drawn
         for j, z in enumerate(zones):
             zone, line = _tag(dom, "path", f"{z['target']}-zone"), _tag(dom, "line", f"{z['target']}-sight")

@@ -24,9 +24,11 @@ to it, and dashed, nearly empty (opacity 0.05), while none does or it is not kno
 names, per target, the UAV covering it. Its data's ``zones`` (a team's only: a single UAV's data is
 unchanged) hold per target the vehicle id ``target``, a ``label`` and per observation k ``covered``
 and ``covered_by`` (that UAV's id): ``targets.csv`` row k-1's, since its row k is the slot from t_k
-to t_k+1 (:func:`_coverage`). The kept branches' zones and the info line's phase and replan reason
-are UAV 0's (``steps.csv``, ``branches.csv``), the curves UAV 0's against the target it serves at each
-slot (:func:`_curves`).
+to t_k+1 (:func:`_coverage`). A team's info line gives every UAV's phase, role and replan reason at
+the slot shown (its data's ``members``: per UAV its ``uav`` id and per observation ``phase``, ``role``
+and ``replan``, from its ``team.csv`` rows, :func:`_members`); a single UAV's gives its own
+(``steps.csv``). The kept branches' zones are UAV 0's (``branches.csv``), the curves UAV 0's against
+the target it serves at each slot (:func:`_curves`).
 """
 
 from __future__ import annotations
@@ -125,6 +127,30 @@ def _coverage(fleet: list[Vehicle], rows: list[StepRow]) -> list[dict[str, Any]]
     return out
 
 
+def _members(fleet: list[Vehicle], rows: list[StepRow]) -> list[dict[str, Any]]:
+    """A team's UAVs: per UAV, at each ``steps.csv`` row's observation, its phase, role and replan reason.
+
+    Phase and replan reason are those of the slot from t_k (``team.csv`` row k; empty where the UAV has
+    none); the role names the target: ``covers target j`` (``team_role`` assigned) or ``relay r for
+    target j`` (rank r), empty where the row has no role (the last observation, an older ``team.csv``).
+    """
+    out = []
+    for uav in (v for v in fleet if v.role == "uav"):
+        by_slot = {r["slot"]: r for r in uav.rows}
+        own = [by_slot.get(r["slot"], {}) for r in rows]
+        out.append({"uav": uav.id, "phase": [str(o.get("phase") or "") for o in own],
+                    "role": [_role(o) for o in own], "replan": [str(o.get("replan_reason") or "") for o in own]})
+    return out
+
+
+def _role(row: StepRow) -> str:
+    """``covers target j``, ``relay r for target j`` or empty (a row without ``team_role`` and ``target``)."""
+    role, target, rank = row.get("team_role"), row.get("target"), row.get("relay_rank")
+    if not isinstance(target, int) or role not in ("assigned", "relay"):
+        return ""
+    return f"covers target {target}" if role == "assigned" else f"relay {rank} for target {target}"
+
+
 def _float(row: StepRow | None, name: str) -> float | None:
     """A row's finite float value of column ``name`` (None: no row, missing or not finite)."""
     value = row.get(name) if row is not None else None
@@ -188,7 +214,7 @@ def replay_data(run: RunData, net_path: Path | None) -> dict[str, Any]:
         "uav": [[_num(r["uav_x"], 2), _num(r["uav_y"], 2), _num(r["uav_heading"], 4)] for r in rows],
         "vehicles": [{"id": v.id, "name": v.name, "colour": v.colour, "role": v.role, "pose": _poses(v, rows)}
                      for v in fleet],
-        **({"zones": _coverage(fleet, rows)} if fleet[0].team else {}),
+        **({"zones": _coverage(fleet, rows), "members": _members(fleet, rows)} if fleet[0].team else {}),
         "in_zone": [bool(r.get("in_zone")) for r in rows],
         "out_cause": [r.get("out_cause") or "" for r in rows],
         "phase": [r.get("phase") or "" for r in rows],

@@ -157,6 +157,13 @@
     }).join(", ");
   }
 
+  function members(k) {  // a team's: every UAV's phase and role over the slot from t_k, and its replan reason
+    return D.members.map(function (m) {
+      return byId[m.uav].name + ": " + (m.phase[k] || "end") + (m.role[k] ? " (" + m.role[k] + ")" : "") +
+        (m.replan[k] ? ", replan: " + m.replan[k] : "");
+    }).join("; ");
+  }
+
   var charts = [["kappa", "\u03ba disguise", ""], ["d", "d distance", " m"], ["nu", "\u03bd UAV speed", " m/s"],
                 ["h", "UAV height above the target", " m"]];
   var CW = 400, CH = 130, PAD = 30;
@@ -217,10 +224,10 @@
     charts.forEach(function (c) { var xx = cursors[c[0]].x(k).toFixed(1);
       cursors[c[0]].cursor.setAttribute("x1", xx); cursors[c[0]].cursor.setAttribute("x2", xx);
       $("label-" + c[0]).textContent = c[1] + ": " + fmt(D.metrics[c[0]][k], c[2]); });
-    $("info").textContent = "t = " + D.time[k].toFixed(1) + " s, slot " + k + "/" + K + ", " +
-      (D.phase[k] || "end") + ", " + (D.zones ? coverage(k) :
-        D.in_zone[k] ? "in zone" : "out of zone" + (D.out_cause[k] ? " (" + D.out_cause[k] + ")" : "")) +
-      (D.replan[k] ? ", replan: " + D.replan[k] : "");
+    $("info").textContent = "t = " + D.time[k].toFixed(1) + " s, slot " + k + "/" + K + ", " + (D.members ?
+      coverage(k) + "; " + members(k) : (D.phase[k] || "end") + ", " +
+        (D.in_zone[k] ? "in zone" : "out of zone" + (D.out_cause[k] ? " (" + D.out_cause[k] + ")" : "")) +
+        (D.replan[k] ? ", replan: " + D.replan[k] : ""));
     status.dataset.slot = String(k);
     status.dataset.branches = String(kept.length);
     status.dataset.target = q[0] + "," + q[1];
