@@ -358,6 +358,14 @@ class Mission(Section):
         """Every UAV's limits (UAV 0 first; one entry without a team)."""
         return [self.uav_limits(n) for n in range(self.team.uavs)]
 
+    def fastest_v_max(self) -> float:
+        """[m/s] the largest Vmax of the team's UAVs (UAV 0's without a team): the targets some UAV can follow."""
+        return max(limits.v_max for limits in self.team_limits())
+
+    def fastest_v_max_name(self) -> str:
+        """What :meth:`fastest_v_max` is, for messages: the UAV's v_max, or the team's largest."""
+        return "the UAV's v_max" if self.team.uavs == 1 else "the team's largest v_max"
+
     def _check_reach(self, limits: UavLimits, v_max_key: str = "uav.v_max") -> None:
         """The zone is at most :data:`MAX_ZONE_TO_REACH` one-slot reaches across (the DP's search grid fits)."""
         reach_m = limits.v_max * limits.slot_s

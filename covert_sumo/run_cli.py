@@ -38,7 +38,7 @@ has a flag (:mod:`covert_sumo.flags`); flags given on the command line override 
 Relative ``osm``/``net``/``heightmap`` paths in the file are relative to the file's folder;
 ``out`` is relative to the working folder.
 
-Before SUMO starts, a route with lanes faster than the UAV's Vmax gets one warning line on
+Before SUMO starts, a route with lanes faster than the UAV's Vmax (a team's largest) gets one warning line on
 stderr (how many metres; :func:`~covert_sumo.sim.routes.fast_lanes`). On a terminal a progress
 line shows the stage and then the SUMO steps, simulated time and real-time factor
 (:mod:`covert_sumo.sim.progress`); in a pipe, a file or CI, and with ``--quiet``, nothing.
@@ -298,14 +298,14 @@ def export_lines(out_dir: Path) -> list[str]:
 
 
 def fast_route_warning(mission: Mission, world: Prepared) -> str | None:
-    """The warning line for a route with lanes faster than the UAV's Vmax (None if it has none)."""
-    v_max = mission.uav.v_max
+    """The warning line for a route with lanes faster than the UAV's Vmax, a team's largest (None if it has none)."""
+    v_max = mission.fastest_v_max()
     fast = fast_lanes(world.net, world.route, v_max)
     if not fast.edges:
         return None
     total_m = route_length_m(world.net, world.route)
     return (f"covert-sumo: warning: route {route_label(sim_of(mission))}: {fast.length_m:.0f} m of its {total_m:.0f} m "
-            f"({fast.edges} edge(s)) have lanes faster than the UAV's v_max = {v_max:g} m/s (up to "
+            f"({fast.edges} edge(s)) have lanes faster than {mission.fastest_v_max_name()} = {v_max:g} m/s (up to "
             f"{fast.max_speed_mps:.1f} m/s); the UAV cannot keep up there (`covert-sumo routes` lists auto routes it "
             "can follow)")
 

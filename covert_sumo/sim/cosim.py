@@ -214,12 +214,12 @@ def prepare(mission: Mission) -> Prepared:
     osm, net_file = network_source(sim)
     net_path = os.fspath(resolve_network(osm, net_file, cache_dir=sim.cache_dir, heightmap=sim.heightmap))
     net = cached_network(net_path)
-    route = resolve_route(net, sim.route or "auto", mission.seed, mission.uav.v_max)
+    route = resolve_route(net, sim.route or "auto", mission.seed, mission.fastest_v_max())
     sea_level = sea_level_altitude_m(mission, net, route)
     team = mission.team
     given = team.routes[:team.targets - 1]  # the routes past target M-1 are not driven
     others = [_target_route(net, spec, n) for n, spec in enumerate(given, start=1)] if given else \
-        split_routes(net, route, team.targets, mission.seed, mission.uav.v_max)[1:]
+        split_routes(net, route, team.targets, mission.seed, mission.fastest_v_max())[1:]
     return Prepared(osm, net_path, net, route, main_route_path(net, route), sea_level, tuple(others))
 
 

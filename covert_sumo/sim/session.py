@@ -185,12 +185,13 @@ class SumoSession:
             length = conn.vehicletype.getLength(TARGET_TYPE)
             distance = max(self.route_path.length_m - length, 1.0)
             speed = distance / (sim.slots_to_finish * uav.slot_s)
-            if speed > uav.v_max:  # a target faster than the UAV can follow: refused before the first slot
-                enough = math.ceil(distance / (uav.v_max * uav.slot_s))
+            v_max = self.mission.fastest_v_max()
+            if speed > v_max:  # a target faster than any UAV can follow: refused before the first slot
+                enough = math.ceil(distance / (v_max * uav.slot_s))
                 raise ConfigError(f"slots_to_finish = {sim.slots_to_finish}: the target would drive the "
-                                  f"{distance:.0f} m route at {speed:.1f} m/s, faster than the UAV's v_max = "
-                                  f"{uav.v_max:g} m/s, so the UAV could not follow it; accepted is "
-                                  f"slots_to_finish >= {enough} (or a larger [uav] v_max)")
+                                  f"{distance:.0f} m route at {speed:.1f} m/s, faster than "
+                                  f"{self.mission.fastest_v_max_name()} = {v_max:g} m/s, so the UAV could not follow "
+                                  f"it; accepted is slots_to_finish >= {enough} (or a larger v_max)")
             lane_speeds = [self.net.getLane(lid).getSpeed() for lid, _, _ in self.route_path.pieces
                            if not lid.startswith(":")]
             factor = max(1.0, speed / min(lane_speeds)) if lane_speeds else 1.0

@@ -8,7 +8,7 @@ drives on along a seeded random walk:
   [m] after the start (the team has settled behind the targets) and at least
   :data:`MIN_REST_M` [m] before the route's end (the parting is seen), by an edge it can drive
   into from route edge i (a connection open to passenger cars), that is not the way back (a
-  U-turn to the junction it came from) and has no lane faster than the UAV's Vmax;
+  U-turn to the junction it came from) and has no lane faster than the UAV's Vmax (a team's largest);
 - **where it drives on**: at every junction a seeded choice among the edges it can drive into
   that keep those conditions, that it has not driven and that are neither the first route's nor
   their opposite directions (it neither meets the first target again by route nor drives back past

@@ -236,3 +236,17 @@ def test_run_names_tell_altitude_and_terrain_apart() -> None:
     assert default_run_name(sumo({"osm": "networks/West-Oakland.osm.gz", "route": "auto",
                                   "heightmap": "/x/srtm.tif"})) == \
         "West-Oakland-auto-heading-route-aware-lam5-seed1-demsrtm"
+
+
+@pytest.mark.parametrize(("values", "warning"), [
+    ({}, "faster than the UAV's v_max = 20 m/s"),
+    ({"team.uavs": 2, "team.uav": [{"v_max": 25.0}]}, "faster than the team's largest v_max = 25 m/s"),
+    ({"team.uavs": 2, "team.uav": [{"model": "fixed-wing"}]}, None),  # 30 m/s: faster than the route's 27.8 m/s
+])
+def test_the_fast_lane_warning_is_against_the_teams_fastest_uav(values, warning) -> None:
+    from covert_sumo.model import sumo
+    from covert_sumo.sim.cosim import prepare
+
+    mission = sumo({"route": "west-oakland-2", **values})
+    line = run_cli.fast_route_warning(mission, prepare(mission))
+    assert line is None if warning is None else warning in line
