@@ -2,7 +2,7 @@
 
 With ``uavs = 1`` and ``targets = 1`` (the defaults) a mission is today's single-UAV mission and
 nothing of the team runs. The caps bound a team replan's planning (:mod:`covert_sumo.team.tracker`):
-at worst a probe per UAV and target and a plan per UAV, of about 15 ms each (median, ``covert-sumo bench``);
+at worst a probe per UAV and target and a plan per UAV, of about 20 ms each (median, ``covert-sumo bench``);
 :data:`MAX_TARGETS` also bounds the splits one route offers (:mod:`covert_sumo.sim.split`).
 
 The switch penalty's default, 5000 m, was chosen over 100 m on the six known routes, seeds 1-3, both
