@@ -5,7 +5,8 @@ the one in ``kinematics`` (module docstring there); ``kinematics.solve_slot_refe
 (brentq on (25)), ``planners.dp.cone_pairs_reference`` (dense numpy) and
 ``planners.dp.relax_stage_reference`` (numpy over :func:`cone_pairs`' transitions) are the slow
 references they are tested against. The DP stage (:func:`relax_stage`) runs on numba's threads
-(``parallel``; ``numba.set_num_threads`` sets how many); its result does not depend on how many.
+(``parallel``; ``numba.set_num_threads`` sets how many); its result does not depend on how many, and
+:data:`relax_stage_one_thread` is the same stage on the calling thread alone.
 """
 
 from __future__ import annotations
@@ -292,6 +293,12 @@ def relax_stage(px: np.ndarray, py: np.ndarray, ph: np.ndarray, prev_cost: np.nd
                                    pap_i, pap_cost, pap_heading, pap_nan)
     return (counts.sum(),) + _kept(buckets[4], key_i, key_cost, key_heading, key_nan, pap_i, pap_cost, pap_heading,
                                    pap_nan, n_bins, beam)
+
+
+# The same stage without numba's threads (its prange a plain range), for callers off the main thread: where
+# neither TBB nor OpenMP is installed numba's threads are its workqueue layer, which aborts the process when two
+# threads launch parallel work at once. Not cached: its cache entry would share the name of relax_stage's.
+relax_stage_one_thread = numba.njit(nogil=True)(relax_stage.py_func)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -171,17 +172,19 @@ def relax_stage(prev: _Labels, cand_x: FloatArray, cand_y: FloatArray, stage: _S
     first in :func:`cone_pairs`' order); over ``beam``, the ``beam`` cheapest and every paper label.
 
     ``parts``: the searches the candidates are dealt to, run on numba's threads (None: one per thread); the
-    result is the same for any.
+    result is the same for any. Off the main thread (a Dask worker's task, a user's thread) the stage runs on
+    the calling thread alone (:data:`~covert_sumo._kernels.relax_stage_one_thread`), with the same result.
     """
     rows_prev = np.array([p[0] for p in stage.pairs], dtype=np.int64)
     rows_cur = np.array([p[1] for p in stage.pairs], dtype=np.int64)
     lam_w = np.array([p[2] for p in stage.pairs], dtype=np.float64)
     penalty = np.empty(0) if stage.penalty is None else stage.penalty
-    return _kernels.relax_stage(prev.x, prev.y, prev.heading, prev.cost, prev.paper, prev.alpha, prev.dist,
-                                cand_x, cand_y, stage.alpha, stage.dist, rows_prev, rows_cur, lam_w, stage.eta,
-                                stage.length_w, limits.slot_s, penalty, bins, bins / (2.0 * math.pi), beam,
-                                *_cone_args(total_turn, limits, bearing_limit_rad),
-                                numba.get_num_threads() if parts is None else parts)
+    main = threading.current_thread() is threading.main_thread()
+    kernel = _kernels.relax_stage if main else _kernels.relax_stage_one_thread
+    return kernel(prev.x, prev.y, prev.heading, prev.cost, prev.paper, prev.alpha, prev.dist, cand_x, cand_y,
+                  stage.alpha, stage.dist, rows_prev, rows_cur, lam_w, stage.eta, stage.length_w, limits.slot_s,
+                  penalty, bins, bins / (2.0 * math.pi), beam, *_cone_args(total_turn, limits, bearing_limit_rad),
+                  parts if parts is not None else numba.get_num_threads() if main else 1)
 
 
 def relax_stage_reference(prev: _Labels, cand_x: FloatArray, cand_y: FloatArray, stage: _StageCost, bins: int,

@@ -1,10 +1,12 @@
 """The compiled DP stage (``relax_stage``) against its numpy reference, and the transition search's pair order."""
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
 
+from covert_sumo import _kernels
 from covert_sumo.config import UavLimits
 from covert_sumo.planners.dp import _Labels, _StageCost, cone_pairs, relax_stage, relax_stage_reference
 
@@ -56,6 +58,20 @@ def test_compiled_stage_is_the_same_for_any_number_of_parallel_parts(seed):
     ref = relax_stage_reference(*args)
     for parts in range(1, 8):
         _assert_identical(relax_stage(*args, parts=parts), ref)
+
+
+def test_off_the_main_thread_the_stage_runs_on_its_thread_alone_with_the_same_result(monkeypatch):
+    """Two threads at once (as a Dask worker's tasks): the one-thread kernel, each stage the reference's."""
+    stages = [_random_stage(np.random.default_rng(4000 + seed)) for seed in range(20)]
+    refs = [relax_stage_reference(*args) for args in stages]
+    parallel = _kernels.relax_stage
+    monkeypatch.setattr(_kernels, "relax_stage", lambda *a: pytest.fail("the parallel kernel, off the main thread"))
+    with ThreadPoolExecutor(2) as pool:
+        outs = list(pool.map(lambda args: relax_stage(*args), stages))
+    for out, ref in zip(outs, refs, strict=True):
+        _assert_identical(out, ref)
+    monkeypatch.setattr(_kernels, "relax_stage", parallel)
+    _assert_identical(relax_stage(*stages[0]), refs[0])  # on the main thread: the parallel one
 
 
 @pytest.mark.parametrize("seed", range(40))
