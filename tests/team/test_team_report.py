@@ -18,6 +18,7 @@ from covert_sumo.studies.report.team import (
     section_team_relay,
     section_team_rules,
     section_team_split,
+    section_team_switch,
     section_team_turn_ahead,
 )
 
@@ -186,3 +187,19 @@ def test_the_margin_section_sets_two_targets_that_part_beside_the_split_batch(tm
                 if line.startswith("| five routes |"))
     assert (rows[0][4], rows[0][5], rows[0][6]) == (twin[4], twin[5], twin[6])  # lesser, both >= 95 %, both pooled
     assert rows[1][5] in ("0 of 1", "1 of 1") and rows[1][7] == "0 |"
+
+
+def test_the_switch_section_sets_each_penalty_beside_the_default_in_team_best(tmp_path) -> None:
+    layers = 'seed = [1]\n"team.uavs" = [2]\n"team.layer_spacing_m" = [10.0]\n"team.zone_margin_m" = [2.0]\n'
+    best = t_junction_batch(tmp_path / "best", "team-best", ["team.zone_margin_m", "team.relay_fill_gaps", "route"],
+                            layers + '"team.relay_fill_gaps" = [true, false]', max_slots=25)
+    switch = t_junction_batch(tmp_path / "switch", "team-switch", ["team.switch_penalty_m", "route"],
+                              layers + '"team.switch_penalty_m" = [0.0, 20000.0]', max_slots=25)
+    lines, _ = section_team_switch(load_batch(switch, "team-switch"), load_batch(best, "team-best"))
+    rows = {row[1]: row for row in (line.split(" | ") for line in lines if line.startswith("| five routes |"))}
+    assert list(rows) == ["switch penalty 5000 m (default)", "switch penalty 0 m", "switch penalty 20000 m"]
+    assert all(row[2] == "1" and 0.0 < float(row[3].rstrip(" %")) <= 100.0 for row in rows.values())
+    assert rows["switch penalty 5000 m (default)"][6] == "–"  # the baseline is not paired with itself
+    assert all(rows[k][6] in ("0 of 1", "1 of 1") for k in ("switch penalty 0 m", "switch penalty 20000 m"))
+    assert any(line.startswith("The issue's target") for line in lines)
+    assert section_team_switch(None, None)[0][2] == "Not measured: run `covert-sumo batch scenarios/team-switch.toml`."

@@ -1,8 +1,8 @@
 """The REPORT's team sections (issue 14): 1-3 UAVs, two targets that part, relays, altitude layers, a mixed team.
 
 From the batches of ``scenarios/team.toml``, ``team-split.toml``, ``team-relay.toml``, ``team-layers.toml``,
-``team-ahead.toml``, ``team-mixed.toml``, ``team-turn-ahead.toml``, ``team-best.toml``, ``team-rules.toml`` and
-``team-margin.toml``;
+``team-ahead.toml``, ``team-mixed.toml``, ``team-turn-ahead.toml``, ``team-best.toml``, ``team-rules.toml``,
+``team-margin.toml`` and ``team-switch.toml``;
 each table
 is recomputed from the runs' ``summary.json`` (``metrics.team``, :mod:`covert_sumo.team.metrics`),
 and the issue's targets are stated beside the numbers with a verdict computed from them.
@@ -20,6 +20,7 @@ import numpy as np
 
 from covert_sumo.studies.report.analysis import Batch, labels_equal, tracked_slots
 from covert_sumo.studies.report.sections import OUTRUN_ROUTE, Claim
+from covert_sumo.team.params import Team
 
 TEAM_PREDICTORS = (("route-aware", "route known"), ("road-network", "route hidden"))
 COVERAGE_TARGET = 0.995  # issue 14: two UAVs, one target, the five routes other than west-oakland-3, pooled
@@ -289,6 +290,26 @@ def section_team_best(b: Batch | None, same: Batch | None) -> tuple[list[str], l
                  if (runs := b.finished_rows(**pinned, **{"team.relay_fill_gaps": fill}))]
     verdict = _verdict(arms)
     return out + _arms(arms, "one altitude") + ([""] + [verdict] if verdict else []) + [""], []
+
+
+def section_team_switch(b: Batch | None, best: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return two UAVs in layers with the 2 m zone margin per switching penalty, beside the default (``team-best``)."""
+    out = _head("the switching penalty", "team-switch", b)
+    if b is None:
+        return out, []
+    out += [
+            "Two UAVs, one target, the route known, in 10 m altitude layers with the team's 2 m zone margin "
+            "(`team-best`'s best arm), per `[team] switch_penalty_m`: the objective another UAV must gain over an "
+            "incumbent whose probe leaves its target's zones to take the target. The default, 5000 m, is the "
+            "`team-best` batch's runs of the same routes and seeds; '≥ 5000 m' pairs each run with that twin.", ""]
+    default = f"switch penalty {Team().switch_penalty_m:g} m (default)"
+    twins = best.finished_rows(**{"team.zone_margin_m": 2.0, "team.relay_fill_gaps": True}) if best is not None else []
+    arms: list[Arm] = [(default, twins)]
+    arms += [(f"switch penalty {penalty:g} m", runs) for penalty in b.values("team.switch_penalty_m")
+             if (runs := b.finished_rows(**{"team.switch_penalty_m": penalty}))]
+    verdict = _verdict(arms)
+    return out + _arms(arms, default, better=f"≥ {Team().switch_penalty_m:g} m", hand_offs=True) + \
+        ([""] + [verdict] if verdict else []) + [""], []
 
 
 def section_team_margin(b: Batch | None, same: Batch | None, split: Batch | None = None,
