@@ -39,7 +39,10 @@ branch zones; in layers with the route hidden 143 slots lost, against 135 with i
 without.) Two targets that part, two UAVs (``scenarios/team-margin.toml`` beside ``team-split.toml``
 and ``team-split-best.toml``): both >= 95 % after the split in 12 of 15 runs over the five routes at
 one altitude with 2 m, against 10 of 15 without, and 13 against 12 of 15 in 10 m layers; 0 of 3 on
-west-oakland-3 either way.
+west-oakland-3 either way. The switching penalty in the best arm (10 m layers, 2 m margin, route
+known; ``scenarios/team-switch.toml``, REPORT "the switching penalty"): 0 lost 44 slots over the five
+routes, 5000 m 48 and 20000 m 61; not yet measured at one altitude, with the route hidden or with
+two targets, so the default stays.
 """
 
 from __future__ import annotations
