@@ -94,7 +94,7 @@ def refused_mission(values: dict[str, object]) -> str:
 
 
 def t_junction_batch(tmp_path: Path, name: str, group_by: list[str], grid: str, max_slots: int) -> Path:
-    """Run a small SUMO batch ``name`` (``grid``: the [grid] table's lines) on a synthetic T junction.
+    """Run a small SUMO batch ``name`` (``grid``: the [grid] table's lines, or [[grid]] tables) on a synthetic T junction.
 
     Returns the results folder (``covert_sumo.studies.report.analysis.load_batch(folder, name)`` reads it).
     """
@@ -112,7 +112,7 @@ group_by = {group_by!r}
 net = "{net}"
 route = "{",".join(route)}"
 max_slots = {max_slots}
-[grid]
+{"" if grid.startswith("[[grid]]") else "[grid]"}
 {grid}
 """.replace("'", '"') + SMALL_PLANNER, encoding="utf-8")
     result = run_batch(load_scenario(scenario), tmp_path / "results" / "batch", jobs=2, progress=False)

@@ -15,6 +15,7 @@ from covert_sumo.studies.report.team import (
     section_team_layers,
     section_team_margin,
     section_team_mixed,
+    section_team_prediction,
     section_team_relay,
     section_team_rules,
     section_team_split,
@@ -203,3 +204,23 @@ def test_the_switch_section_sets_each_penalty_beside_the_default_in_team_best(tm
     assert all(rows[k][6] in ("0 of 1", "1 of 1") for k in ("switch penalty 0 m", "switch penalty 20000 m"))
     assert any(line.startswith("The issue's target") for line in lines)
     assert section_team_switch(None, None)[0][2] == "Not measured: run `covert-sumo batch scenarios/team-switch.toml`."
+
+
+def test_the_prediction_section_sets_each_predictor_beside_the_route_known_twin(tmp_path) -> None:
+    results = t_junction_batch(tmp_path, "team-prediction", ["predictor", "prediction_signal_timing", "team.uavs",
+                                                             "route"],
+                               '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
+                               'predictor = "route-aware"\nprediction_signal_timing = [false, true]\n'
+                               '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
+                               'predictor = "oracle"\nprediction_signal_timing = false', max_slots=25)
+    lines, claims = section_team_prediction(load_batch(results, "team-prediction"))
+    rows = {row[1]: row for row in (line.split(" | ") for line in lines if line.startswith("| five routes |"))}
+    assert list(rows) == [f"{arm}, {team}" for team in ("1 UAV", "2 UAVs in layers")
+                          for arm in ("route known", "route and light timing known", "perfect prediction")]
+    assert all(row[2] == "1" and 0.0 < float(row[3].rstrip(" %")) <= 100.0 for row in rows.values())
+    for label, row in rows.items():  # each paired with the route-known run of its team, the baseline with none
+        assert row[5] == "–" if label.startswith("route known,") else row[5] in ("0 of 1", "1 of 1")
+    verdict = next(line for line in lines if line.startswith("The issue's target"))
+    assert "UAVs in layers" in verdict and claims == []  # the verdict is over two UAVs, never the lone one
+    assert section_team_prediction(None)[0][2] == \
+        "Not measured: run `covert-sumo batch scenarios/team-prediction.toml`."

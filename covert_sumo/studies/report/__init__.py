@@ -2,9 +2,10 @@
 
 Reads the batch folders ``<results>/batch/{paper-fig6, paper-fig8, turns, real-roads, planners,
 co-sim-seeds, junctions, city-sample, vehicles, team, team-split, team-relay, team-layers,
-team-ahead, team-mixed, team-turn-ahead, team-best, team-split-best, team-rules, team-margin, team-switch}`` (whichever
-exist), recomputes their group tables from the run folders (:mod:`covert_sumo.batch.aggregate`), draws their figures
-(:mod:`covert_sumo.studies.plots`) into each batch's ``figures/`` and writes one Markdown file: our
+team-ahead, team-mixed, team-turn-ahead, team-best, team-split-best, team-rules, team-margin, team-switch,
+team-prediction}`` (whichever exist), recomputes their group tables from the run folders
+(:mod:`covert_sumo.batch.aggregate`), draws their figures (:mod:`covert_sumo.studies.plots`) into
+each batch's ``figures/`` and writes one Markdown file: our
 Table II and Fig. 8 numbers beside the paper's, each of the paper's claims with the comparison that
 decides it and a verdict computed from the numbers (never typed in), the batches' wall times from
 their session logs, and the figures. A claim whose batch is missing is reported as not measured; one
@@ -50,6 +51,7 @@ from covert_sumo.studies.report.team import (
     section_team_layers,
     section_team_margin,
     section_team_mixed,
+    section_team_prediction,
     section_team_relay,
     section_team_rules,
     section_team_split,
@@ -79,7 +81,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                for name in ("paper-fig6", "paper-fig8", "turns", "real-roads", "planners", "co-sim-seeds", "junctions",
                             "city-sample", "vehicles", "team", "team-split", "team-relay", "team-layers", "team-ahead",
                             "team-mixed", "team-turn-ahead", "team-best", "team-split-best", "team-rules",
-                            "team-margin", "team-switch")}
+                            "team-margin", "team-switch", "team-prediction")}
     if not any(batches.values()) and not (results / "terrain" / "terrain.json").is_file():
         raise InputFileError(f"{results / 'batch'}: no batch folders (nor {results / 'terrain' / 'terrain.json'}); run "
                              "e.g. `covert-sumo batch scenarios/paper-fig8.toml` or `covert-sumo terrain` first")
@@ -90,7 +92,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
             ("team-layers", "team"), ("team-ahead",), ("team-mixed", "team"),
             ("team-turn-ahead",), ("team-best", "team"), ("team-split-best",),
             ("team-rules", "team"), ("team-margin", "team", "team-split", "team-split-best"),
-            ("team-switch", "team-best"))
+            ("team-switch", "team-best"), ("team-prediction",))
     for names, part in zip(uses, (section_fig6(batches["paper-fig6"], report_dir),
                  section_fig8(batches["paper-fig8"], report_dir, batches["planners"]),
                  section_turns(batches["turns"], report_dir, "## Figs. 9–10: hand-made roads with large turns "
@@ -115,7 +117,8 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                  section_team_rules(batches["team-rules"], batches["team"]),
                  section_team_margin(batches["team-margin"], batches["team"], batches["team-split"],
                                      batches["team-split-best"]),
-                 section_team_switch(batches["team-switch"], batches["team-best"])), strict=True):
+                 section_team_switch(batches["team-switch"], batches["team-best"]),
+                 section_team_prediction(batches["team-prediction"])), strict=True):
         incomplete = [batch for batch in (batches[name] for name in names) if batch is not None and not batch.complete]
         if not incomplete:
             sections.append(part[0])

@@ -2,7 +2,7 @@
 
 From the batches of ``scenarios/team.toml``, ``team-split.toml``, ``team-relay.toml``, ``team-layers.toml``,
 ``team-ahead.toml``, ``team-mixed.toml``, ``team-turn-ahead.toml``, ``team-best.toml``, ``team-rules.toml``,
-``team-margin.toml`` and ``team-switch.toml``;
+``team-margin.toml``, ``team-switch.toml`` and ``team-prediction.toml``;
 each table
 is recomputed from the runs' ``summary.json`` (``metrics.team``, :mod:`covert_sumo.team.metrics`),
 and the issue's targets are stated beside the numbers with a verdict computed from them.
@@ -310,6 +310,36 @@ def section_team_switch(b: Batch | None, best: Batch | None) -> tuple[list[str],
     verdict = _verdict(arms)
     return out + _arms(arms, default, better=f"≥ {Team().switch_penalty_m:g} m", hand_offs=True) + \
         ([""] + [verdict] if verdict else []) + [""], []
+
+
+PREDICTION_ARMS = (("route-aware", False, "route known"), ("route-aware", True, "route and light timing known"),
+                   ("oracle", False, "perfect prediction"))  # team-prediction: predictor, signal timing, label
+
+
+def section_team_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return one and two UAVs per predictor: the route known, with the lights' timing, perfect prediction."""
+    out = _head("the route known, the lights' timing known, perfect prediction", "team-prediction", b)
+    if b is None:
+        return out, []
+    out += [
+            "One target followed by one UAV and by two in 10 m altitude layers with the team's 2 m zone margin "
+            "(`team-best`'s best arm), per predictor: the route known (route-aware, the default), the route and "
+            "the lights' switching times known (`prediction_signal_timing`: a connected intersection's signal "
+            "phase and timing broadcast), and the `oracle` (SUMO drives the mission once without the UAVs to "
+            "record the target's track, which the planner then reads ahead: the paper's perfect prediction). Only "
+            "the predictor differs between twins; '≥ route known' pairs each run with the route-known run of the "
+            "same UAVs, route and seed. What perfect prediction gains bounds what a better predictor could; what "
+            "it still loses is where the zone moves faster than the UAVs can follow.", ""]
+    tables, two = [], []
+    for uavs in b.values("team.uavs"):
+        team = f"{uavs} UAV" if int(uavs) == 1 else f"{uavs} UAVs in layers"
+        arms: list[Arm] = [(f"{name}, {team}", runs) for predictor, timing, name in PREDICTION_ARMS
+                           if (runs := b.finished_rows(predictor=predictor, prediction_signal_timing=timing,
+                                                       **{"team.uavs": uavs}))]
+        tables += _arms(arms, f"route known, {team}", better="≥ route known") + [""]
+        two += arms if int(uavs) == 2 else []
+    verdict = _verdict(two)
+    return out + tables + ([verdict, ""] if verdict else []), []
 
 
 def section_team_margin(b: Batch | None, same: Batch | None, split: Batch | None = None,
