@@ -94,7 +94,7 @@ def refused_mission(values: dict[str, object]) -> str:
 
 
 def t_junction_batch(tmp_path: Path, name: str, group_by: list[str], grid: str, max_slots: int) -> Path:
-    """Run a small SUMO batch ``name`` (``grid``: the [grid] table's lines, or [[grid]] tables) on a synthetic T junction.
+    """Run a small SUMO batch ``name`` (``grid``: the [grid] table's lines, or [[grid]] tables) on a T junction.
 
     Returns the results folder (``covert_sumo.studies.report.analysis.load_batch(folder, name)`` reads it).
     """
