@@ -56,6 +56,13 @@ def test_shipped_scenarios_load_with_unique_keys(name, runs):
     assert len({r.key for r in sc.runs}) == runs
 
 
+@pytest.mark.parametrize("path", sorted((ROOT / "scenarios").glob("*.toml")), ids=lambda p: p.stem)
+def test_every_shipped_scenario_loads_under_its_file_name(path):
+    sc = load_scenario(path)  # a grid with two runs of the same mission is refused
+    assert sc.name == path.stem and len(sc) > 0
+    assert f"| `{path.name}` | {len(sc):,} |" in (ROOT / "README.md").read_text(encoding="utf-8")  # README's table
+
+
 def test_fig8_grid_is_the_papers_protocol():
     sc = load_scenario(ROOT / "scenarios" / "paper-fig8.toml")
     combos = {(r.labels["road"], r.labels["slots"], r.labels["planner"]) for r in sc.runs}

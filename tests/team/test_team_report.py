@@ -222,5 +222,7 @@ def test_the_prediction_section_sets_each_predictor_beside_the_route_known_twin(
         assert row[5] == "–" if label.startswith("route known,") else row[5] in ("0 of 1", "1 of 1")
     verdict = next(line for line in lines if line.startswith("The issue's target"))
     assert "UAVs in layers" in verdict and claims == []  # the verdict is over two UAVs, never the lone one
+    assert "(route known, " in verdict or "(route and light timing known, " in verdict  # the best a UAV could have
+    assert "With perfect prediction, a bound" in verdict
     assert section_team_prediction(None)[0][2] == \
         "Not measured: run `covert-sumo batch scenarios/team-prediction.toml`."

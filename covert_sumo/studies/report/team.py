@@ -338,7 +338,11 @@ def section_team_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
                                                        **{"team.uavs": uavs}))]
         tables += _arms(arms, f"route known, {team}", better="≥ route known") + [""]
         two += arms if int(uavs) == 2 else []
-    verdict = _verdict(two)
+    verdict = _verdict([arm for arm in two if not arm[0].startswith("perfect")])  # predictors a UAV could have
+    bound = [arm for arm in two if arm[0].startswith("perfect")]
+    if verdict and bound:
+        five = _pooled([r["metrics"] for r in bound[0][1] if r["labels"]["route"] != OUTRUN_ROUTE])
+        verdict += f" With perfect prediction, a bound and not a predictor the UAVs have: {100 * five:.2f} %."
     return out + tables + ([verdict, ""] if verdict else []), []
 
 
