@@ -329,7 +329,8 @@ def section_team_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
             "record the target's track, which the planner then reads ahead: the paper's perfect prediction). Only "
             "the predictor differs between twins; '≥ route known' pairs each run with the route-known run of the "
             "same UAVs, route and seed. What perfect prediction gains bounds what a better predictor could; what "
-            "it still loses is where the zone moves faster than the UAVs can follow.", ""]
+            "it still loses no predictor recovers: the zone moving faster than the UAVs can follow, or a plan "
+            "that gives up a slot for the ones after it.", ""]
     tables, two = [], []
     for uavs in b.values("team.uavs"):
         team = f"{uavs} UAV" if int(uavs) == 1 else f"{uavs} UAVs in layers"
