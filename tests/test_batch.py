@@ -4,6 +4,7 @@ import csv
 import json
 import math
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -48,19 +49,16 @@ def write(tmp_path: Path, text: str, name: str = "s.toml") -> Path:
 
 
 # -- scenario files ----------------------------------------------------------------------------------------------
-@pytest.mark.parametrize("name, runs", [("paper-fig6", 8), ("paper-fig8", 1800), ("turns", 84), ("planners", 24),
-                                        ("real-roads", 18), ("co-sim-seeds", 360), ("junctions", 480)])
-def test_shipped_scenarios_load_with_unique_keys(name, runs):
-    sc = load_scenario(ROOT / "scenarios" / f"{name}.toml")
-    assert sc.name == name and len(sc) == runs
-    assert len({r.key for r in sc.runs}) == runs
-
-
 @pytest.mark.parametrize("path", sorted((ROOT / "scenarios").glob("*.toml")), ids=lambda p: p.stem)
-def test_every_shipped_scenario_loads_under_its_file_name(path):
+def test_every_shipped_scenario_loads_under_its_name_with_its_readme_run_count(path):
     sc = load_scenario(path)  # a grid with two runs of the same mission is refused
-    assert sc.name == path.stem and len(sc) > 0
+    assert sc.name == path.stem and len({r.key for r in sc.runs}) == len(sc) > 0
     assert f"| `{path.name}` | {len(sc):,} |" in (ROOT / "README.md").read_text(encoding="utf-8")  # README's table
+
+
+def test_the_readme_scenario_table_names_only_shipped_scenarios():
+    listed = re.findall(r"^\| `([\w-]+\.toml)` \| [\d,]+ \|", (ROOT / "README.md").read_text(encoding="utf-8"), re.M)
+    assert len(listed) >= 20 and sorted(listed) == sorted(p.name for p in (ROOT / "scenarios").glob("*.toml"))
 
 
 def test_fig8_grid_is_the_papers_protocol():

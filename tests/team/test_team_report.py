@@ -213,16 +213,30 @@ def test_the_prediction_section_sets_each_predictor_beside_the_route_known_twin(
                                'predictor = "route-aware"\nprediction_signal_timing = [false, true]\n'
                                '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
                                'predictor = "oracle"\nprediction_signal_timing = false', max_slots=25)
-    lines, claims = section_team_prediction(load_batch(results, "team-prediction"))
+    batch = load_batch(results, "team-prediction")
+    assert batch is not None
+    # each run's coverage set so that every arm differs: the lone UAV and the oracle beat the predictors two UAVs have
+    covered = {("route-aware", False, 2): 90, ("route-aware", True, 2): 95, ("oracle", False, 2): 99}
+    for row in batch.rows:
+        labels, metrics = row["labels"], row["metrics"]
+        key = (labels["predictor"], labels["prediction_signal_timing"], int(labels["team.uavs"]))
+        if key[2] == 1:
+            metrics.update(in_zone_share=1.0)
+        else:
+            metrics["team"]["targets"][0].update(covered_slots=covered[key], tracked_slots=100)
+    lines, claims = section_team_prediction(batch)
     rows = {row[1]: row for row in (line.split(" | ") for line in lines if line.startswith("| five routes |"))}
     assert list(rows) == [f"{arm}, {team}" for team in ("1 UAV", "2 UAVs in layers")
                           for arm in ("route known", "route and light timing known", "perfect prediction")]
-    assert all(row[2] == "1" and 0.0 < float(row[3].rstrip(" %")) <= 100.0 for row in rows.values())
+    assert [rows[f"{arm}, 2 UAVs in layers"][3] for arm in ("route known", "route and light timing known",
+                                                             "perfect prediction")] == ["90.00 %", "95.00 %", "99.00 %"]
     for label, row in rows.items():  # each paired with the route-known run of its team, the baseline with none
-        assert row[5] == "–" if label.startswith("route known,") else row[5] in ("0 of 1", "1 of 1")
+        assert row[5] == "–" if label.startswith("route known,") else row[5] == "1 of 1"
     verdict = next(line for line in lines if line.startswith("The issue's target"))
-    assert "UAVs in layers" in verdict and claims == []  # the verdict is over two UAVs, never the lone one
-    assert "(route known, " in verdict or "(route and light timing known, " in verdict  # the best a UAV could have
-    assert "With perfect prediction, a bound" in verdict
+    assert "best 95.00 % (route and light timing known, 2 UAVs in layers; not met)" in verdict and claims == []
+    assert verdict.endswith("With perfect prediction, which no UAV has: 99.00 %.")  # never the lone UAV's 100 %
+    batch.rows = [r for r in batch.rows if r["labels"]["predictor"] == "oracle"]  # a batch short of its baselines
+    assert "| five routes | perfect prediction, 1 UAV | 1 | 100.00 % | – | 0 of 0 | 0 |" in \
+        section_team_prediction(batch)[0]
     assert section_team_prediction(None)[0][2] == \
         "Not measured: run `covert-sumo batch scenarios/team-prediction.toml`."

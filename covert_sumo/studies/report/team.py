@@ -323,27 +323,29 @@ def section_team_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
         return out, []
     out += [
             "One target followed by one UAV and by two in 10 m altitude layers with the team's 2 m zone margin "
-            "(`team-best`'s best arm), per predictor: the route known (route-aware, the default), the route and "
-            "the lights' switching times known (`prediction_signal_timing`: a connected intersection's signal "
-            "phase and timing broadcast), and the `oracle` (SUMO drives the mission once without the UAVs to "
-            "record the target's track, which the planner then reads ahead: the paper's perfect prediction). Only "
-            "the predictor differs between twins; '≥ route known' pairs each run with the route-known run of the "
-            "same UAVs, route and seed. What perfect prediction gains bounds what a better predictor could; what "
-            "it still loses no predictor recovers: the zone moving faster than the UAVs can follow, or a plan "
-            "that gives up a slot for the ones after it.", ""]
-    tables, two = [], []
+            "(`team-best`'s best arm; a lone UAV flies without it, as in the `team` batch), per predictor: the "
+            "route known (route-aware, the default), the route and the lights' switching times known "
+            "(`prediction_signal_timing`: a connected intersection's signal phase and timing broadcast), and the "
+            "`oracle` (SUMO drives the mission once without the UAVs to record the target's track, which the "
+            "planner then reads ahead: the paper's perfect prediction). Only the predictor differs between twins; "
+            "'≥ route known' pairs each run with the route-known run of the same UAVs, route and seed. Pooled over "
+            "routes, what perfect prediction gains indicates what a better predictor could; it is no bound per run "
+            "or route: a run with perfect prediction may cover less than its twin (another prediction, another "
+            "plan).", ""]
+    tables, realisable, perfect = [], [], []
     for uavs in b.values("team.uavs"):
         team = f"{uavs} UAV" if int(uavs) == 1 else f"{uavs} UAVs in layers"
-        arms: list[Arm] = [(f"{name}, {team}", runs) for predictor, timing, name in PREDICTION_ARMS
-                           if (runs := b.finished_rows(predictor=predictor, prediction_signal_timing=timing,
-                                                       **{"team.uavs": uavs}))]
-        tables += _arms(arms, f"route known, {team}", better="≥ route known") + [""]
-        two += arms if int(uavs) == 2 else []
-    verdict = _verdict([arm for arm in two if not arm[0].startswith("perfect")])  # predictors a UAV could have
-    bound = [arm for arm in two if arm[0].startswith("perfect")]
-    if verdict and bound:
-        five = _pooled([r["metrics"] for r in bound[0][1] if r["labels"]["route"] != OUTRUN_ROUTE])
-        verdict += f" With perfect prediction, a bound and not a predictor the UAVs have: {100 * five:.2f} %."
+        arms = [(f"{name}, {team}", predictor, b.finished_rows(predictor=predictor, prediction_signal_timing=timing,
+                                                                **{"team.uavs": uavs}))
+                for predictor, timing, name in PREDICTION_ARMS]
+        tables += _arms([(label, runs) for label, _, runs in arms], f"route known, {team}",
+                        better="≥ route known") + [""]
+        if int(uavs) == 2:
+            realisable += [(label, runs) for label, predictor, runs in arms if predictor != "oracle"]
+            perfect += [runs for _, predictor, runs in arms if predictor == "oracle" and runs]
+    verdict = _verdict(realisable)
+    if verdict and perfect:
+        verdict += f" With perfect prediction, which no UAV has: {100 * _pooled(_five_routes(perfect[0])):.2f} %."
     return out + tables + ([verdict, ""] if verdict else []), []
 
 
@@ -519,10 +521,14 @@ def _arms(arms: list[Arm], baseline: str | None, title: str = "team", better: st
     return out
 
 
+def _five_routes(runs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The metrics of the runs on the five routes other than west-oakland-3 (:data:`OUTRUN_ROUTE`)."""
+    return [r["metrics"] for r in runs if r["labels"]["route"] != OUTRUN_ROUTE]
+
+
 def _verdict(arms: list[Arm]) -> str:
     """The issue's coverage target against the best arm over the five routes."""
-    five = {label: _pooled([r["metrics"] for r in runs if r["labels"]["route"] != OUTRUN_ROUTE])
-            for label, runs in arms if runs}
+    five = {label: _pooled(_five_routes(runs)) for label, runs in arms if runs}
     if not five:
         return ""
     label, best = max(five.items(), key=lambda item: item[1])
