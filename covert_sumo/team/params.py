@@ -41,8 +41,9 @@ and ``team-split-best.toml``): both >= 95 % after the split in 12 of 15 runs ove
 one altitude with 2 m, against 10 of 15 without, and 13 against 12 of 15 in 10 m layers; 0 of 3 on
 west-oakland-3 either way. The switching penalty in the best arm (10 m layers, 2 m margin, route
 known; ``scenarios/team-switch.toml``, REPORT "the switching penalty"): 0 lost 44 slots over the five
-routes, 5000 m 48 and 20000 m 61; not yet measured at one altitude, with the route hidden or with
-two targets, so the default stays.
+routes, 5000 m 48 and 20000 m 61. At one altitude (an experiment outside the scenarios: two UAVs, the
+five routes x seeds 1-10, against the `team` batch's two-UAV runs) 0 lost 92 against 91 slots with the
+route known and 158 against 149 with it hidden, so the default stays (not measured with two targets).
 """
 
 from __future__ import annotations
