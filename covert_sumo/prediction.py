@@ -88,6 +88,7 @@ class PredictedBranch:
     uncertainty_m: FloatArray  # (H,) disc radius e [m]
     heading_uncertainty_rad: FloatArray  # (H,)
     roads: tuple[str, ...] = ()  # the roads it drives from the target's road on, in order (SUMO edge IDs), if known
+    timing: bool = False  # the heaviest branch's route at another timing (a start hedge), not another route
 
 
 @dataclass(frozen=True)
@@ -111,9 +112,14 @@ class Prediction:
         return cls(top.poses, top.uncertainty_m, top.heading_uncertainty_rad, ordered)
 
     @property
+    def route_branches(self) -> tuple[PredictedBranch, ...]:
+        """The branches that are routes (not ``timing`` ones), heaviest first."""
+        return tuple(b for b in self.branches if not b.timing)
+
+    @property
     def branch_count(self) -> int:
-        """How many routes the prediction keeps (1 without branches)."""
-        return max(len(self.branches), 1)
+        """How many routes the prediction keeps (1 without branches; timing branches are not routes)."""
+        return max(len(self.route_branches), 1)
 
     def nearest(self, k: int, x: float, y: float) -> tuple[float, float]:
         """(distance [m], uncertainty radius e [m]) of the branch whose slot-k pose is nearest to (x, y).

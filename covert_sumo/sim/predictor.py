@@ -69,6 +69,18 @@ Measured on Helsinki route 1 (SUMO run of the target alone, seed 1, a prediction
 10 slots ahead; mean error at k = 5 / k = 10): constant speed 3.8 / 11.7 m, "signals"
 2.2 / 6.3 m, "driver" 1.4 / 4.7 m, "driver" with signal timing 1.0 / 1.9 m.
 
+The start hedge (``start_hedge_slots`` m > 0, "driver" model; off by default): holding the lights'
+states, the prediction has a target waiting at a red light stand there for the whole horizon, while
+the light may turn green at any slot; a car starting into a sharp turn then swings its zone round
+faster than a UAV flies (helsinki-1: 1.35 rad in one slot). With the hedge, where the prediction
+stands at a red (or yellow) light's stop, it is a mixture of two branches: ``waits`` (weight 0.75,
+the prediction as without the hedge) and ``starts`` (0.25), the target where a driver starting from
+rest at the stop is after m slots (the driver model with the light green), for every standing slot.
+The planner's zones are then those of both where they overlap (:mod:`covert_sumo.zones`), so the
+UAV waits where it still sees the car m slots after it starts. The ``starts`` branch is a branch of
+timing (``PredictedBranch.timing``), not of route: it is not counted in ``prediction_branches`` and a
+team's relay does not take it (:mod:`covert_sumo.team.relay`).
+
 Observations without a road observation (or its route index), or on a lane unknown to the
 network, fall back to constant-velocity extrapolation (counted in ``fallbacks``).
 """
@@ -91,6 +103,7 @@ from covert_sumo.prediction import (
     ROAD_MAP,
     ConstantVelocityPredictor,
     LaneParams,
+    PredictedBranch,
     Prediction,
     PredictionContext,
     SignalAhead,
@@ -114,6 +127,10 @@ ACCELERATING_MPS2 = 0.5  # measured acceleration above which the "signals" model
 _STOP_STATES = frozenset("rRyYu")  # red, yellow, red-yellow
 DEFAULT_VEHICLE_LENGTH_M = 5.0
 MIN_HALF_WIDTH_RAD = 0.05  # heading spread capped to leave the zone this half-width at its outer radius
+MAX_START_HEDGE_SLOTS = 10
+START_HEDGE_WEIGHT = 0.25  # the start hedge's branch weight (the target standing keeps 0.75)
+STANDING_TOLERANCE_M = 0.5  # a predicted target this close to a light's stop [m] stands at it
+WAITS, STARTS = "waits", "starts"  # the start hedge's branches
 
 
 def heading_spread_rad(path: RoutePath, s: FloatArray, heading: FloatArray, e: FloatArray, length_m: float,
@@ -180,7 +197,7 @@ class RouteAwarePredictor:
                  base_m: float = 0.5, growth_m_per_slot: float = 1.0, heading_uncertainty_rad: float = 0.0,
                  speed_model: str = "driver", vehicle_length_m: float = DEFAULT_VEHICLE_LENGTH_M,
                  heading_spread: bool = True, signal_timing: bool = False,
-                 zone_shape: ZoneShape | None = None) -> None:
+                 zone_shape: ZoneShape | None = None, start_hedge_slots: int = 0) -> None:
         if speed_model not in SPEED_MODELS:
             raise ConfigError(f"speed_model = {speed_model!r}: accepted are {', '.join(SPEED_MODELS)}")
         self.speed_model = speed_model
@@ -206,6 +223,10 @@ class RouteAwarePredictor:
         self.heading_spread = bool(heading_spread)
         self.zone_shape = zone_shape
         self.signal_timing = bool(signal_timing)
+        if not (isinstance(start_hedge_slots, int) and 0 <= start_hedge_slots <= MAX_START_HEDGE_SLOTS):
+            raise ConfigError(f"start_hedge_slots = {start_hedge_slots!r}: "
+                              f"accepted is an integer 0..{MAX_START_HEDGE_SLOTS}")
+        self.start_hedge_slots = start_hedge_slots
         self.fallbacks = 0
         self._index: dict[tuple[str, int], tuple[RoutePath, float]] = {}
         self.main_path = self._path_from(best_start_lane(net, self.route), 0)
@@ -260,8 +281,45 @@ class RouteAwarePredictor:
         road = observation.road
         assert road is not None
         s = s0 + self.travel_m(observation, horizon, path, s0)
-        return poses_along(path, s, float(road.vehicle_length_m or self.vehicle_length_m), self.base_m,
-                           self.growth_m_per_slot, self.heading_uncertainty_rad, self.heading_spread, self.zone_shape)
+        length_m = float(road.vehicle_length_m or self.vehicle_length_m)
+        waits = self._along(path, s, length_m)
+        started = self._started_m(observation, path, s0, s) if self.start_hedge_slots else None
+        if started is None:
+            return waits
+        starts = self._along(path, started, length_m)
+        return Prediction.mixture([
+            PredictedBranch(WAITS, 1.0 - START_HEDGE_WEIGHT, waits.poses, waits.uncertainty_m,
+                            waits.heading_uncertainty_rad),
+            PredictedBranch(STARTS, START_HEDGE_WEIGHT, starts.poses, starts.uncertainty_m,
+                            starts.heading_uncertainty_rad, timing=True)])
+
+    def _along(self, path: RoutePath, s: FloatArray, length_m: float) -> Prediction:
+        return poses_along(path, s, length_m, self.base_m, self.growth_m_per_slot, self.heading_uncertainty_rad,
+                           self.heading_spread, self.zone_shape)
+
+    def _started_m(self, observation: TargetObservation, path: RoutePath, s0_m: float,
+                   s: FloatArray) -> FloatArray | None:
+        """The start hedge: driving distances [m] with the target ``start_hedge_slots`` slots gone from its stop.
+
+        Where the prediction ``s`` [m] has the target standing at a red (or yellow) light's stop (the
+        lights' states now, as the driver model holds them), the target is instead where a driver
+        starting from rest at that stop is after ``start_hedge_slots`` slots (the driver model, the
+        light green); elsewhere as ``s``. None when the prediction never stands at a light.
+        """
+        road = observation.road
+        if self.speed_model != "driver" or road is None or not road.signals_ahead:
+            return None
+        driver = estimate_driver(self.net, road, self.slot_s)
+        stop = red_light_stop_m([(light.distance_m, light.state) for light in road.signals_ahead],
+                                max(float(observation.speed), 0.0), driver.decel_mps2)
+        if stop is None:
+            return None
+        stop_m = s0_m + stop
+        standing = s >= stop_m - STANDING_TOLERANCE_M
+        if not standing.any():
+            return None
+        gone = simulate_driver(path, stop_m, 0.0, self.start_hedge_slots, self.slot_s, driver)[-1]
+        return np.where(standing, stop_m + gone, s)
 
     def _timed_travel(self, signals: Sequence[SignalAhead], path: RoutePath, s0_m: float, v: float, horizon: int,
                       driver: DriverEstimate) -> FloatArray:
@@ -340,6 +398,9 @@ class RouteAwareParams(LaneParams):
                              help="driver (lane limits, red lights, speed history), signals (stop at red lights, "
                                   "keep accelerating) or constant speed")
     signal_timing: bool = param(False, help="driver model: also use the lights' announced switching times (SPaT-like)")
+    start_hedge_slots: int = param(0, ge=0, le=MAX_START_HEDGE_SLOTS, unit="slots",
+                                   help="driver model: where the target stands at a red light, a second branch with "
+                                        "it that many slots gone (0: off)")
 
 
 @dataclass(frozen=True)
@@ -358,7 +419,7 @@ def make_route_aware(params: Section, context: PredictionContext) -> RouteAwareP
     return RouteAwarePredictor(context.net, context.route, context.limits.slot_s, params.base_m,
                                params.growth_m_per_slot, params.heading_uncertainty_rad, params.speed_model,
                                heading_spread=params.heading_spread, signal_timing=params.signal_timing,
-                               zone_shape=context.shape)
+                               zone_shape=context.shape, start_hedge_slots=params.start_hedge_slots)
 
 
 PREDICTORS.register("route-aware", RouteAwareParams, make_route_aware, needs=frozenset({ROAD_MAP}),

@@ -34,7 +34,8 @@ against 98.58 %, and west-oakland-3's lesser target 57.6 % against 66.1 %.) It p
    rule after the turn and road-turn rules, so that a relay waiting past a turn stays there, 73.)
 1. **the branch its rank names**, when the target's prediction is a mixture over routes
    (:meth:`~covert_sumo.prediction.Prediction.mixture`, a road-network predictor) that keeps more
-   branches than that rank: the zones of ``prediction.branches[rank]`` alone. The branches are
+   branches than that rank: the zones of ``prediction.route_branches[rank]`` alone (the route-aware
+   predictor's start hedge is a branch of timing, not of route: a relay does not take it). The branches are
    heaviest first and the UAV assigned to the target plans first in the branch-weighted zones,
    in which the most probable branch always counts, so rank 1 is the most probable outcome of the
    coming junction the assigned UAV does not cover (where the two branches' zones still overlap,
@@ -179,7 +180,7 @@ def relay_rule(observation: TargetObservation, prediction: Prediction, rank: int
     """
     if gap:
         return GAP
-    if len(prediction.branches) > rank:
+    if len(prediction.route_branches) > rank:
         return BRANCH
     if turn_rad < math.pi and turn_slot(observation, prediction, turn_rad) is not None:
         return TURN
@@ -207,7 +208,7 @@ def relay_zones(tracker: CovertTracker, observation: TargetObservation, predicti
         coming[:2] += np.asarray(wind_mps) * slot_s
         obs, pred = held_at(observation, prediction, coming, wind_mps, slot_s)
     elif rule == BRANCH:
-        b = prediction.branches[rank]
+        b = prediction.route_branches[rank]
         obs, pred = observation, Prediction(b.poses, b.uncertainty_m, b.heading_uncertainty_rad)
     elif rule == TURN:
         turn = turn_slot(observation, prediction, turn_rad)

@@ -268,6 +268,32 @@ def test_signal_timing_predicts_the_start(nets) -> None:
     assert np.allclose(held, 0.0)
 
 
+def test_start_hedge_is_a_branch_with_the_target_gone_from_its_stop(nets) -> None:
+    """Waiting at red, the start hedge adds a lighter branch where a driver starting now is after that many slots."""
+    path, route = nets["tls"]
+    net = network.load_network(path)
+    lane = f"{route[0]}_0"
+    pos = net.getLane(lane).getLength() - 1.0
+    red = _obs(0, lane, pos, 0.0, net, signals_ahead=(SignalAhead(1.0, "r"),))
+    plain = RouteAwarePredictor(net, route, 1.0).predict(red, 6)
+    hedged = RouteAwarePredictor(net, route, 1.0, start_hedge_slots=2).predict(red, 6)
+    assert [b.name for b in hedged.branches] == ["waits", "starts"]
+    waits, starts = hedged.branches
+    assert waits.weight == pytest.approx(0.75) and starts.weight == pytest.approx(0.25)
+    assert np.allclose(waits.poses, plain.poses) and np.allclose(hedged.poses, plain.poses)
+    rp = build_route_path(net, tuple(route), lane, 0)
+    gone = simulate_driver(rp, pos, 0.0, 2, 1.0, estimate_driver(net, red.road, 1.0))[-1]
+    assert gone == pytest.approx(2.6 + 5.2)  # two slots of SUMO's default acceleration from rest
+    x, y, _ = rp.at(np.array([pos + gone]))
+    assert np.allclose(starts.poses[:, 0], x[0]) and np.allclose(starts.poses[:, 1], y[0])
+    green = _obs(0, lane, pos, 0.0, net, signals_ahead=(SignalAhead(1.0, "G"),))
+    assert RouteAwarePredictor(net, route, 1.0, start_hedge_slots=2).predict(green, 6).branches == ()
+    far = _obs(0, lane, pos - 80.0, 13.0, net, signals_ahead=(SignalAhead(81.0, "r"),))
+    assert RouteAwarePredictor(net, route, 1.0, start_hedge_slots=2).predict(far, 3).branches == ()  # not there yet
+    with pytest.raises(ConfigError, match="start_hedge_slots"):
+        RouteAwarePredictor(net, route, 1.0, start_hedge_slots=11)
+
+
 def test_heading_spread(nets) -> None:
     """The heading uncertainty covers the headings within e_k along the road: none on a straight, some at a turn."""
     for name, expect_turn in (("straight", False), ("t", True)):

@@ -175,6 +175,13 @@ def test_relay_rule_takes_the_next_branch_else_the_offset_track() -> None:
     assert [z.qx for z in zones] == [0.0, 5.0, 10.0, 15.0]
     assert [relay_rule(obs, p, 1, np.pi / 4, 4.9) for p in (mixture, turning, one)] == [BRANCH, TURN, AHEAD]
     assert relay_rule(obs, one, 1, np.pi / 4, 5.1) == relay_rule(obs, turning, 1) == OFFSET  # no turn rule at pi
+    # a branch of timing (the start hedge) is not a route: the relay keeps its own rules, the count is of routes
+    hedged = Prediction.mixture([PredictedBranch("waits", 0.75, turning.poses, turning.uncertainty_m,
+                                                 turning.heading_uncertainty_rad),
+                                 PredictedBranch("starts", 0.25, np.tile(after, (h + 1, 1)), turning.uncertainty_m,
+                                                 turning.heading_uncertainty_rad, timing=True)])
+    assert relay_rule(obs, hedged, 1, np.pi / 4) == TURN and hedged.branch_count == 1 and mixture.branch_count == 2
+    assert hedged.route_branches == hedged.branches[:1] and len(hedged.branches) == 2
     # a turn on the road ahead that the prediction does not reach (a target waiting before it): held past it
     road = np.array([[10.0, 0.0, 0.0], [15.0, 2.0, 0.5], [16.0, 8.0, np.pi / 2], [16.0, 13.0, np.pi / 2]])
     assert relay_rule(obs, one, 1, np.pi / 4, road=road) == ROAD_TURN
