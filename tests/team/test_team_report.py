@@ -12,6 +12,7 @@ from covert_sumo.studies.report.team import (
     section_team,
     section_team_ahead,
     section_team_best,
+    section_team_hedge,
     section_team_layers,
     section_team_margin,
     section_team_mixed,
@@ -107,7 +108,8 @@ def _rows(lines: list[str]) -> dict[str, list[str]]:
 def test_the_ahead_sections_pair_the_seeds_with_and_without_the_rule(tmp_path) -> None:
     for name, section, grid, labels in (
             ("team-ahead", section_team_ahead, '"team.relay_ahead" = [false, true]', ("off", "on")),
-            ("team-turn-ahead", section_team_turn_ahead, '"team.relay_turn_ahead_m" = [0.0, 80.0]', ("0 m", "80 m"))):
+            ("team-turn-ahead", section_team_turn_ahead, '"team.relay_turn_ahead_m" = [0.0, 80.0]', ("0 m", "80 m")),
+            ("team-hedge-seeds", section_team_hedge, '"prediction.start_hedge_slots" = [0, 1]', ("off", "1 slot"))):
         key = grid.split(" = ")[0].strip('"')
         results = t_junction_batch(tmp_path / name, name, ["route", key], f'seed = [1]\n"team.uavs" = [2]\n{grid}',
                                    max_slots=20)
@@ -207,31 +209,39 @@ def test_the_switch_section_sets_each_penalty_beside_the_default_in_team_best(tm
 
 
 def test_the_prediction_section_sets_each_predictor_beside_the_route_known_twin(tmp_path) -> None:
-    results = t_junction_batch(tmp_path, "team-prediction", ["predictor", "prediction_signal_timing", "team.uavs",
-                                                             "route"],
+    results = t_junction_batch(tmp_path, "team-prediction", ["predictor", "prediction_signal_timing",
+                                                             "prediction.start_hedge_slots", "team.uavs", "route"],
                                '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
                                'predictor = "route-aware"\nprediction_signal_timing = [false, true]\n'
+                               '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
+                               'predictor = "route-aware"\nprediction_signal_timing = false\n'
+                               '"prediction.start_hedge_slots" = 1\n'
                                '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
                                'predictor = "oracle"\nprediction_signal_timing = false', max_slots=25)
     batch = load_batch(results, "team-prediction")
     assert batch is not None
     # each run's coverage set so that every arm differs: the lone UAV and the oracle beat the predictors two UAVs have
-    covered = {("route-aware", False, 2): 90, ("route-aware", True, 2): 95, ("oracle", False, 2): 99}
+    covered = {("route-aware", False, 0, 2): 90, ("route-aware", True, 0, 2): 95, ("route-aware", False, 1, 2): 92,
+               ("oracle", False, None, 2): 99}
     for row in batch.rows:
         labels, metrics = row["labels"], row["metrics"]
-        key = (labels["predictor"], labels["prediction_signal_timing"], int(labels["team.uavs"]))
-        if key[2] == 1:
+        key = (labels["predictor"], labels["prediction_signal_timing"], labels["prediction.start_hedge_slots"],
+               int(labels["team.uavs"]))
+        if key[3] == 1:
             metrics.update(in_zone_share=1.0)
         else:
             metrics["team"]["targets"][0].update(covered_slots=covered[key], tracked_slots=100)
     lines, claims = section_team_prediction(batch)
     rows = {row[1]: row for row in (line.split(" | ") for line in lines if line.startswith("| five routes |"))}
     assert list(rows) == [f"{arm}, {team}" for team in ("1 UAV", "2 UAVs in layers")
-                          for arm in ("route known", "route and light timing known", "perfect prediction")]
+                          for arm in ("route known", "route and light timing known", "route known, start hedge",
+                                      "perfect prediction")]
     assert [rows[f"{arm}, 2 UAVs in layers"][3] for arm in ("route known", "route and light timing known",
-                                                             "perfect prediction")] == ["90.00 %", "95.00 %", "99.00 %"]
+                                                             "route known, start hedge", "perfect prediction")] == \
+        ["90.00 %", "95.00 %", "92.00 %", "99.00 %"]
     for label, row in rows.items():  # each paired with the route-known run of its team, the baseline with none
-        assert row[5] == "–" if label.startswith("route known,") else row[5] == "1 of 1"
+        baseline = label in ("route known, 1 UAV", "route known, 2 UAVs in layers")
+        assert row[5] == "–" if baseline else row[5] == "1 of 1"
     verdict = next(line for line in lines if line.startswith("The issue's target"))
     assert "best 95.00 % (route and light timing known, 2 UAVs in layers; not met)" in verdict and claims == []
     assert verdict.endswith("With perfect prediction, which no UAV has: 99.00 %.")  # never the lone UAV's 100 %

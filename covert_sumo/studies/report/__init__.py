@@ -48,6 +48,7 @@ from covert_sumo.studies.report.team import (
     section_team,
     section_team_ahead,
     section_team_best,
+    section_team_hedge,
     section_team_layers,
     section_team_margin,
     section_team_mixed,
@@ -81,7 +82,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                for name in ("paper-fig6", "paper-fig8", "turns", "real-roads", "planners", "co-sim-seeds", "junctions",
                             "city-sample", "vehicles", "team", "team-split", "team-relay", "team-layers", "team-ahead",
                             "team-mixed", "team-turn-ahead", "team-best", "team-split-best", "team-rules",
-                            "team-margin", "team-switch", "team-prediction")}
+                            "team-margin", "team-switch", "team-prediction", "team-hedge-seeds")}
     if not any(batches.values()) and not (results / "terrain" / "terrain.json").is_file():
         raise InputFileError(f"{results / 'batch'}: no batch folders (nor {results / 'terrain' / 'terrain.json'}); run "
                              "e.g. `covert-sumo batch scenarios/paper-fig8.toml` or `covert-sumo terrain` first")
@@ -92,7 +93,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
             ("team-layers", "team"), ("team-ahead",), ("team-mixed", "team"),
             ("team-turn-ahead",), ("team-best", "team"), ("team-split-best",),
             ("team-rules", "team"), ("team-margin", "team", "team-split", "team-split-best"),
-            ("team-switch", "team-best"), ("team-prediction",))
+            ("team-switch", "team-best"), ("team-prediction",), ("team-hedge-seeds",))
     for names, part in zip(uses, (section_fig6(batches["paper-fig6"], report_dir),
                  section_fig8(batches["paper-fig8"], report_dir, batches["planners"]),
                  section_turns(batches["turns"], report_dir, "## Figs. 9–10: hand-made roads with large turns "
@@ -118,7 +119,8 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                  section_team_margin(batches["team-margin"], batches["team"], batches["team-split"],
                                      batches["team-split-best"]),
                  section_team_switch(batches["team-switch"], batches["team-best"]),
-                 section_team_prediction(batches["team-prediction"])), strict=True):
+                 section_team_prediction(batches["team-prediction"]),
+                 section_team_hedge(batches["team-hedge-seeds"])), strict=True):
         incomplete = [batch for batch in (batches[name] for name in names) if batch is not None and not batch.complete]
         if not incomplete:
             sections.append(part[0])

@@ -312,20 +312,24 @@ def section_team_switch(b: Batch | None, best: Batch | None) -> tuple[list[str],
         ([""] + [verdict] if verdict else []) + [""], []
 
 
-PREDICTION_ARMS = (("route-aware", False, "route known"), ("route-aware", True, "route and light timing known"),
-                   ("oracle", False, "perfect prediction"))  # team-prediction: predictor, signal timing, label
+PREDICTION_ARMS = (("route-aware", False, 0, "route known"), ("route-aware", True, 0, "route and light timing known"),
+                   ("route-aware", False, 1, "route known, start hedge"),
+                   ("oracle", False, None, "perfect prediction"))  # team-prediction: predictor, timing, hedge, label
 
 
 def section_team_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
-    """Return one and two UAVs per predictor: the route known, with the lights' timing, perfect prediction."""
-    out = _head("the route known, the lights' timing known, perfect prediction", "team-prediction", b)
+    """Return one and two UAVs per predictor: the route known, with the lights' timing, the start hedge, perfect."""
+    out = _head("the route known, the lights' timing known, the start hedge, perfect prediction", "team-prediction",
+                b)
     if b is None:
         return out, []
     out += [
             "One target followed by one UAV and by two in 10 m altitude layers with the team's 2 m zone margin "
             "(`team-best`'s best arm; a lone UAV flies without it, as in the `team` batch), per predictor: the "
             "route known (route-aware, the default), the route and the lights' switching times known "
-            "(`prediction_signal_timing`: a connected intersection's signal phase and timing broadcast), and the "
+            "(`prediction_signal_timing`: a connected intersection's signal phase and timing broadcast), the route "
+            "known with the start hedge (`prediction.start_hedge_slots` 1: where the target waits at a red light, "
+            "the zones also hold, where they can, for it one slot gone), and the "
             "`oracle` (SUMO drives the mission once without the UAVs to record the target's track, which the "
             "planner then reads ahead: the paper's perfect prediction). Only the predictor differs between twins; "
             "'≥ route known' pairs each run with the route-known run of the same UAVs, route and seed. Pooled over "
@@ -336,8 +340,9 @@ def section_team_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
     for uavs in b.values("team.uavs"):
         team = f"{uavs} UAV" if int(uavs) == 1 else f"{uavs} UAVs in layers"
         arms = [(f"{name}, {team}", predictor, b.finished_rows(predictor=predictor, prediction_signal_timing=timing,
-                                                                **{"team.uavs": uavs}))
-                for predictor, timing, name in PREDICTION_ARMS]
+                                                                **{"team.uavs": uavs,
+                                                                   "prediction.start_hedge_slots": hedge}))
+                for predictor, timing, hedge, name in PREDICTION_ARMS]
         tables += _arms([(label, runs) for label, _, runs in arms], f"route known, {team}",
                         better="≥ route known") + [""]
         if int(uavs) == 2:
@@ -347,6 +352,23 @@ def section_team_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
     if verdict and perfect:
         verdict += f" With perfect prediction, which no UAV has: {100 * _pooled(_five_routes(perfect[0])):.2f} %."
     return out + tables + ([verdict, ""] if verdict else []), []
+
+
+def section_team_hedge(b: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return the route-aware start hedge off and on, two UAVs in layers, on seeds 11-20 (``team-hedge-seeds``)."""
+    out = _head("the start hedge on other seeds", "team-hedge-seeds", b)
+    if b is None:
+        return out, []
+    out += [
+            "Two UAVs in 10 m altitude layers with the team's 2 m zone margin, the route known, on seeds 11-20: "
+            "the route-aware predictor's start hedge (`prediction.start_hedge_slots`) off and at 1 slot, the "
+            "count picked on seeds 1-10 (the section above). Coverage pooled, hand-offs per run (mean); "
+            "'on ≥ off': seeds whose coverage with the hedge is at least that without.", ""]
+    arms = [(f"{int(m)} slot" if m else "off", b.finished_rows(**{"prediction.start_hedge_slots": m}))
+            for m in b.values("prediction.start_hedge_slots")]
+    verdict = _verdict(arms)
+    table = _arms(arms, "off", "start hedge", "on ≥ off", hand_offs=True)
+    return out + table + ([""] + [verdict] if verdict else []) + [""], []
 
 
 def section_team_margin(b: Batch | None, same: Batch | None, split: Batch | None = None,
