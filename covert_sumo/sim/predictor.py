@@ -294,6 +294,7 @@ class RouteAwarePredictor:
                             starts.heading_uncertainty_rad, timing=True)])
 
     def _along(self, path: RoutePath, s: FloatArray, length_m: float) -> Prediction:
+        """The prediction at driving distances ``s`` [m] on ``path`` with this predictor's uncertainty."""
         return poses_along(path, s, length_m, self.base_m, self.growth_m_per_slot, self.heading_uncertainty_rad,
                            self.heading_spread, self.zone_shape)
 
@@ -315,7 +316,7 @@ class RouteAwarePredictor:
         if stop is None:
             return None
         stop_m = s0_m + stop
-        standing = s >= stop_m - STANDING_TOLERANCE_M
+        standing = np.abs(s - stop_m) <= STANDING_TOLERANCE_M  # (with signal timing it may drive on past it)
         if not standing.any():
             return None
         gone = simulate_driver(path, stop_m, 0.0, self.start_hedge_slots, self.slot_s, driver)[-1]

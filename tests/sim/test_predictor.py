@@ -290,6 +290,12 @@ def test_start_hedge_is_a_branch_with_the_target_gone_from_its_stop(nets) -> Non
     assert RouteAwarePredictor(net, route, 1.0, start_hedge_slots=2).predict(green, 6).branches == ()
     far = _obs(0, lane, pos - 80.0, 13.0, net, signals_ahead=(SignalAhead(81.0, "r"),))
     assert RouteAwarePredictor(net, route, 1.0, start_hedge_slots=2).predict(far, 3).branches == ()  # not there yet
+    timed = _obs(0, lane, pos, 0.0, net, signals_ahead=(SignalAhead(1.0, "r", ((0.0, "r"), (3.0, "G"))),))
+    both = RouteAwarePredictor(net, route, 1.0, signal_timing=True, start_hedge_slots=2).predict(timed, 6)
+    alone = RouteAwarePredictor(net, route, 1.0, signal_timing=True).predict(timed, 6)
+    waits, starts = both.branches  # hedged while it stands (slots 1-3), as predicted once it drives on
+    assert np.allclose(starts.poses[:3, :2], [x[0], y[0]]) and np.allclose(starts.poses[3:], alone.poses[3:])
+    assert np.allclose(waits.poses, alone.poses)
     with pytest.raises(ConfigError, match="start_hedge_slots"):
         RouteAwarePredictor(net, route, 1.0, start_hedge_slots=11)
 
