@@ -6,7 +6,7 @@ there is no plan left, when the measured target has left the region predicted fo
 once), every slot in receding-horizon mode, or when a branching predictor's kept branches change
 ("branch-change": one pruned, a new one in reach, a blinker reordering them;
 :class:`~covert_sumo.prediction.BranchingPredictor`); otherwise it flies the next slot of the
-plan in force. A prediction over several routes gives each slot a
+plan in force. A prediction over several routes (or timings) gives each slot a
 :class:`~covert_sumo.zones.BranchZone` (the zones of every kept branch, the rule in
 :mod:`covert_sumo.zones`), so every planner plans under the branches through the same seam; when
 the planner finds no feasible plan in the intersections, the tracker plans once more with the most
@@ -126,7 +126,7 @@ class CovertTracker:
             raise ConfigError(f"replan_mode = {self.replan_mode!r}: accepted are {', '.join(REPLAN_MODES)}")
 
     def zones_for(self, observation: TargetObservation, prediction: Prediction) -> list[FlightZone]:
-        """zones[0] around the measured target, zones[k] around predicted slot k (a BranchZone over several routes).
+        """zones[0] around the measured target, zones[k] around predicted slot k (a BranchZone over several branches).
 
         The predicted zones are shrunk by the flight's ``zone_margin_m`` (added to the radius e).
         """

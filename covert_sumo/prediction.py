@@ -80,9 +80,9 @@ class TargetObservation:
 
 @dataclass(frozen=True)
 class PredictedBranch:
-    """One route the target may take, in a prediction over several (a mixture): its weight and poses."""
+    """One route the target may take (or, ``timing``, its route at another timing), in a mixture: weight and poses."""
 
-    name: str  # the road it takes next (what ``BranchingPredictor.branch_set`` reports)
+    name: str  # the road it takes next (what ``BranchingPredictor.branch_set`` reports); a timing branch's own name
     weight: float  # probability; the branches of a prediction sum to 1
     poses: FloatArray  # (H, 3) x [m], y [m], heading [rad] for slots k+1..k+H
     uncertainty_m: FloatArray  # (H,) disc radius e [m]
@@ -95,8 +95,9 @@ class PredictedBranch:
 class Prediction:
     """Predicted poses (x [m], y [m], heading [rad]) for slots k+1..k+H and their uncertainty.
 
-    A prediction over several routes also lists its ``branches``, heaviest first; ``poses`` and the
-    uncertainties are then those of the heaviest. Without branches the prediction is one route.
+    A prediction over several routes (or timings, :attr:`PredictedBranch.timing`) also lists its ``branches``,
+    heaviest first; ``poses`` and the uncertainties are then those of the heaviest. Without branches the
+    prediction is one route.
     """
 
     poses: FloatArray  # (H, 3)

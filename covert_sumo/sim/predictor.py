@@ -75,11 +75,16 @@ the light may turn green at any slot; a car starting into a sharp turn then swin
 faster than a UAV flies (helsinki-1: 1.35 rad in one slot). With the hedge, where the prediction
 stands at a red (or yellow) light's stop, it is a mixture of two branches: ``waits`` (weight 0.75,
 the prediction as without the hedge) and ``starts`` (0.25), the target where a driver starting from
-rest at the stop is after m slots (the driver model with the light green), for every standing slot.
+rest at the stop is after m slots (the driver model with the light green, ignoring the lights beyond it),
+for every standing slot.
 The planner's zones are then those of both where they overlap (:mod:`covert_sumo.zones`), so the
 UAV waits where it still sees the car m slots after it starts. The ``starts`` branch is a branch of
 timing (``PredictedBranch.timing``), not of route: it is not counted in ``prediction_branches`` and a
-team's relay does not take it (:mod:`covert_sumo.team.relay`).
+team's relay does not take it (:mod:`covert_sumo.team.relay`). Like every branch it counts for the
+replan triggers and ``prediction_error_m``, which measure the target against the nearest branch: a
+car that starts is near ``starts``, so its start may trigger no ``deviation`` replan (the light's
+``signal-change`` does, as it turns green), and the hedge's prediction errors are not comparable
+with a prediction's without it.
 
 Observations without a road observation (or its route index), or on a lane unknown to the
 network, fall back to constant-velocity extrapolation (counted in ``fallbacks``).
@@ -226,6 +231,9 @@ class RouteAwarePredictor:
         if not (isinstance(start_hedge_slots, int) and 0 <= start_hedge_slots <= MAX_START_HEDGE_SLOTS):
             raise ConfigError(f"start_hedge_slots = {start_hedge_slots!r}: "
                               f"accepted is an integer 0..{MAX_START_HEDGE_SLOTS}")
+        if start_hedge_slots and speed_model != "driver":
+            raise ConfigError(f"start_hedge_slots = {start_hedge_slots}: accepted only with speed_model = 'driver' "
+                              f"(not {speed_model!r}), or 0")
         self.start_hedge_slots = start_hedge_slots
         self.fallbacks = 0
         self._index: dict[tuple[str, int], tuple[RoutePath, float]] = {}
@@ -319,8 +327,8 @@ class RouteAwarePredictor:
         standing = np.abs(s - stop_m) <= STANDING_TOLERANCE_M  # (with signal timing it may drive on past it)
         if not standing.any():
             return None
-        gone = simulate_driver(path, stop_m, 0.0, self.start_hedge_slots, self.slot_s, driver)[-1]
-        return np.where(standing, stop_m + gone, s)
+        gone_m = simulate_driver(path, stop_m, 0.0, self.start_hedge_slots, self.slot_s, driver)[-1]
+        return np.where(standing, stop_m + gone_m, s)
 
     def _timed_travel(self, signals: Sequence[SignalAhead], path: RoutePath, s0_m: float, v: float, horizon: int,
                       driver: DriverEstimate) -> FloatArray:

@@ -54,8 +54,8 @@ against 98.58 %, and west-oakland-3's lesser target 57.6 % against 66.1 %.) It p
    mean predicted speed over the horizon exceeds the UAV's Vmax: the zone of the last predicted
    pose, for every slot (the relay waits there for the target the assigned UAV cannot keep up with);
 4. **otherwise, a zone offset along the target's track**: the zones of a virtual target ``offset_m``
-   [m] along the target's predicted heading from each predicted pose (and from the measured pose
-   now), negative behind it (the ``[team] relay_offset_m`` parameter). At 0 the relay flies in
+   [m] along the target's predicted heading from each predicted pose of the heaviest branch (and from
+   the measured pose now), negative behind it (the ``[team] relay_offset_m`` parameter). At 0 the relay flies in
    the target's own zones beside the assigned UAV, kept apart by the separation.
 
 The relay's replan rules are the tracker's own (its prediction is the target's); its zones

@@ -298,6 +298,8 @@ def test_start_hedge_is_a_branch_with_the_target_gone_from_its_stop(nets) -> Non
     assert np.allclose(waits.poses, alone.poses)
     with pytest.raises(ConfigError, match="start_hedge_slots"):
         RouteAwarePredictor(net, route, 1.0, start_hedge_slots=11)
+    with pytest.raises(ConfigError, match="start_hedge_slots = 1: accepted only with speed_model = 'driver'"):
+        RouteAwarePredictor(net, route, 1.0, speed_model="signals", start_hedge_slots=1)
 
 
 def test_heading_spread(nets) -> None:

@@ -312,9 +312,9 @@ def section_team_switch(b: Batch | None, best: Batch | None) -> tuple[list[str],
         ([""] + [verdict] if verdict else []) + [""], []
 
 
+# team-prediction's arms: predictor, signal timing, start hedge [slots], label
 PREDICTION_ARMS = (("route-aware", False, 0, "route known"), ("route-aware", True, 0, "route and light timing known"),
-                   ("route-aware", False, 1, "route known, start hedge"),
-                   ("oracle", False, None, "perfect prediction"))  # team-prediction: predictor, timing, hedge, label
+                   ("route-aware", False, 1, "route known, start hedge"), ("oracle", False, None, "perfect prediction"))
 
 
 def section_team_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
@@ -362,12 +362,13 @@ def section_team_hedge(b: Batch | None) -> tuple[list[str], list[Claim]]:
     out += [
             "Two UAVs in 10 m altitude layers with the team's 2 m zone margin, the route known, on seeds 11-20: "
             "the route-aware predictor's start hedge (`prediction.start_hedge_slots`) off and at 1 slot, the "
-            "count picked on seeds 1-10 (the section above). Coverage pooled, hand-offs per run (mean); "
-            "'on ≥ off': seeds whose coverage with the hedge is at least that without.", ""]
-    arms = [(f"{int(m)} slot" if m else "off", b.finished_rows(**{"prediction.start_hedge_slots": m}))
-            for m in b.values("prediction.start_hedge_slots")]
+            "count picked on seeds 1-10 in ad-hoc runs (README, 'The start hedge'; the section above has the "
+            "1-slot arm). Coverage pooled, hand-offs per run (mean); 'on ≥ off': seeds whose coverage with the "
+            "hedge is at least that without.", ""]
+    arms = [(f"{int(m)} slot{'s' * (int(m) > 1)}" if m else "off",
+             b.finished_rows(**{"prediction.start_hedge_slots": m})) for m in b.values("prediction.start_hedge_slots")]
     verdict = _verdict(arms)
-    table = _arms(arms, "off", "start hedge", "on ≥ off", hand_offs=True)
+    table = _arms(arms, "off" if "off" in dict(arms) else None, "start hedge", "on ≥ off", hand_offs=True)
     return out + table + ([""] + [verdict] if verdict else []) + [""], []
 
 
