@@ -172,3 +172,19 @@ def test_wind_axis_is_where_the_air_moves_to() -> None:
     assert Wind(0.0, 0.0).axis == pytest.approx((0.0, -1.0), abs=1e-12)  # defined in calm air too (turbulence)
     speed, from_deg = 7.0, 123.0
     assert np.multiply(Wind(speed, from_deg).axis, speed) == pytest.approx(Wind(speed, from_deg).velocity_mps)
+
+
+def test_the_report_sets_the_ten_seed_wind_tables_after_the_study(tmp_path) -> None:
+    """REPORT's wind section: the study's tables, then those over seeds 1-10 where results/wind-seeds has them."""
+    from covert_sumo.studies.report.sections import section_wind
+
+    assert section_wind(tmp_path)[0][2].startswith("Not measured")
+    (tmp_path / "wind").mkdir()
+    (tmp_path / "wind" / "wind.md").write_text("| three seeds |\n", encoding="utf-8")
+    lines = section_wind(tmp_path)[0]
+    assert "| three seeds |" in lines and not any(line.startswith("Over seeds 1–10") for line in lines)
+    (tmp_path / "wind-seeds").mkdir()
+    (tmp_path / "wind-seeds" / "wind.md").write_text("| ten seeds |\n", encoding="utf-8")
+    lines = section_wind(tmp_path)[0]
+    assert lines.index("| three seeds |") < lines.index("| ten seeds |")
+    assert any(line.startswith("Over seeds 1–10") for line in lines)

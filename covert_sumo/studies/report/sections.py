@@ -550,19 +550,30 @@ def section_vehicles(b: Batch | None) -> tuple[list[str], list[Claim]]:
     return out + [""], []
 
 
+WIND_SEEDS_DIR = "wind-seeds"  # <results>/wind-seeds/wind.md: the deciding configurations over seeds 1-10
+
+
 def section_wind(results: Path) -> tuple[list[str], list[Claim]]:
-    """Return the wind study's tables from ``<results>/wind/wind.md`` (``python -m covert_sumo.studies.wind_study``)."""
+    """Return the wind study's tables from ``<results>/wind/wind.md`` (``python -m covert_sumo.studies.wind_study``).
+
+    With ``<results>/wind-seeds/wind.md`` (the same study over seeds 1-10, the configurations that decide
+    the targets; README, "Flying in wind") its tables follow.
+    """
     out = ["## Flying in wind: steady wind, turbulence, the tracking controller and plan margins (route-aware)", ""]
     path = results / "wind" / WIND_TABLES_MD
     try:
         tables = path.read_text(encoding="utf-8").strip()
     except OSError:
         return out + ["Not measured: run `python -m covert_sumo.studies.wind_study`.", ""], []
-    return out + [f"From `{path}` (the known routes × seeds 1–3; the README's \"Flying in wind\" says what each "
-                  "configuration is). 'Drop' is in points of in zone against 'tracking, calm', the same controller in "
-                  "calm air ('exact, calm' is the paper's flight); the issue's targets are a drop of at most 1 point "
-                  "in steady wind and 2 points in moderate turbulence.", "",
-                  tables, ""], []
+    out += [f"From `{path}` (the known routes × seeds 1–3; the README's \"Flying in wind\" says what each "
+            "configuration is). 'Drop' is in points of in zone against 'tracking, calm', the same controller in "
+            "calm air ('exact, calm' is the paper's flight); the issue's targets are a drop of at most 1 point "
+            "in steady wind and 2 points in moderate turbulence.", "", tables, ""]
+    seeds = results / WIND_SEEDS_DIR / WIND_TABLES_MD
+    if seeds.is_file():
+        out += [f"Over seeds 1–10, the configurations that decide the targets, from `{seeds}` (the README gives "
+                "the command):", "", seeds.read_text(encoding="utf-8").strip(), ""]
+    return out, []
 
 
 def section_terrain(results: Path, report_dir: Path) -> tuple[list[str], list[Claim]]:
