@@ -136,6 +136,8 @@ MAX_START_HEDGE_SLOTS = 10
 START_HEDGE_WEIGHT = 0.25  # the start hedge's branch weight (the target standing keeps 0.75)
 STANDING_TOLERANCE_M = 0.5  # a predicted target this close to a light's stop [m] stands at it
 WAITS, STARTS = "waits", "starts"  # the start hedge's branches
+START_HEDGE_HELP = ("driver model: where the target stands at a red light, a second branch with it that many slots "
+                    "gone (0: off)")
 
 
 def heading_spread_rad(path: RoutePath, s: FloatArray, heading: FloatArray, e: FloatArray, length_m: float,
@@ -161,6 +163,49 @@ def spread_cap_rad(shape: ZoneShape, e: FloatArray, heading_uncertainty_rad: flo
     outer = np.maximum(shape.r2_m - e, 1e-9)
     room = shape.mu_rad / 2.0 - np.arcsin(np.minimum(e / outer, 1.0)) - heading_uncertainty_rad
     return np.asarray(np.maximum(room - MIN_HALF_WIDTH_RAD, 0.0), dtype=float)
+
+
+def check_start_hedge(start_hedge_slots: object, speed_model: str) -> int:
+    """``start_hedge_slots`` if it is an integer 0..``MAX_START_HEDGE_SLOTS`` (0 unless the speed model is "driver")."""
+    if not isinstance(start_hedge_slots, int) or not 0 <= start_hedge_slots <= MAX_START_HEDGE_SLOTS:
+        raise ConfigError(f"start_hedge_slots = {start_hedge_slots!r}: "
+                          f"accepted is an integer 0..{MAX_START_HEDGE_SLOTS}")
+    if start_hedge_slots and speed_model != "driver":
+        raise ConfigError(f"start_hedge_slots = {start_hedge_slots}: accepted only with speed_model = 'driver' "
+                          f"(not {speed_model!r}), or 0")
+    return start_hedge_slots
+
+
+def started_m(path: RoutePath, s: FloatArray, stop_m: float, slots: int, slot_s: float,
+              driver: DriverEstimate) -> FloatArray | None:
+    """The start hedge's driving distances [m]: where ``s`` [m] stands at ``stop_m`` [m], ``slots`` slots gone from it.
+
+    Where the prediction ``s`` has the target standing at a light's stop ``stop_m`` (within
+    ``STANDING_TOLERANCE_M``), the target is instead where a driver starting from rest there is after
+    ``slots`` slots of ``slot_s`` [s] (:func:`simulate_driver` with the light green, ignoring the lights
+    beyond it); elsewhere as ``s``. None when the prediction never stands there.
+    """
+    standing = np.abs(s - stop_m) <= STANDING_TOLERANCE_M  # (with signal timing it may drive on past it)
+    if not standing.any():
+        return None
+    gone_m = simulate_driver(path, stop_m, 0.0, slots, slot_s, driver)[-1]
+    return np.where(standing, stop_m + gone_m, s)
+
+
+def hedge_branches(name: str, weight: float, waits: Prediction, starts: Prediction | None,
+                   roads: tuple[str, ...] = ()) -> list[PredictedBranch]:
+    """A route's branch of ``weight``, or with the start hedge ``starts`` its two: standing and gone (a timing one).
+
+    The standing one keeps ``name`` and 1 - ``START_HEDGE_WEIGHT`` of the weight; the gone one,
+    ``PredictedBranch.timing``, is named ``name`` and :data:`STARTS` joined by a space (:data:`STARTS`
+    alone for the route-aware predictor's :data:`WAITS`).
+    """
+    if starts is None:
+        return [PredictedBranch(name, weight, waits.poses, waits.uncertainty_m, waits.heading_uncertainty_rad, roads)]
+    return [PredictedBranch(name, weight * (1.0 - START_HEDGE_WEIGHT), waits.poses, waits.uncertainty_m,
+                            waits.heading_uncertainty_rad, roads),
+            PredictedBranch(STARTS if name == WAITS else f"{name} {STARTS}", weight * START_HEDGE_WEIGHT,
+                            starts.poses, starts.uncertainty_m, starts.heading_uncertainty_rad, roads, timing=True)]
 
 
 def body_poses(path: RoutePath, s: FloatArray, length_m: float) -> FloatArray:
@@ -228,13 +273,7 @@ class RouteAwarePredictor:
         self.heading_spread = bool(heading_spread)
         self.zone_shape = zone_shape
         self.signal_timing = bool(signal_timing)
-        if not (isinstance(start_hedge_slots, int) and 0 <= start_hedge_slots <= MAX_START_HEDGE_SLOTS):
-            raise ConfigError(f"start_hedge_slots = {start_hedge_slots!r}: "
-                              f"accepted is an integer 0..{MAX_START_HEDGE_SLOTS}")
-        if start_hedge_slots and speed_model != "driver":
-            raise ConfigError(f"start_hedge_slots = {start_hedge_slots}: accepted only with speed_model = 'driver' "
-                              f"(not {speed_model!r}), or 0")
-        self.start_hedge_slots = start_hedge_slots
+        self.start_hedge_slots = check_start_hedge(start_hedge_slots, speed_model)
         self.fallbacks = 0
         self._index: dict[tuple[str, int], tuple[RoutePath, float]] = {}
         self.main_path = self._path_from(best_start_lane(net, self.route), 0)
@@ -294,12 +333,7 @@ class RouteAwarePredictor:
         started = self._started_m(observation, path, s0, s) if self.start_hedge_slots else None
         if started is None:
             return waits
-        starts = self._along(path, started, length_m)
-        return Prediction.mixture([
-            PredictedBranch(WAITS, 1.0 - START_HEDGE_WEIGHT, waits.poses, waits.uncertainty_m,
-                            waits.heading_uncertainty_rad),
-            PredictedBranch(STARTS, START_HEDGE_WEIGHT, starts.poses, starts.uncertainty_m,
-                            starts.heading_uncertainty_rad, timing=True)])
+        return Prediction.mixture(hedge_branches(WAITS, 1.0, waits, self._along(path, started, length_m)))
 
     def _along(self, path: RoutePath, s: FloatArray, length_m: float) -> Prediction:
         """The prediction at driving distances ``s`` [m] on ``path`` with this predictor's uncertainty."""
@@ -323,12 +357,7 @@ class RouteAwarePredictor:
                                 max(float(observation.speed), 0.0), driver.decel_mps2)
         if stop is None:
             return None
-        stop_m = s0_m + stop
-        standing = np.abs(s - stop_m) <= STANDING_TOLERANCE_M  # (with signal timing it may drive on past it)
-        if not standing.any():
-            return None
-        gone_m = simulate_driver(path, stop_m, 0.0, self.start_hedge_slots, self.slot_s, driver)[-1]
-        return np.where(standing, stop_m + gone_m, s)
+        return started_m(path, s, s0_m + stop, self.start_hedge_slots, self.slot_s, driver)
 
     def _timed_travel(self, signals: Sequence[SignalAhead], path: RoutePath, s0_m: float, v: float, horizon: int,
                       driver: DriverEstimate) -> FloatArray:
@@ -407,9 +436,7 @@ class RouteAwareParams(LaneParams):
                              help="driver (lane limits, red lights, speed history), signals (stop at red lights, "
                                   "keep accelerating) or constant speed")
     signal_timing: bool = param(False, help="driver model: also use the lights' announced switching times (SPaT-like)")
-    start_hedge_slots: int = param(0, ge=0, le=MAX_START_HEDGE_SLOTS, unit="slots",
-                                   help="driver model: where the target stands at a red light, a second branch with "
-                                        "it that many slots gone (0: off)")
+    start_hedge_slots: int = param(0, ge=0, le=MAX_START_HEDGE_SLOTS, unit="slots", help=START_HEDGE_HELP)
 
 
 @dataclass(frozen=True)

@@ -67,7 +67,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
@@ -81,15 +81,24 @@ from covert_sumo.prediction import (
     ROAD_MAP,
     ConstantVelocityPredictor,
     LaneParams,
-    PredictedBranch,
     Prediction,
     PredictionContext,
     RoadObservation,
     TargetObservation,
 )
-from covert_sumo.sim.driver import estimate_driver, red_light_stop_m, simulate_driver
+from covert_sumo.sim.driver import DriverEstimate, estimate_driver, red_light_stop_m, simulate_driver
 from covert_sumo.sim.lanes import RoutePath, _lane_geometry
-from covert_sumo.sim.predictor import DEFAULT_VEHICLE_LENGTH_M, SumoPredictionContext, body_poses, poses_along
+from covert_sumo.sim.predictor import (
+    DEFAULT_VEHICLE_LENGTH_M,
+    MAX_START_HEDGE_SLOTS,
+    START_HEDGE_HELP,
+    SumoPredictionContext,
+    body_poses,
+    check_start_hedge,
+    hedge_branches,
+    poses_along,
+    started_m,
+)
 from covert_sumo.zones import ZoneShape
 
 FloatArray = npt.NDArray[np.float64]
@@ -117,6 +126,7 @@ class RoadNetworkParams(LaneParams):
     blinker_weight: float = param(4.0, ge=1.0,
                                   help="factor on the branches a blinker points to (1: blinkers ignored)")
     mixture: bool = param(True, help="hand the planner every kept branch (false: the heaviest alone, as one route)")
+    start_hedge_slots: int = param(0, ge=0, le=MAX_START_HEDGE_SLOTS, unit="slots", help=START_HEDGE_HELP)
 
 
 @dataclass(frozen=True)
@@ -128,6 +138,7 @@ class Branch:
     poses: FloatArray  # (H, 3) x [m], y [m], heading [rad]
     uncertainty_m: FloatArray  # (H,) disc radius e_k [m]
     heading_uncertainty_rad: FloatArray  # (H,)
+    s_m: FloatArray = field(default_factory=lambda: np.empty(0))  # (H,) driving distance on the lane sequence [m]
 
     @property
     def name(self) -> str:
@@ -220,6 +231,7 @@ class RoadNetworkPredictor:
         self.net = net
         self.slot_s = float(slot_s)
         self.params = params if params is not None else RoadNetworkParams()
+        check_start_hedge(self.params.start_hedge_slots, self.params.speed_model)
         self.zone_shape = zone_shape
         self.vehicle_length_m = float(vehicle_length_m)
         self.fallbacks = 0
@@ -288,13 +300,32 @@ class RoadNetworkPredictor:
             return np.minimum(s0 + v * self.slot_s * np.arange(1, horizon + 1, dtype=float), end) - s0
         driver = estimate_driver(self.net, road, self.slot_s)
         stop = end if dead_end else math.inf
-        remaining = float(path.pieces[1][2]) - s0 if len(path.pieces) > 1 else end - s0
+        red = self._red_stop_m(observation, path, driver)
+        if red is not None:
+            stop = min(stop, red)
+        return simulate_driver(path, s0, v, horizon, self.slot_s, driver, None if math.isinf(stop) else stop)
+
+    def _red_stop_m(self, observation: TargetObservation, path: RoutePath, driver: DriverEstimate) -> float | None:
+        """Where [m, on ``path``] the driver stands for the light of the connection the path takes, None for none."""
+        road = observation.road
+        assert road is not None
+        s0 = float(road.lane_pos_m)
+        remaining = float(path.pieces[1][2]) - s0 if len(path.pieces) > 1 else path.length_m - s0
         taken = path.pieces[1][0] if len(path.pieces) > 1 else None  # the connection this branch takes
         lights = [(remaining, state) for lane, state in road.lane_signals if lane == taken]
-        red = red_light_stop_m(lights, v, driver.decel_mps2)
-        if red is not None:
-            stop = min(stop, s0 + red)
-        return simulate_driver(path, s0, v, horizon, self.slot_s, driver, None if math.isinf(stop) else stop)
+        red = red_light_stop_m(lights, max(float(observation.speed), 0.0), driver.decel_mps2)
+        return None if red is None else s0 + red
+
+    def _starts(self, observation: TargetObservation, branch: Branch) -> Prediction | None:
+        """The start hedge of ``branch``: the target ``start_hedge_slots`` slots gone from its stop (None: no stop)."""
+        road = observation.road
+        assert road is not None
+        path = self.path(branch.lane_ids)
+        driver = estimate_driver(self.net, road, self.slot_s)
+        stop = self._red_stop_m(observation, path, driver)
+        s = None if stop is None else started_m(path, branch.s_m, stop, self.params.start_hedge_slots, self.slot_s,
+                                                driver)
+        return None if s is None else self._along(path, s, road)
 
     def _lookahead_m(self, observation: TargetObservation, horizon: int) -> float:
         """Distance beyond the last predicted position a branch must still cover [m]: e_H and the braking distance."""
@@ -394,11 +425,15 @@ class RoadNetworkPredictor:
                 horizon: int) -> Branch:
         road = observation.road
         assert road is not None
-        p = self.params
         s = float(road.lane_pos_m) + travel
-        pred = poses_along(self.path(h.lanes), s, self._body_length_m(road), p.base_m, p.growth_m_per_slot,
+        pred = self._along(self.path(h.lanes), s, road)
+        return Branch(weight, h.lanes, pred.poses, pred.uncertainty_m, pred.heading_uncertainty_rad, s)
+
+    def _along(self, path: RoutePath, s: FloatArray, road: RoadObservation) -> Prediction:
+        """The prediction at driving distances ``s`` [m] on ``path`` with this predictor's uncertainty."""
+        p = self.params
+        return poses_along(path, s, self._body_length_m(road), p.base_m, p.growth_m_per_slot,
                            p.heading_uncertainty_rad, p.heading_spread, self.zone_shape)
-        return Branch(weight, h.lanes, pred.poses, pred.uncertainty_m, pred.heading_uncertainty_rad)
 
     def branches(self, observation: TargetObservation, horizon: int) -> list[Branch]:
         """The weighted branches for slots k+1..k+H, heaviest first, weights summing to 1 (updates the kept set).
@@ -478,9 +513,10 @@ class RoadNetworkPredictor:
             return self._fallback.predict(observation, horizon)
         if not self.params.mixture:
             found = found[:1]
-        return Prediction.mixture([PredictedBranch(b.name, b.weight, b.poses, b.uncertainty_m,
-                                                   b.heading_uncertainty_rad, self.roads(b.lane_ids))
-                                   for b in found])
+        hedge = self.params.start_hedge_slots > 0
+        return Prediction.mixture([branch for b in found for branch in hedge_branches(
+            b.name, b.weight, Prediction(b.poses, b.uncertainty_m, b.heading_uncertainty_rad),
+            self._starts(observation, b) if hedge else None, self.roads(b.lane_ids))])
 
 
 def make_road_network(params: Section, context: PredictionContext) -> RoadNetworkPredictor:

@@ -195,3 +195,31 @@ def test_is_a_road_ahead_predictor(four_way) -> None:
     assert isinstance(made, RoadAheadPredictor) and isinstance(RoadNetworkPredictor(four_way, 1.0), RoadAheadPredictor)
     assert not isinstance(ConstantVelocityPredictor(), RoadAheadPredictor)
 
+
+
+def test_the_start_hedge_pairs_every_branch_standing_at_red_with_one_gone(four_way) -> None:
+    """Waiting at red with the start hedge, each route branch has a lighter timing twin one slot gone from the stop."""
+    from covert_sumo.errors import ConfigError
+
+    lane = "W2C_0"
+    pos = four_way.getLane(lane).getLength() - 1.0
+    heads = [c.getViaLaneID() or c.getToLane().getID() for c in four_way.getLane(lane).getOutgoing()]
+    red = _obs(four_way, 0, lane, pos, 0.0, lane_signals=tuple((head, "r") for head in heads))
+    plain = RoadNetworkPredictor(four_way, 1.0).predict(red, H)
+    hedged = RoadNetworkPredictor(four_way, 1.0, RoadNetworkParams(start_hedge_slots=1)).predict(red, H)
+    assert plain.branch_count >= 2 and hedged.branch_count == plain.branch_count
+    assert len(hedged.branches) == 2 * len(plain.branches) and sum(b.weight for b in hedged.branches) == \
+        pytest.approx(1.0)
+    for b in plain.branches:
+        waits = next(h for h in hedged.branches if h.name == b.name)
+        starts = next(h for h in hedged.branches if h.name == f"{b.name} starts")
+        assert not waits.timing and starts.timing and starts.roads == waits.roads == b.roads
+        assert waits.weight == pytest.approx(0.75 * b.weight) and starts.weight == pytest.approx(0.25 * b.weight)
+        assert np.allclose(waits.poses, b.poses)
+        gone = np.hypot(*(starts.poses[:, :2] - b.poses[:, :2]).T)
+        assert np.allclose(gone, gone[0]) and gone[0] == pytest.approx(2.6, abs=0.3)  # one slot of 2.6 m/s^2
+    green = _obs(four_way, 0, lane, pos, 0.0, lane_signals=tuple((head, "G") for head in heads))
+    assert len(RoadNetworkPredictor(four_way, 1.0, RoadNetworkParams(start_hedge_slots=1)).predict(green, H)
+               .branches) == len(plain.branches)
+    with pytest.raises(ConfigError, match="start_hedge_slots = 1: accepted only with speed_model = 'driver'"):
+        RoadNetworkPredictor(four_way, 1.0, RoadNetworkParams(speed_model="constant", start_hedge_slots=1))
