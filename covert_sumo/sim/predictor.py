@@ -75,12 +75,13 @@ the light may turn green at any slot; a car starting into a sharp turn then swin
 faster than a UAV flies (helsinki-1: 1.35 rad in one slot). With the hedge, where the prediction
 stands at a red (or yellow) light's stop, it is a mixture of two branches: ``waits`` (weight 0.75,
 the prediction as without the hedge) and ``starts`` (0.25), the target where a driver starting from
-rest at the stop is after m slots (the driver model with the light green, ignoring the lights beyond it),
-for every standing slot.
-The planner's zones are then those of both where they overlap (:mod:`covert_sumo.zones`), so the
-UAV waits where it still sees the car m slots after it starts. The ``starts`` branch is a branch of
-timing (``PredictedBranch.timing``), not of route: it is not counted in ``prediction_branches`` and a
-team's relay does not take it (:mod:`covert_sumo.team.relay`). Like every branch it counts for the
+rest at the stop is after m slots (the driver model with the light green, ignoring the lights beyond
+it), for every standing slot. The planner's zones are then those of both where they overlap
+(:mod:`covert_sumo.zones`), so the UAV waits where it still sees the car m slots after it starts.
+The ``starts`` branch is a branch of timing (``PredictedBranch.timing``), not of route: it is not
+counted in ``prediction_branches`` and a team's relay does not take it
+(:mod:`covert_sumo.team.relay`). The road-network predictor gives each of its route branches
+standing at a red light the same twin (:func:`hedge_branches`). Like every branch it counts for the
 replan triggers and ``prediction_error_m``, which measure the target against the nearest branch: a
 car that starts is near ``starts``, so its start may trigger no ``deviation`` replan (the light's
 ``signal-change`` does, as it turns green), and the hedge's prediction errors are not comparable

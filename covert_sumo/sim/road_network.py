@@ -45,6 +45,12 @@ vehicle's back to its front, e_k = base_m + growth_m_per_slot * k and, with ``he
 the heading uncertainty of the route-aware predictor (the largest heading change within e_k along
 the branch, capped to leave the zone non-empty).
 
+With ``start_hedge_slots`` M > 0 (off by default; the route-aware predictor's start hedge,
+:mod:`covert_sumo.sim.predictor`) each branch standing at the red light of the connection it takes
+becomes two: itself with 0.75 of its weight and a timing twin (``PredictedBranch.timing``, named
+``"<name> starts"``, 0.25) with the target M slots after starting from that stop; the kept set and
+``branch_set`` (the ``branch-change`` replans) are the route branches'.
+
 What it does not use: the route, ``route_index``, ``signals_ahead`` (SUMO's ``getNextTLS`` lists
 the lights along the vehicle's route and the states of the links the route takes) and any light
 beyond the end of the current lane.

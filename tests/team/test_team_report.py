@@ -109,7 +109,9 @@ def test_the_ahead_sections_pair_the_seeds_with_and_without_the_rule(tmp_path) -
     for name, section, grid, labels in (
             ("team-ahead", section_team_ahead, '"team.relay_ahead" = [false, true]', ("off", "on")),
             ("team-turn-ahead", section_team_turn_ahead, '"team.relay_turn_ahead_m" = [0.0, 80.0]', ("0 m", "80 m")),
-            ("team-hedge-seeds", section_team_hedge, '"prediction.start_hedge_slots" = [0, 1]', ("off", "1 slot"))):
+            ("team-hedge-seeds", section_team_hedge, '"prediction.start_hedge_slots" = [0, 1]', ("off", "1 slot")),
+            ("team-hedge-hidden", lambda b: section_team_hedge(b, "team-hedge-hidden"),
+             '"prediction.start_hedge_slots" = [0, 1]\npredictor = "road-network"', ("off", "1 slot"))):
         key = grid.split(" = ")[0].strip('"')
         results = t_junction_batch(tmp_path / name, name, ["route", key], f'seed = [1]\n"team.uavs" = [2]\n{grid}',
                                    max_slots=20)

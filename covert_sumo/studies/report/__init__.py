@@ -82,7 +82,8 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                for name in ("paper-fig6", "paper-fig8", "turns", "real-roads", "planners", "co-sim-seeds", "junctions",
                             "city-sample", "vehicles", "team", "team-split", "team-relay", "team-layers", "team-ahead",
                             "team-mixed", "team-turn-ahead", "team-best", "team-split-best", "team-rules",
-                            "team-margin", "team-switch", "team-prediction", "team-hedge-seeds")}
+                            "team-margin", "team-switch", "team-prediction", "team-hedge-seeds",
+                            "team-hedge-hidden")}
     if not any(batches.values()) and not (results / "terrain" / "terrain.json").is_file():
         raise InputFileError(f"{results / 'batch'}: no batch folders (nor {results / 'terrain' / 'terrain.json'}); run "
                              "e.g. `covert-sumo batch scenarios/paper-fig8.toml` or `covert-sumo terrain` first")
@@ -93,7 +94,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
             ("team-layers", "team"), ("team-ahead",), ("team-mixed", "team"),
             ("team-turn-ahead",), ("team-best", "team"), ("team-split-best",),
             ("team-rules", "team"), ("team-margin", "team", "team-split", "team-split-best"),
-            ("team-switch", "team-best"), ("team-prediction",), ("team-hedge-seeds",))
+            ("team-switch", "team-best"), ("team-prediction",), ("team-hedge-seeds",), ("team-hedge-hidden",))
     for names, part in zip(uses, (section_fig6(batches["paper-fig6"], report_dir),
                  section_fig8(batches["paper-fig8"], report_dir, batches["planners"]),
                  section_turns(batches["turns"], report_dir, "## Figs. 9–10: hand-made roads with large turns "
@@ -120,7 +121,8 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                                      batches["team-split-best"]),
                  section_team_switch(batches["team-switch"], batches["team-best"]),
                  section_team_prediction(batches["team-prediction"]),
-                 section_team_hedge(batches["team-hedge-seeds"])), strict=True):
+                 section_team_hedge(batches["team-hedge-seeds"]),
+                 section_team_hedge(batches["team-hedge-hidden"], "team-hedge-hidden")), strict=True):
         incomplete = [batch for batch in (batches[name] for name in names) if batch is not None and not batch.complete]
         if not incomplete:
             sections.append(part[0])

@@ -354,17 +354,27 @@ def section_team_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
     return out + tables + ([verdict, ""] if verdict else []), []
 
 
-def section_team_hedge(b: Batch | None) -> tuple[list[str], list[Claim]]:
-    """Return the route-aware start hedge off and on, two UAVs in layers, on seeds 11-20 (``team-hedge-seeds``)."""
-    out = _head("the start hedge on other seeds", "team-hedge-seeds", b)
+HEDGE_BATCHES = {  # the start hedge's batches: scenario -> (title, what they fly)
+    "team-hedge-seeds": ("the start hedge on other seeds",
+                         "Two UAVs in 10 m altitude layers with the team's 2 m zone margin, the route known, on seeds "
+                         "11-20: the route-aware predictor's start hedge (`prediction.start_hedge_slots`) off and at "
+                         "1 slot, the count picked on seeds 1-10 in ad-hoc runs (README, 'The start hedge'; the "
+                         "section above has the 1-slot arm)."),
+    "team-hedge-hidden": ("the start hedge with the route hidden",
+                          "Two UAVs in 10 m altitude layers with the team's 2 m zone margin, the route hidden (the "
+                          "road-network predictor: each route branch standing at a red light gets a twin one slot "
+                          "gone), the six known routes x seeds 1-10: the start hedge off and at 1 slot."),
+}
+
+
+def section_team_hedge(b: Batch | None, scenario: str = "team-hedge-seeds") -> tuple[list[str], list[Claim]]:
+    """Return the start hedge off and on, two UAVs in layers (``scenario``: one of :data:`HEDGE_BATCHES`)."""
+    title, flown = HEDGE_BATCHES[scenario]
+    out = _head(title, scenario, b)
     if b is None:
         return out, []
-    out += [
-            "Two UAVs in 10 m altitude layers with the team's 2 m zone margin, the route known, on seeds 11-20: "
-            "the route-aware predictor's start hedge (`prediction.start_hedge_slots`) off and at 1 slot, the "
-            "count picked on seeds 1-10 in ad-hoc runs (README, 'The start hedge'; the section above has the "
-            "1-slot arm). Coverage pooled, hand-offs per run (mean); 'on ≥ off': seeds whose coverage with the "
-            "hedge is at least that without.", ""]
+    out += [f"{flown} Coverage pooled, hand-offs per run (mean); 'on ≥ off': seeds whose coverage with the hedge "
+            "is at least that without.", ""]
     arms = [(f"{int(m)} slot{'s' * (int(m) > 1)}" if m else "off",
              b.finished_rows(**{"prediction.start_hedge_slots": m})) for m in b.values("prediction.start_hedge_slots")]
     verdict = _verdict(arms)
