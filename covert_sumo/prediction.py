@@ -88,7 +88,7 @@ class PredictedBranch:
     uncertainty_m: FloatArray  # (H,) disc radius e [m]
     heading_uncertainty_rad: FloatArray  # (H,)
     roads: tuple[str, ...] = ()  # the roads it drives from the target's road on, in order (SUMO edge IDs), if known
-    timing: bool = False  # the heaviest branch's route at another timing (a start hedge), not another route
+    timing: bool = False  # a route branch's route at another timing (a start hedge), not another route
 
 
 @dataclass(frozen=True)

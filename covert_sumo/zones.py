@@ -10,7 +10,7 @@ q, and its heading within +-sigma of the predicted phi; the safe inner set used 
 with rho = |p - q|. The zone is empty when no rho admits a positive half-width; that
 is an explicit outcome (``Zone.empty``), not an error.
 
-Under a prediction over several routes (issue 11), or timings (the route-aware start hedge), a slot has one zone
+Under a prediction over several routes (issue 11), or timings (the start hedge), a slot has one zone
 per branch, and
 :class:`BranchZone` is the zone the planners see (:func:`branch_zone` builds it). The rule: the
 distinct zones of the branches are ordered by probability (the summed weight of the branches

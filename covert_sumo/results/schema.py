@@ -137,7 +137,8 @@ COLUMN = {c.name: c for c in COLUMNS}
 BRANCH_COLUMNS: tuple[Column, ...] = (
     _c("slot", "int", "", "observation index k + 1 the pose is predicted for"),
     _c("predicted_at_slot", "int", "", "observation index the prediction was made at"),
-    _c("branch", "str", "", "the branch, by the road it takes next (the start hedge's: waits, starts)"),
+    _c("branch", "str", "", "the branch, by the road it takes next (the start hedge's: waits and starts, "
+                            "or '<road> starts')"),
     _c("weight", "float", "", "the branch's probability (the slot's branches sum to 1)"),
     _c("x", "float", "m", "predicted target x"),
     _c("y", "float", "m", "predicted target y"),

@@ -193,19 +193,18 @@ def started_m(path: RoutePath, s: FloatArray, stop_m: float, slots: int, slot_s:
     return np.where(standing, stop_m + gone_m, s)
 
 
-def hedge_branches(name: str, weight: float, waits: Prediction, starts: Prediction | None,
+def hedge_branches(name: str, twin: str, weight: float, waits: Prediction, starts: Prediction | None,
                    roads: tuple[str, ...] = ()) -> list[PredictedBranch]:
     """A route's branch of ``weight``, or with the start hedge ``starts`` its two: standing and gone (a timing one).
 
-    The standing one keeps ``name`` and 1 - ``START_HEDGE_WEIGHT`` of the weight; the gone one,
-    ``PredictedBranch.timing``, is named ``name`` and :data:`STARTS` joined by a space (:data:`STARTS`
-    alone for the route-aware predictor's :data:`WAITS`).
+    The standing one is named ``name`` and keeps 1 - ``START_HEDGE_WEIGHT`` of the weight; the gone one,
+    ``PredictedBranch.timing``, is named ``twin``.
     """
     if starts is None:
         return [PredictedBranch(name, weight, waits.poses, waits.uncertainty_m, waits.heading_uncertainty_rad, roads)]
     return [PredictedBranch(name, weight * (1.0 - START_HEDGE_WEIGHT), waits.poses, waits.uncertainty_m,
                             waits.heading_uncertainty_rad, roads),
-            PredictedBranch(STARTS if name == WAITS else f"{name} {STARTS}", weight * START_HEDGE_WEIGHT,
+            PredictedBranch(twin, weight * START_HEDGE_WEIGHT,
                             starts.poses, starts.uncertainty_m, starts.heading_uncertainty_rad, roads, timing=True)]
 
 
@@ -334,7 +333,7 @@ class RouteAwarePredictor:
         started = self._started_m(observation, path, s0, s) if self.start_hedge_slots else None
         if started is None:
             return waits
-        return Prediction.mixture(hedge_branches(WAITS, 1.0, waits, self._along(path, started, length_m)))
+        return Prediction.mixture(hedge_branches(WAITS, STARTS, 1.0, waits, self._along(path, started, length_m)))
 
     def _along(self, path: RoutePath, s: FloatArray, length_m: float) -> Prediction:
         """The prediction at driving distances ``s`` [m] on ``path`` with this predictor's uncertainty."""

@@ -45,11 +45,12 @@ vehicle's back to its front, e_k = base_m + growth_m_per_slot * k and, with ``he
 the heading uncertainty of the route-aware predictor (the largest heading change within e_k along
 the branch, capped to leave the zone non-empty).
 
-With ``start_hedge_slots`` M > 0 (off by default; the route-aware predictor's start hedge,
-:mod:`covert_sumo.sim.predictor`) each branch standing at the red light of the connection it takes
-becomes two: itself with 0.75 of its weight and a timing twin (``PredictedBranch.timing``, named
-``"<name> starts"``, 0.25) with the target M slots after starting from that stop; the kept set and
-``branch_set`` (the ``branch-change`` replans) are the route branches'.
+With ``start_hedge_slots`` M > 0 (``speed_model`` "driver" only, off by default; the route-aware
+predictor's start hedge, :mod:`covert_sumo.sim.predictor`) each branch standing at the red light (or
+a yellow one it can still stop at) of the connection it takes becomes two: itself with 0.75 of its
+weight and a timing twin (``PredictedBranch.timing``, named ``"<name> starts"``, 0.25) with the
+target M slots after starting from that stop; the kept set and ``branch_set`` (the ``branch-change``
+replans) are the route branches'.
 
 What it does not use: the route, ``route_index``, ``signals_ahead`` (SUMO's ``getNextTLS`` lists
 the lights along the vehicle's route and the states of the links the route takes) and any light
@@ -73,7 +74,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
@@ -98,6 +99,7 @@ from covert_sumo.sim.predictor import (
     DEFAULT_VEHICLE_LENGTH_M,
     MAX_START_HEDGE_SLOTS,
     START_HEDGE_HELP,
+    STARTS,
     SumoPredictionContext,
     body_poses,
     check_start_hedge,
@@ -144,7 +146,7 @@ class Branch:
     poses: FloatArray  # (H, 3) x [m], y [m], heading [rad]
     uncertainty_m: FloatArray  # (H,) disc radius e_k [m]
     heading_uncertainty_rad: FloatArray  # (H,)
-    s_m: FloatArray = field(default_factory=lambda: np.empty(0))  # (H,) driving distance on the lane sequence [m]
+    s_m: FloatArray  # (H,) driving distance along the lane sequence's path from its first lane's start [m]
 
     @property
     def name(self) -> str:
@@ -322,12 +324,11 @@ class RoadNetworkPredictor:
         red = red_light_stop_m(lights, max(float(observation.speed), 0.0), driver.decel_mps2)
         return None if red is None else s0 + red
 
-    def _starts(self, observation: TargetObservation, branch: Branch) -> Prediction | None:
+    def _starts(self, observation: TargetObservation, branch: Branch, driver: DriverEstimate) -> Prediction | None:
         """The start hedge of ``branch``: the target ``start_hedge_slots`` slots gone from its stop (None: no stop)."""
         road = observation.road
         assert road is not None
         path = self.path(branch.lane_ids)
-        driver = estimate_driver(self.net, road, self.slot_s)
         stop = self._red_stop_m(observation, path, driver)
         s = None if stop is None else started_m(path, branch.s_m, stop, self.params.start_hedge_slots, self.slot_s,
                                                 driver)
@@ -519,10 +520,12 @@ class RoadNetworkPredictor:
             return self._fallback.predict(observation, horizon)
         if not self.params.mixture:
             found = found[:1]
-        hedge = self.params.start_hedge_slots > 0
+        road = observation.road
+        assert road is not None
+        driver = estimate_driver(self.net, road, self.slot_s) if self.params.start_hedge_slots else None
         return Prediction.mixture([branch for b in found for branch in hedge_branches(
-            b.name, b.weight, Prediction(b.poses, b.uncertainty_m, b.heading_uncertainty_rad),
-            self._starts(observation, b) if hedge else None, self.roads(b.lane_ids))])
+            b.name, f"{b.name} {STARTS}", b.weight, Prediction(b.poses, b.uncertainty_m, b.heading_uncertainty_rad),
+            None if driver is None else self._starts(observation, b, driver), self.roads(b.lane_ids))])
 
 
 def make_road_network(params: Section, context: PredictionContext) -> RoadNetworkPredictor:

@@ -34,8 +34,8 @@ against 98.58 %, and west-oakland-3's lesser target 57.6 % against 66.1 %.) It p
    rule after the turn and road-turn rules, so that a relay waiting past a turn stays there, 73.)
 1. **the branch its rank names**, when the target's prediction is a mixture over routes
    (:meth:`~covert_sumo.prediction.Prediction.mixture`, a road-network predictor) that keeps more
-   branches than that rank: the zones of ``prediction.route_branches[rank]`` alone (the route-aware
-   predictor's start hedge is a branch of timing, not of route: a relay does not take it). The branches are
+   branches than that rank: the zones of ``prediction.route_branches[rank]`` alone (the start hedge's
+   branches are of timing, not of route: a relay does not take them). The branches are
    heaviest first and the UAV assigned to the target plans first in the branch-weighted zones,
    in which the most probable branch always counts, so rank 1 is the most probable outcome of the
    coming junction the assigned UAV does not cover (where the two branches' zones still overlap,
