@@ -20,6 +20,7 @@ from covert_sumo.studies.report.team import (
     section_team_relay,
     section_team_rules,
     section_team_split,
+    section_team_split_prediction,
     section_team_switch,
     section_team_turn_ahead,
 )
@@ -66,6 +67,21 @@ def test_the_split_and_relay_sections_read_their_batches(tmp_path) -> None:
     assert lesser == least and 0.0 <= lesser <= 100.0  # one run: its mean is its least
     assert row[5] == ("1 of 1" if lesser >= 95.0 else "0 of 1") and row[10].startswith("0")
     assert any(line.startswith("The issue's target, each target ≥ 95 %") for line in lines)
+    results = t_junction_batch(tmp_path / "predicted", "team-split-prediction", ["route", "predictor"],
+                               '[[grid]]\nseed = [1]\n"team.uavs" = [2]\n"team.targets" = [2]\n'
+                               'predictor = "route-aware"\n"prediction.start_hedge_slots" = [0, 1]\n'
+                               '[[grid]]\nseed = [1]\n"team.uavs" = [2]\n"team.targets" = [2]\npredictor = "oracle"',
+                               max_slots=40)
+    lines, _ = section_team_split_prediction(load_batch(results, "team-split-prediction"))
+    rows = [line.split(" | ") for line in lines if line.startswith("| five routes |")]
+    assert [(row[1], row[2]) for row in rows] == [("routes known", "1"), ("routes known, start hedge", "1"),
+                                                  ("perfect prediction", "1")]
+    for row in rows:  # one run each: its lesser target's mean is its least, and it meets the target or not
+        lesser, least = (float(v.rstrip(" %")) for v in row[3].split(", "))
+        assert lesser == least and row[4] == ("1 of 1" if lesser >= 95.0 else "0 of 1")
+    assert next(line for line in lines if line.startswith("The issue's target over the five routes")).count(
+        " of 1 runs") == 3
+    assert section_team_split_prediction(None)[0][2].startswith("Not measured")
     results = t_junction_batch(tmp_path / "dealt", "team-split", ["route", "team.uavs", "team.relay_by_coverage"],
                                'seed = [1]\n"team.uavs" = [3]\n"team.targets" = [2]\n'
                                '"team.relay_by_coverage" = [true, false]', max_slots=20)

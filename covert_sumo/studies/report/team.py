@@ -375,11 +375,46 @@ def section_team_hedge(b: Batch | None, scenario: str = "team-hedge-seeds") -> t
         return out, []
     out += [f"{flown} Coverage pooled, hand-offs per run (mean); 'on ≥ off': seeds whose coverage with the hedge "
             "is at least that without.", ""]
-    arms = [(f"{int(m)} slot{'s' * (int(m) > 1)}" if m else "off",
-             b.finished_rows(**{"prediction.start_hedge_slots": m})) for m in b.values("prediction.start_hedge_slots")]
-    verdict = _verdict(arms)
-    table = _arms(arms, "off" if "off" in dict(arms) else None, "start hedge", "on ≥ off", hand_offs=True)
-    return out + table + ([""] + [verdict] if verdict else []) + [""], []
+    key = "prediction.start_hedge_slots"
+
+    def label(m: Any) -> str:
+        return f"{int(m)} slot{'s' * (int(m) > 1)}" if m else "off"
+
+    verdict = _verdict([(label(m), b.finished_rows(**{key: m})) for m in b.values(key)])
+    return out + _off_on(b, key, "start hedge", label) + ([""] + [verdict] if verdict else []) + [""], []
+
+
+SPLIT_PREDICTION_ARMS = (("route-aware", 0, "routes known"), ("route-aware", 1, "routes known, start hedge"),
+                         ("oracle", None, "perfect prediction"))  # team-split-prediction: predictor, hedge, label
+
+
+def section_team_split_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return two targets that part followed by two UAVs, per predictor: coverage after the split."""
+    out = _head("two targets that part, per predictor", "team-split-prediction", b)
+    if b is None:
+        return out, []
+    out += [
+            "Two targets that part (as `team-split-best`), two UAVs in 10 m altitude layers with the team's 2 m "
+            "zone margin, per predictor: the routes known (route-aware), with the start hedge "
+            "(`prediction.start_hedge_slots` 1), and the `oracle`'s perfect prediction. Columns as in the split "
+            "sections above.", "",
+            "| routes | predictor | runs | lesser target after the split (mean, least) | both ≥ 95 % | coverage |",
+            "|---|---|---|---|---|---|"]
+    met = []
+    for name, members in _route_groups([str(r) for r in b.values("route")]):
+        for predictor, hedge, label in SPLIT_PREDICTION_ARMS:
+            ms = [r["metrics"] for r in b.finished_rows(predictor=predictor, **{"prediction.start_hedge_slots": hedge})
+                  if r["labels"]["route"] in members]
+            if not ms:
+                continue
+            cells, both = _after_split(ms)
+            out.append(f"| {name} | {label} | {len(ms)} | {' | '.join(cells)} |")
+            if name == "five routes":
+                met.append(f"{label}: {both} of {len(ms)} runs")
+    if met:
+        out += ["", f"The issue's target over the five routes, each target ≥ {100 * SPLIT_TARGET:.0f} % after the "
+                "split: " + "; ".join(met) + "."]
+    return out + [""], []
 
 
 def section_team_margin(b: Batch | None, same: Batch | None, split: Batch | None = None,
