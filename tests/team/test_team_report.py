@@ -21,6 +21,7 @@ from covert_sumo.studies.report.team import (
     section_team_rules,
     section_team_split,
     section_team_split_prediction,
+    section_team_split_seeds,
     section_team_switch,
     section_team_turn_ahead,
 )
@@ -100,6 +101,20 @@ def test_the_split_and_relay_sections_read_their_batches(tmp_path) -> None:
     assert all(0.0 <= float(row[3].rstrip(" %")) <= 100.0 and float(row[6].rstrip(" |")) > 0.0 for row in rows)
     assert section_team_split(None)[0][2].startswith("Not measured")
     assert section_team_relay(None)[0][2].startswith("Not measured")
+
+
+def test_the_split_seeds_section_has_a_row_per_team_size(tmp_path) -> None:
+    results = t_junction_batch(tmp_path, "team-split-seeds", ["team.uavs", "route"],
+                               'seed = [1]\n"team.uavs" = [2, 3]\n"team.targets" = [2]', max_slots=30)
+    lines, _ = section_team_split_seeds(load_batch(results, "team-split-seeds"))
+    rows = [line.split(" | ") for line in lines if line.startswith("| five routes |")]
+    assert [(row[1], row[2]) for row in rows] == [("two UAVs", "1"), ("three UAVs", "1")]
+    for row in rows:
+        lesser, least = (float(v.rstrip(" %")) for v in row[3].split(", "))
+        assert lesser == least and row[4] == ("1 of 1" if lesser >= 95.0 else "0 of 1") and row[6] == "0 |"
+    verdict = next(line for line in lines if line.startswith("The issue's target over the five routes"))
+    assert "two UAVs: " in verdict and "three UAVs: " in verdict
+    assert section_team_split_seeds(None)[0][2].startswith("Not measured")
 
 
 def test_the_layers_section_sets_layered_runs_beside_one_altitude(tmp_path) -> None:

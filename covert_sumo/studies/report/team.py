@@ -141,7 +141,8 @@ def section_team_split(b: Batch | None, scenario: str = "team-split", flown: str
             "(`covert_sumo.sim.split`); both routes known to the team (route-aware). After the split: the slots "
             "from the one that ends at the first observation past the parting to the end, tracked or not. 'Lesser "
             "target': per run the lower of the two targets' coverage after the split (mean and least over runs); "
-            "'both ≥ 95 %': runs in which each target is covered in at least 95 % of its slots after the split; "
+            "'both ≥ 95 %': runs in which each target is covered in at least 95 % of its slots after the split, of "
+            "the runs whose targets parted before the first one arrived; "
             "coverage: both targets' tracked slots, pooled over runs; relays dealt: to the target least covered "
             "so far (`relay_by_coverage`, the default) or relay r to target r mod M (–: no relay).", "",
             "| routes | UAVs | relays dealt | runs | lesser target after the split (mean, least) | both ≥ 95 % | "
@@ -157,13 +158,13 @@ def section_team_split(b: Batch | None, scenario: str = "team-split", flown: str
                 continue
             relays = int(uavs) > len(ms[0]["team"]["targets"])  # more UAVs than targets: some relay
             how = ("by coverage" if dealt else "r mod M") if relays and isinstance(dealt, bool) else "–"
-            cells, both = _after_split(ms)
+            cells, both, parted = _after_split(ms)
             least, below = _separation(ms)
             out.append(f"| {name} | {uavs} | {how} | {len(ms)} | {' | '.join(cells)} | "
                        f"{_hand_offs(ms):.1f} | {_exposure(ms)} | {least} | "
                        f"{below} |")
             if name == "all routes":
-                met.append(f"{uavs} UAVs{'' if how == '–' else f', relays {how}'}: {both} of {len(ms)} runs")
+                met.append(f"{uavs} UAVs{'' if how == '–' else f', relays {how}'}: {both} of {parted} runs")
     if met:
         out += ["", f"The issue's target, each target ≥ {100 * SPLIT_TARGET:.0f} % after the split: "
                 + "; ".join(met) + "."]
@@ -384,33 +385,49 @@ def section_team_hedge(b: Batch | None, scenario: str = "team-hedge-seeds") -> t
     return out + _off_on(b, key, "start hedge", label) + ([""] + [verdict] if verdict else []) + [""], []
 
 
-SPLIT_PREDICTION_ARMS = (("route-aware", 0, "routes known"), ("route-aware", 1, "routes known, start hedge"),
-                         ("oracle", None, "perfect prediction"))  # team-split-prediction: predictor, hedge, label
+SPLIT_PREDICTION_ARMS = ((dict(predictor="route-aware", **{"prediction.start_hedge_slots": 0}), "routes known"),
+                         (dict(predictor="route-aware", **{"prediction.start_hedge_slots": 1}),
+                          "routes known, start hedge"),
+                         (dict(predictor="oracle", **{"prediction.start_hedge_slots": None}), "perfect prediction"))
+SPLIT_SEEDS_ARMS = (({"team.uavs": 2}, "two UAVs"), ({"team.uavs": 3}, "three UAVs"))  # team-split-seeds
 
 
 def section_team_split_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
     """Return two targets that part followed by two UAVs, per predictor: coverage after the split."""
-    out = _head("two targets that part, per predictor", "team-split-prediction", b)
+    return _split_arms(b, "two targets that part, per predictor", "team-split-prediction", "predictor",
+                       "Two targets that part (as `team-split-best`), two UAVs in 10 m altitude layers with the team's "
+                       "2 m zone margin, per predictor: the routes known (route-aware), with the start hedge "
+                       "(`prediction.start_hedge_slots` 1), and the `oracle`'s perfect prediction. Columns as in the "
+                       "split sections above.", SPLIT_PREDICTION_ARMS)
+
+
+def section_team_split_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return two targets that part on the robustness table's seeds, two and three UAVs: coverage after the split."""
+    return _split_arms(b, "two targets that part, seeds 1-10", "team-split-seeds", "team",
+                       "Two targets that part (as `team-split-best`, on the robustness table's seeds 1-10 rather than "
+                       "1-3), routes known, the UAVs in 10 m altitude layers with the team's 2 m zone margin: two "
+                       "UAVs (each alone with its target after the split) and three (the spare one dealt by "
+                       "coverage, the default). Columns as in the split sections above.", SPLIT_SEEDS_ARMS)
+
+
+def _split_arms(b: Batch | None, title: str, scenario: str, what: str, intro: str,
+                arms: tuple[tuple[dict[str, Any], str], ...]) -> tuple[list[str], list[Claim]]:
+    """A split section of one row per route group and arm (the labels its runs carry, its name in column ``what``)."""
+    out = _head(title, scenario, b)
     if b is None:
         return out, []
-    out += [
-            "Two targets that part (as `team-split-best`), two UAVs in 10 m altitude layers with the team's 2 m "
-            "zone margin, per predictor: the routes known (route-aware), with the start hedge "
-            "(`prediction.start_hedge_slots` 1), and the `oracle`'s perfect prediction. Columns as in the split "
-            "sections above.", "",
-            "| routes | predictor | runs | lesser target after the split (mean, least) | both ≥ 95 % | coverage |",
-            "|---|---|---|---|---|---|"]
+    out += [intro, "", f"| routes | {what} | runs | lesser target after the split (mean, least) | both ≥ 95 % | "
+            "coverage | slots below separation |", "|---|---|---|---|---|---|---|"]
     met = []
     for name, members in _route_groups([str(r) for r in b.values("route")]):
-        for predictor, hedge, label in SPLIT_PREDICTION_ARMS:
-            ms = [r["metrics"] for r in b.finished_rows(predictor=predictor, **{"prediction.start_hedge_slots": hedge})
-                  if r["labels"]["route"] in members]
+        for labels, label in arms:
+            ms = [r["metrics"] for r in b.finished_rows(**labels) if r["labels"]["route"] in members]
             if not ms:
                 continue
-            cells, both = _after_split(ms)
-            out.append(f"| {name} | {label} | {len(ms)} | {' | '.join(cells)} |")
+            cells, both, parted = _after_split(ms)
+            out.append(f"| {name} | {label} | {len(ms)} | {' | '.join(cells)} | {_separation(ms)[1]} |")
             if name == "five routes":
-                met.append(f"{label}: {both} of {len(ms)} runs")
+                met.append(f"{label}: {both} of {parted} runs")
     if met:
         out += ["", f"The issue's target over the five routes, each target ≥ {100 * SPLIT_TARGET:.0f} % after the "
                 "split: " + "; ".join(met) + "."]
@@ -474,10 +491,11 @@ def section_team_margin(b: Batch | None, same: Batch | None, split: Batch | None
     return out, []
 
 
-def _after_split(ms: list[dict[str, Any]]) -> tuple[tuple[str, str, str], int]:
-    """Two targets that part: the cells (lesser target after the split, both >= 95 %, coverage) and that count.
+def _after_split(ms: list[dict[str, Any]]) -> tuple[tuple[str, str, str], int, int]:
+    """Two targets that part: the cells (lesser target, both >= 95 %, coverage), that count, the runs that parted.
 
-    Lesser: per run the lower of the two targets' coverage after the split (mean and least over runs);
+    Lesser: per run the lower of the two targets' coverage after the split (mean and least over runs; a run
+    whose targets did not part before the mission ended, its ``coverage_after_split_min`` None, has none);
     coverage: both targets' covered over tracked slots, pooled over runs.
     """
     lesser = [float(m["coverage_after_split_min"]) for m in ms
@@ -486,7 +504,9 @@ def _after_split(ms: list[dict[str, Any]]) -> tuple[tuple[str, str, str], int]:
     covered = sum(t["covered_slots"] for m in ms for t in m["team"]["targets"])
     tracked = sum(t["tracked_slots"] for m in ms for t in m["team"]["targets"])
     cell = f"{100 * np.mean(lesser):.1f} %, {100 * min(lesser):.1f} %" if lesser else "–"
-    return (cell, f"{both} of {len(ms)}", f"{100 * covered / max(tracked, 1):.2f} %"), both
+    unparted = len(ms) - len(lesser)
+    count = f"{both} of {len(lesser)}" + (f" ({unparted} not parted)" if unparted else "")
+    return (cell, count, f"{100 * covered / max(tracked, 1):.2f} %"), both, len(lesser)
 
 
 def _targets(row: dict[str, Any]) -> int:
