@@ -104,16 +104,23 @@ def test_the_split_and_relay_sections_read_their_batches(tmp_path) -> None:
 
 
 def test_the_split_seeds_section_has_a_row_per_team_size(tmp_path) -> None:
-    results = t_junction_batch(tmp_path, "team-split-seeds", ["team.uavs", "route"],
-                               'seed = [1]\n"team.uavs" = [2, 3]\n"team.targets" = [2]', max_slots=30)
+    arm = '[[grid]]\nseed = [1]\n"team.targets" = [2]\nprediction_signal_timing = false\n'
+    results = t_junction_batch(tmp_path, "team-split-seeds",
+                               ["predictor", "prediction_signal_timing", "prediction.base_m", "team.uavs", "route"],
+                               arm + '"team.uavs" = [2, 3]\npredictor = "route-aware"\n'
+                               + arm + '"team.uavs" = [2]\npredictor = "route-aware"\n"prediction.base_m" = 0.0\n'
+                               '"prediction.growth_m_per_slot" = 0.0\n'
+                               + arm + '"team.uavs" = [2]\npredictor = "oracle"', max_slots=30)
     lines, _ = section_team_split_seeds(load_batch(results, "team-split-seeds"))
     rows = [line.split(" | ") for line in lines if line.startswith("| five routes |")]
-    assert [(row[1], row[2]) for row in rows] == [("two UAVs", "1"), ("three UAVs", "1")]
+    assert [(row[1], row[2]) for row in rows] == [("two UAVs", "1"), ("three UAVs", "1"),
+                                                  ("two UAVs, prediction taken as exact", "1"),
+                                                  ("two UAVs, perfect prediction", "1")]
     for row in rows:
         lesser, least = (float(v.rstrip(" %")) for v in row[3].split(", "))
         assert lesser == least and row[4] == ("1 of 1" if lesser >= 95.0 else "0 of 1") and row[6] == "0 |"
     verdict = next(line for line in lines if line.startswith("The issue's target over the five routes"))
-    assert "two UAVs: " in verdict and "three UAVs: " in verdict
+    assert "two UAVs: " in verdict and "three UAVs: " in verdict and "perfect prediction: " in verdict
     assert section_team_split_seeds(None)[0][2].startswith("Not measured")
 
 
@@ -243,24 +250,29 @@ def test_the_switch_section_sets_each_penalty_beside_the_default_in_team_best(tm
 
 def test_the_prediction_section_sets_each_predictor_beside_the_route_known_twin(tmp_path) -> None:
     results = t_junction_batch(tmp_path, "team-prediction", ["predictor", "prediction_signal_timing",
-                                                             "prediction.start_hedge_slots", "team.uavs", "route"],
+                                                             "prediction.start_hedge_slots", "prediction.base_m",
+                                                             "team.uavs", "route"],
                                '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
                                'predictor = "route-aware"\nprediction_signal_timing = [false, true]\n'
                                '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
                                'predictor = "route-aware"\nprediction_signal_timing = false\n'
                                '"prediction.start_hedge_slots" = 1\n'
                                '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
+                               'predictor = "route-aware"\nprediction_signal_timing = false\n'
+                               '"prediction.base_m" = 0.0\n"prediction.growth_m_per_slot" = 0.0\n'
+                               '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
                                'predictor = "oracle"\nprediction_signal_timing = false', max_slots=25)
     batch = load_batch(results, "team-prediction")
     assert batch is not None
     # each run's coverage set so that every arm differs: the lone UAV and the oracle beat the predictors two UAVs have
-    covered = {("route-aware", False, 0, 2): 90, ("route-aware", True, 0, 2): 95, ("route-aware", False, 1, 2): 92,
-               ("oracle", False, None, 2): 99}
+    covered = {("route-aware", False, 0, 0.5, 2): 90, ("route-aware", True, 0, 0.5, 2): 95,
+               ("route-aware", False, 1, 0.5, 2): 92, ("route-aware", False, 0, 0.0, 2): 93,
+               ("oracle", False, None, None, 2): 99}
     for row in batch.rows:
         labels, metrics = row["labels"], row["metrics"]
         key = (labels["predictor"], labels["prediction_signal_timing"], labels["prediction.start_hedge_slots"],
-               int(labels["team.uavs"]))
-        if key[3] == 1:
+               labels["prediction.base_m"], int(labels["team.uavs"]))
+        if key[4] == 1:
             metrics.update(in_zone_share=1.0)
         else:
             metrics["team"]["targets"][0].update(covered_slots=covered[key], tracked_slots=100)
@@ -268,10 +280,11 @@ def test_the_prediction_section_sets_each_predictor_beside_the_route_known_twin(
     rows = {row[1]: row for row in (line.split(" | ") for line in lines if line.startswith("| five routes |"))}
     assert list(rows) == [f"{arm}, {team}" for team in ("1 UAV", "2 UAVs in layers")
                           for arm in ("route known", "route and light timing known", "route known, start hedge",
-                                      "perfect prediction")]
+                                      "route known, taken as exact", "perfect prediction")]
     assert [rows[f"{arm}, 2 UAVs in layers"][3] for arm in ("route known", "route and light timing known",
-                                                             "route known, start hedge", "perfect prediction")] == \
-        ["90.00 %", "95.00 %", "92.00 %", "99.00 %"]
+                                                             "route known, start hedge", "route known, taken as exact",
+                                                             "perfect prediction")] == \
+        ["90.00 %", "95.00 %", "92.00 %", "93.00 %", "99.00 %"]
     for label, row in rows.items():  # each paired with the route-known run of its team, the baseline with none
         baseline = label in ("route known, 1 UAV", "route known, 2 UAVs in layers")
         assert row[5] == "–" if baseline else row[5] == "1 of 1"

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from covert_sumo.sim.predictor import RouteAwareParams
 from covert_sumo.studies.report.analysis import Batch, labels_equal, tracked_slots
 from covert_sumo.studies.report.sections import OUTRUN_ROUTE, Claim
 from covert_sumo.team.params import Team
@@ -314,14 +315,20 @@ def section_team_switch(b: Batch | None, best: Batch | None) -> tuple[list[str],
 
 
 # team-prediction's arms: predictor, signal timing, start hedge [slots], label
-PREDICTION_ARMS = (("route-aware", False, 0, "route known"), ("route-aware", True, 0, "route and light timing known"),
-                   ("route-aware", False, 1, "route known, start hedge"), ("oracle", False, None, "perfect prediction"))
+_ROUTE_KNOWN = {"predictor": "route-aware", "prediction_signal_timing": False, "prediction.start_hedge_slots": 0,
+                "prediction.base_m": RouteAwareParams().base_m}  # the route-aware predictor at its defaults
+PREDICTION_ARMS = ((_ROUTE_KNOWN, "route known"),
+                   ({**_ROUTE_KNOWN, "prediction_signal_timing": True}, "route and light timing known"),
+                   ({**_ROUTE_KNOWN, "prediction.start_hedge_slots": 1}, "route known, start hedge"),
+                   ({**_ROUTE_KNOWN, "prediction.base_m": 0.0}, "route known, taken as exact"),
+                   ({"predictor": "oracle", "prediction_signal_timing": False, "prediction.start_hedge_slots": None,
+                     "prediction.base_m": None}, "perfect prediction"))  # team-prediction: labels, name
 
 
 def section_team_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
-    """Return one and two UAVs per predictor: the route known, with the lights' timing, the start hedge, perfect."""
-    out = _head("the route known, the lights' timing known, the start hedge, perfect prediction", "team-prediction",
-                b)
+    """Return one and two UAVs per prediction: the route known, the lights' timing, the start hedge, exact, perfect."""
+    out = _head("the route known, the lights' timing known, the start hedge, taken as exact, perfect prediction",
+                "team-prediction", b)
     if b is None:
         return out, []
     out += [
@@ -330,9 +337,11 @@ def section_team_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
             "route known (route-aware, the default), the route and the lights' switching times known "
             "(`prediction_signal_timing`: a connected intersection's signal phase and timing broadcast), the route "
             "known with the start hedge (`prediction.start_hedge_slots` 1: where the target waits at a red light, "
-            "the zones also hold, where they can, for it one slot gone), and the "
-            "`oracle` (SUMO drives the mission once without the UAVs to record the target's track, which the "
-            "planner then reads ahead: the paper's perfect prediction). Only the predictor differs between twins; "
+            "the zones also hold, where they can, for it one slot gone), the route known with the prediction taken "
+            "as exact (no radius e: `prediction.base_m` and `growth_m_per_slot` 0, no `heading_spread`; a team "
+            "keeps its 2 m margin), and the `oracle` (SUMO drives the mission once without the UAVs to record the "
+            "target's track, which the planner then reads ahead: the paper's perfect prediction). Only the "
+            "prediction differs between twins; "
             "'≥ route known' pairs each run with the route-known run of the same UAVs, route and seed. Pooled over "
             "routes, what perfect prediction gains indicates what a better predictor could; it is no bound per run "
             "or route: a run with perfect prediction may cover less than its twin (another prediction, another "
@@ -340,10 +349,8 @@ def section_team_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
     tables, realisable, perfect = [], [], []
     for uavs in b.values("team.uavs"):
         team = f"{uavs} UAV" if int(uavs) == 1 else f"{uavs} UAVs in layers"
-        arms = [(f"{name}, {team}", predictor, b.finished_rows(predictor=predictor, prediction_signal_timing=timing,
-                                                                **{"team.uavs": uavs,
-                                                                   "prediction.start_hedge_slots": hedge}))
-                for predictor, timing, hedge, name in PREDICTION_ARMS]
+        arms = [(f"{name}, {team}", labels["predictor"], b.finished_rows(**labels, **{"team.uavs": uavs}))
+                for labels, name in PREDICTION_ARMS]
         tables += _arms([(label, runs) for label, _, runs in arms], f"route known, {team}",
                         better="≥ route known") + [""]
         if int(uavs) == 2:
@@ -389,7 +396,14 @@ SPLIT_PREDICTION_ARMS = ((dict(predictor="route-aware", **{"prediction.start_hed
                          (dict(predictor="route-aware", **{"prediction.start_hedge_slots": 1}),
                           "routes known, start hedge"),
                          (dict(predictor="oracle", **{"prediction.start_hedge_slots": None}), "perfect prediction"))
-SPLIT_SEEDS_ARMS = (({"team.uavs": 2}, "two UAVs"), ({"team.uavs": 3}, "three UAVs"))  # team-split-seeds
+_KNOWN = {"predictor": "route-aware", "prediction_signal_timing": False, "prediction.base_m": RouteAwareParams().base_m}
+_EXACT = {**_KNOWN, "prediction.base_m": 0.0}  # the route-aware prediction taken as exact (no radius e, no spread)
+SPLIT_SEEDS_ARMS = (({"team.uavs": 2, **_KNOWN}, "two UAVs"), ({"team.uavs": 3, **_KNOWN}, "three UAVs"),
+                    ({"team.uavs": 2, **_KNOWN, "prediction_signal_timing": True}, "two UAVs, light timing known"),
+                    ({"team.uavs": 2, **_EXACT}, "two UAVs, prediction taken as exact"),
+                    ({"team.uavs": 3, **_EXACT}, "three UAVs, prediction taken as exact"),
+                    ({"team.uavs": 2, "predictor": "oracle", "prediction_signal_timing": False},
+                     "two UAVs, perfect prediction"))  # team-split-seeds
 
 
 def section_team_split_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
@@ -407,7 +421,12 @@ def section_team_split_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
                        "Two targets that part (as `team-split-best`, on the robustness table's seeds 1-10 rather than "
                        "1-3), routes known, the UAVs in 10 m altitude layers with the team's 2 m zone margin: two "
                        "UAVs (each alone with its target after the split) and three (the spare one dealt by "
-                       "coverage, the default). Columns as in the split sections above.", SPLIT_SEEDS_ARMS)
+                       "coverage, the default); two UAVs with the lights' switching times known "
+                       "(`prediction_signal_timing`); two and three UAVs taking the route-aware prediction as exact "
+                       "(no radius e: `prediction.base_m` and `growth_m_per_slot` 0, no `heading_spread`; the 2 m "
+                       "margin kept); and two UAVs with the `oracle`'s perfect prediction (SUMO drives the mission "
+                       "once without the UAVs to record the targets' tracks). Columns as in the split sections "
+                       "above.", SPLIT_SEEDS_ARMS)
 
 
 def _split_arms(b: Batch | None, title: str, scenario: str, what: str, intro: str,
