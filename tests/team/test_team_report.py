@@ -9,6 +9,7 @@ from cli_helpers import t_junction_batch
 
 from covert_sumo.studies.report.analysis import load_batch
 from covert_sumo.studies.report.team import (
+    _after_split,
     section_team,
     section_team_ahead,
     section_team_best,
@@ -109,7 +110,7 @@ def test_the_split_seeds_section_has_a_row_per_team_size(tmp_path) -> None:
                                ["predictor", "prediction_signal_timing", "prediction.base_m", "team.uavs", "route"],
                                arm + '"team.uavs" = [2, 3]\npredictor = "route-aware"\n'
                                + arm + '"team.uavs" = [2]\npredictor = "route-aware"\n"prediction.base_m" = 0.0\n'
-                               '"prediction.growth_m_per_slot" = 0.0\n'
+                               '"prediction.growth_m_per_slot" = 0.0\n"prediction.heading_spread" = false\n'
                                + arm + '"team.uavs" = [2]\npredictor = "oracle"', max_slots=30)
     lines, _ = section_team_split_seeds(load_batch(results, "team-split-seeds"))
     rows = [line.split(" | ") for line in lines if line.startswith("| five routes |")]
@@ -122,6 +123,14 @@ def test_the_split_seeds_section_has_a_row_per_team_size(tmp_path) -> None:
     verdict = next(line for line in lines if line.startswith("The issue's target over the five routes"))
     assert "two UAVs: " in verdict and "three UAVs: " in verdict and "perfect prediction: " in verdict
     assert section_team_split_seeds(None)[0][2].startswith("Not measured")
+
+
+def test_the_split_cells_count_only_the_runs_whose_targets_parted() -> None:
+    team = {"targets": [{"covered_slots": 9, "tracked_slots": 10}] * 2}
+    ms = [{"coverage_after_split_min": v, "team": team} for v in (0.97, 0.90, None)]  # None: never parted
+    assert _after_split(ms) == (("93.5 %, 90.0 %", "1 of 2 (1 not parted)", "90.00 %"), "1 of 2 runs (1 not parted)")
+    assert _after_split(ms[:2])[1] == "1 of 2 runs"
+    assert _after_split(ms[2:])[0][:2] == ("–", "0 of 0 (1 not parted)")
 
 
 def test_the_layers_section_sets_layered_runs_beside_one_altitude(tmp_path) -> None:
@@ -260,6 +269,7 @@ def test_the_prediction_section_sets_each_predictor_beside_the_route_known_twin(
                                '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
                                'predictor = "route-aware"\nprediction_signal_timing = false\n'
                                '"prediction.base_m" = 0.0\n"prediction.growth_m_per_slot" = 0.0\n'
+                               '"prediction.heading_spread" = false\n'
                                '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
                                'predictor = "oracle"\nprediction_signal_timing = false', max_slots=25)
     batch = load_batch(results, "team-prediction")

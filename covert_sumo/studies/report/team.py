@@ -159,13 +159,13 @@ def section_team_split(b: Batch | None, scenario: str = "team-split", flown: str
                 continue
             relays = int(uavs) > len(ms[0]["team"]["targets"])  # more UAVs than targets: some relay
             how = ("by coverage" if dealt else "r mod M") if relays and isinstance(dealt, bool) else "–"
-            cells, both, parted = _after_split(ms)
+            cells, runs_met = _after_split(ms)
             least, below = _separation(ms)
             out.append(f"| {name} | {uavs} | {how} | {len(ms)} | {' | '.join(cells)} | "
                        f"{_hand_offs(ms):.1f} | {_exposure(ms)} | {least} | "
                        f"{below} |")
             if name == "all routes":
-                met.append(f"{uavs} UAVs{'' if how == '–' else f', relays {how}'}: {both} of {parted} runs")
+                met.append(f"{uavs} UAVs{'' if how == '–' else f', relays {how}'}: {runs_met}")
     if met:
         out += ["", f"The issue's target, each target ≥ {100 * SPLIT_TARGET:.0f} % after the split: "
                 + "; ".join(met) + "."]
@@ -314,15 +314,17 @@ def section_team_switch(b: Batch | None, best: Batch | None) -> tuple[list[str],
         ([""] + [verdict] if verdict else []) + [""], []
 
 
-# team-prediction's arms: predictor, signal timing, start hedge [slots], label
-_ROUTE_KNOWN = {"predictor": "route-aware", "prediction_signal_timing": False, "prediction.start_hedge_slots": 0,
-                "prediction.base_m": RouteAwareParams().base_m}  # the route-aware predictor at its defaults
+_KNOWN = {"predictor": "route-aware", "prediction_signal_timing": False,
+          "prediction.base_m": RouteAwareParams().base_m}  # the route-aware predictor at its defaults
+_EXACT = {**_KNOWN, "prediction.base_m": 0.0, "prediction.growth_m_per_slot": 0.0,
+          "prediction.heading_spread": False}  # the route-aware prediction taken as exact (no radius e, no spread)
+_ORACLE = {"predictor": "oracle", "prediction_signal_timing": False, "prediction.base_m": None}
+_ROUTE_KNOWN = {**_KNOWN, "prediction.start_hedge_slots": 0}
 PREDICTION_ARMS = ((_ROUTE_KNOWN, "route known"),
                    ({**_ROUTE_KNOWN, "prediction_signal_timing": True}, "route and light timing known"),
                    ({**_ROUTE_KNOWN, "prediction.start_hedge_slots": 1}, "route known, start hedge"),
-                   ({**_ROUTE_KNOWN, "prediction.base_m": 0.0}, "route known, taken as exact"),
-                   ({"predictor": "oracle", "prediction_signal_timing": False, "prediction.start_hedge_slots": None,
-                     "prediction.base_m": None}, "perfect prediction"))  # team-prediction: labels, name
+                   ({**_EXACT, "prediction.start_hedge_slots": 0}, "route known, taken as exact"),
+                   ({**_ORACLE, "prediction.start_hedge_slots": None}, "perfect prediction"))  # team-prediction
 
 
 def section_team_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
@@ -392,18 +394,14 @@ def section_team_hedge(b: Batch | None, scenario: str = "team-hedge-seeds") -> t
     return out + _off_on(b, key, "start hedge", label) + ([""] + [verdict] if verdict else []) + [""], []
 
 
-SPLIT_PREDICTION_ARMS = ((dict(predictor="route-aware", **{"prediction.start_hedge_slots": 0}), "routes known"),
-                         (dict(predictor="route-aware", **{"prediction.start_hedge_slots": 1}),
-                          "routes known, start hedge"),
-                         (dict(predictor="oracle", **{"prediction.start_hedge_slots": None}), "perfect prediction"))
-_KNOWN = {"predictor": "route-aware", "prediction_signal_timing": False, "prediction.base_m": RouteAwareParams().base_m}
-_EXACT = {**_KNOWN, "prediction.base_m": 0.0}  # the route-aware prediction taken as exact (no radius e, no spread)
+SPLIT_PREDICTION_ARMS = (({"predictor": "route-aware", "prediction.start_hedge_slots": 0}, "routes known"),
+                         ({"predictor": "route-aware", "prediction.start_hedge_slots": 1}, "routes known, start hedge"),
+                         ({"predictor": "oracle", "prediction.start_hedge_slots": None}, "perfect prediction"))
 SPLIT_SEEDS_ARMS = (({"team.uavs": 2, **_KNOWN}, "two UAVs"), ({"team.uavs": 3, **_KNOWN}, "three UAVs"),
                     ({"team.uavs": 2, **_KNOWN, "prediction_signal_timing": True}, "two UAVs, light timing known"),
                     ({"team.uavs": 2, **_EXACT}, "two UAVs, prediction taken as exact"),
                     ({"team.uavs": 3, **_EXACT}, "three UAVs, prediction taken as exact"),
-                    ({"team.uavs": 2, "predictor": "oracle", "prediction_signal_timing": False},
-                     "two UAVs, perfect prediction"))  # team-split-seeds
+                    ({"team.uavs": 2, **_ORACLE}, "two UAVs, perfect prediction"))  # team-split-seeds
 
 
 def section_team_split_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
@@ -417,7 +415,7 @@ def section_team_split_prediction(b: Batch | None) -> tuple[list[str], list[Clai
 
 def section_team_split_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
     """Return two targets that part on the robustness table's seeds, two and three UAVs: coverage after the split."""
-    return _split_arms(b, "two targets that part, seeds 1-10", "team-split-seeds", "team",
+    return _split_arms(b, "two targets that part, seeds 1-10", "team-split-seeds", "arm",
                        "Two targets that part (as `team-split-best`, on the robustness table's seeds 1-10 rather than "
                        "1-3), routes known, the UAVs in 10 m altitude layers with the team's 2 m zone margin: two "
                        "UAVs (each alone with its target after the split) and three (the spare one dealt by "
@@ -443,10 +441,10 @@ def _split_arms(b: Batch | None, title: str, scenario: str, what: str, intro: st
             ms = [r["metrics"] for r in b.finished_rows(**labels) if r["labels"]["route"] in members]
             if not ms:
                 continue
-            cells, both, parted = _after_split(ms)
+            cells, runs_met = _after_split(ms)
             out.append(f"| {name} | {label} | {len(ms)} | {' | '.join(cells)} | {_separation(ms)[1]} |")
             if name == "five routes":
-                met.append(f"{label}: {both} of {parted} runs")
+                met.append(f"{label}: {runs_met}")
     if met:
         out += ["", f"The issue's target over the five routes, each target ≥ {100 * SPLIT_TARGET:.0f} % after the "
                 "split: " + "; ".join(met) + "."]
@@ -510,11 +508,11 @@ def section_team_margin(b: Batch | None, same: Batch | None, split: Batch | None
     return out, []
 
 
-def _after_split(ms: list[dict[str, Any]]) -> tuple[tuple[str, str, str], int, int]:
-    """Two targets that part: the cells (lesser target, both >= 95 %, coverage), that count, the runs that parted.
+def _after_split(ms: list[dict[str, Any]]) -> tuple[tuple[str, str, str], str]:
+    """Two targets that part: the cells (lesser target, both >= 95 %, coverage) and the verdict's 'n of N runs'.
 
     Lesser: per run the lower of the two targets' coverage after the split (mean and least over runs; a run
-    whose targets did not part before the mission ended, its ``coverage_after_split_min`` None, has none);
+    whose targets did not part before the first one arrived, its ``coverage_after_split_min`` None, has none);
     coverage: both targets' covered over tracked slots, pooled over runs.
     """
     lesser = [float(m["coverage_after_split_min"]) for m in ms
@@ -523,9 +521,9 @@ def _after_split(ms: list[dict[str, Any]]) -> tuple[tuple[str, str, str], int, i
     covered = sum(t["covered_slots"] for m in ms for t in m["team"]["targets"])
     tracked = sum(t["tracked_slots"] for m in ms for t in m["team"]["targets"])
     cell = f"{100 * np.mean(lesser):.1f} %, {100 * min(lesser):.1f} %" if lesser else "–"
-    unparted = len(ms) - len(lesser)
-    count = f"{both} of {len(lesser)}" + (f" ({unparted} not parted)" if unparted else "")
-    return (cell, count, f"{100 * covered / max(tracked, 1):.2f} %"), both, len(lesser)
+    unparted = f" ({len(ms) - len(lesser)} not parted)" if len(lesser) < len(ms) else ""  # both count those that did
+    return ((cell, f"{both} of {len(lesser)}{unparted}", f"{100 * covered / max(tracked, 1):.2f} %"),
+            f"{both} of {len(lesser)} runs{unparted}")
 
 
 def _targets(row: dict[str, Any]) -> int:
