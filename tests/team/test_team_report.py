@@ -107,19 +107,23 @@ def test_the_split_and_relay_sections_read_their_batches(tmp_path) -> None:
 def test_the_split_seeds_section_has_a_row_per_team_size(tmp_path) -> None:
     arm = '[[grid]]\nseed = [1]\n"team.targets" = [2]\nprediction_signal_timing = false\n'
     results = t_junction_batch(tmp_path, "team-split-seeds",
-                               ["predictor", "prediction_signal_timing", "prediction.base_m", "team.uavs", "route"],
+                               ["predictor", "prediction_signal_timing", "prediction.start_hedge_slots",
+                                "prediction.base_m", "team.uavs", "route"],
                                arm + '"team.uavs" = [2, 3]\npredictor = "route-aware"\n'
+                               '"prediction.start_hedge_slots" = [0, 1]\n'
                                + arm + '"team.uavs" = [2]\npredictor = "route-aware"\n"prediction.base_m" = 0.0\n'
                                '"prediction.growth_m_per_slot" = 0.0\n"prediction.heading_spread" = false\n'
                                + arm + '"team.uavs" = [2]\npredictor = "oracle"', max_slots=30)
     lines, _ = section_team_split_seeds(load_batch(results, "team-split-seeds"))
     rows = [line.split(" | ") for line in lines if line.startswith("| five routes |")]
     assert [(row[1], row[2]) for row in rows] == [("two UAVs", "1"), ("three UAVs", "1"),
+                                                  ("two UAVs, start hedge", "1"),
                                                   ("two UAVs, prediction taken as exact", "1"),
                                                   ("two UAVs, perfect prediction", "1")]
     for row in rows:
+        assert row[4] in ("1 of 1", "0 of 1") and row[6] == "0 |"  # the T junction's targets part
         lesser, least = (float(v.rstrip(" %")) for v in row[3].split(", "))
-        assert lesser == least and row[4] == ("1 of 1" if lesser >= 95.0 else "0 of 1") and row[6] == "0 |"
+        assert lesser == least and (row[4] == "1 of 1") == (lesser >= 95.0)
     verdict = next(line for line in lines if line.startswith("The issue's target over the five routes"))
     assert "two UAVs: " in verdict and "three UAVs: " in verdict and "perfect prediction: " in verdict
     assert section_team_split_seeds(None)[0][2].startswith("Not measured")

@@ -314,16 +314,15 @@ def section_team_switch(b: Batch | None, best: Batch | None) -> tuple[list[str],
         ([""] + [verdict] if verdict else []) + [""], []
 
 
-_KNOWN = {"predictor": "route-aware", "prediction_signal_timing": False,
-          "prediction.base_m": RouteAwareParams().base_m}  # the route-aware predictor at its defaults
-_EXACT = {**_KNOWN, "prediction.base_m": 0.0, "prediction.growth_m_per_slot": 0.0,
+_ROUTE_KNOWN = {"predictor": "route-aware", "prediction_signal_timing": False, "prediction.start_hedge_slots": 0,
+                "prediction.base_m": RouteAwareParams().base_m}  # the route-aware predictor at its defaults
+_EXACT = {**_ROUTE_KNOWN, "prediction.base_m": 0.0, "prediction.growth_m_per_slot": 0.0,
           "prediction.heading_spread": False}  # the route-aware prediction taken as exact (no radius e, no spread)
 _ORACLE = {"predictor": "oracle", "prediction_signal_timing": False, "prediction.base_m": None}
-_ROUTE_KNOWN = {**_KNOWN, "prediction.start_hedge_slots": 0}
 PREDICTION_ARMS = ((_ROUTE_KNOWN, "route known"),
                    ({**_ROUTE_KNOWN, "prediction_signal_timing": True}, "route and light timing known"),
                    ({**_ROUTE_KNOWN, "prediction.start_hedge_slots": 1}, "route known, start hedge"),
-                   ({**_EXACT, "prediction.start_hedge_slots": 0}, "route known, taken as exact"),
+                   (_EXACT, "route known, taken as exact"),
                    ({**_ORACLE, "prediction.start_hedge_slots": None}, "perfect prediction"))  # team-prediction
 
 
@@ -397,8 +396,10 @@ def section_team_hedge(b: Batch | None, scenario: str = "team-hedge-seeds") -> t
 SPLIT_PREDICTION_ARMS = (({"predictor": "route-aware", "prediction.start_hedge_slots": 0}, "routes known"),
                          ({"predictor": "route-aware", "prediction.start_hedge_slots": 1}, "routes known, start hedge"),
                          ({"predictor": "oracle", "prediction.start_hedge_slots": None}, "perfect prediction"))
-SPLIT_SEEDS_ARMS = (({"team.uavs": 2, **_KNOWN}, "two UAVs"), ({"team.uavs": 3, **_KNOWN}, "three UAVs"),
-                    ({"team.uavs": 2, **_KNOWN, "prediction_signal_timing": True}, "two UAVs, light timing known"),
+SPLIT_SEEDS_ARMS = (({"team.uavs": 2, **_ROUTE_KNOWN}, "two UAVs"), ({"team.uavs": 3, **_ROUTE_KNOWN}, "three UAVs"),
+                    ({"team.uavs": 2, **_ROUTE_KNOWN, "prediction_signal_timing": True},
+                     "two UAVs, light timing known"),
+                    ({"team.uavs": 2, **_ROUTE_KNOWN, "prediction.start_hedge_slots": 1}, "two UAVs, start hedge"),
                     ({"team.uavs": 2, **_EXACT}, "two UAVs, prediction taken as exact"),
                     ({"team.uavs": 3, **_EXACT}, "three UAVs, prediction taken as exact"),
                     ({"team.uavs": 2, **_ORACLE}, "two UAVs, perfect prediction"))  # team-split-seeds
@@ -420,7 +421,8 @@ def section_team_split_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
                        "1-3), routes known, the UAVs in 10 m altitude layers with the team's 2 m zone margin: two "
                        "UAVs (each alone with its target after the split) and three (the spare one dealt by "
                        "coverage, the default); two UAVs with the lights' switching times known "
-                       "(`prediction_signal_timing`); two and three UAVs taking the route-aware prediction as exact "
+                       "(`prediction_signal_timing`) and with the start hedge (`prediction.start_hedge_slots` 1); "
+                       "two and three UAVs taking the route-aware prediction as exact "
                        "(no radius e: `prediction.base_m` and `growth_m_per_slot` 0, no `heading_spread`; the 2 m "
                        "margin kept); and two UAVs with the `oracle`'s perfect prediction (SUMO drives the mission "
                        "once without the UAVs to record the targets' tracks). Columns as in the split sections "
