@@ -402,7 +402,8 @@ SPLIT_SEEDS_ARMS = (({"team.uavs": 2, **_ROUTE_KNOWN}, "two UAVs"), ({"team.uavs
                     ({"team.uavs": 2, **_ROUTE_KNOWN, "prediction.start_hedge_slots": 1}, "two UAVs, start hedge"),
                     ({"team.uavs": 2, **_EXACT}, "two UAVs, prediction taken as exact"),
                     ({"team.uavs": 3, **_EXACT}, "three UAVs, prediction taken as exact"),
-                    ({"team.uavs": 2, **_ORACLE}, "two UAVs, perfect prediction"))  # team-split-seeds
+                    ({"team.uavs": 2, **_ORACLE}, "two UAVs, perfect prediction"),
+                    ({"team.uavs": 3, **_ORACLE}, "three UAVs, perfect prediction"))  # team-split-seeds
 
 
 def section_team_split_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
@@ -424,9 +425,9 @@ def section_team_split_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
                        "(`prediction_signal_timing`) and with the start hedge (`prediction.start_hedge_slots` 1); "
                        "two and three UAVs taking the route-aware prediction as exact "
                        "(no radius e: `prediction.base_m` and `growth_m_per_slot` 0, no `heading_spread`; the 2 m "
-                       "margin kept); and two UAVs with the `oracle`'s perfect prediction (SUMO drives the mission "
-                       "once without the UAVs to record the targets' tracks). Columns as in the split sections "
-                       "above.", SPLIT_SEEDS_ARMS)
+                       "margin kept); and two and three UAVs with the `oracle`'s perfect prediction (SUMO drives "
+                       "the mission once without the UAVs to record the targets' tracks). Columns as in the split "
+                       "sections above.", SPLIT_SEEDS_ARMS)
 
 
 def _split_arms(b: Batch | None, title: str, scenario: str, what: str, intro: str,
