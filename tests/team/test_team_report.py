@@ -67,7 +67,9 @@ def test_the_split_and_relay_sections_read_their_batches(tmp_path) -> None:
     assert row[1] == "2" and row[2] == "–" and row[3] == "1"  # two UAVs for two targets: no relay
     lesser, least = (float(v.rstrip(" %")) for v in row[4].split(", "))
     assert lesser == least and 0.0 <= lesser <= 100.0  # one run: its mean is its least
-    assert row[5] == ("1 of 1" if lesser >= 95.0 else "0 of 1") and row[10].startswith("0")
+    each = [float(v.rstrip(" %")) for v in row[5].split(", ")]  # target 0's and target 1's, one run each
+    assert len(each) == 2 and min(each) == lesser
+    assert row[6] == ("1 of 1" if lesser >= 95.0 else "0 of 1") and row[11].startswith("0")
     assert any(line.startswith("The issue's target, each target ≥ 95 %") for line in lines)
     results = t_junction_batch(tmp_path / "predicted", "team-split-prediction", ["route", "predictor"],
                                '[[grid]]\nseed = [1]\n"team.uavs" = [2]\n"team.targets" = [2]\n'
@@ -80,7 +82,7 @@ def test_the_split_and_relay_sections_read_their_batches(tmp_path) -> None:
                                                   ("perfect prediction", "1")]
     for row in rows:  # one run each: its lesser target's mean is its least, and it meets the target or not
         lesser, least = (float(v.rstrip(" %")) for v in row[3].split(", "))
-        assert lesser == least and row[4] == ("1 of 1" if lesser >= 95.0 else "0 of 1")
+        assert lesser == least and row[5] == ("1 of 1" if lesser >= 95.0 else "0 of 1")
     assert next(line for line in lines if line.startswith("The issue's target over the five routes")).count(
         " of 1 runs") == 3
     assert section_team_split_prediction(None)[0][2].startswith("Not measured")
@@ -121,20 +123,27 @@ def test_the_split_seeds_section_has_a_row_per_team_size(tmp_path) -> None:
                                                   ("two UAVs, prediction taken as exact", "1"),
                                                   ("two UAVs, perfect prediction", "1")]
     for row in rows:
-        assert row[4] in ("1 of 1", "0 of 1") and row[6] == "0 |"  # the T junction's targets part
+        assert row[5] in ("1 of 1", "0 of 1") and row[7] == "0 |"  # the T junction's targets part
         lesser, least = (float(v.rstrip(" %")) for v in row[3].split(", "))
-        assert lesser == least and (row[4] == "1 of 1") == (lesser >= 95.0)
+        assert lesser == least and (row[5] == "1 of 1") == (lesser >= 95.0)
+        assert min(float(v.rstrip(" %")) for v in row[4].split(", ")) == lesser
     verdict = next(line for line in lines if line.startswith("The issue's target over the five routes"))
     assert "two UAVs: " in verdict and "three UAVs: " in verdict and "perfect prediction: " in verdict
     assert section_team_split_seeds(None)[0][2].startswith("Not measured")
 
 
 def test_the_split_cells_count_only_the_runs_whose_targets_parted() -> None:
-    team = {"targets": [{"covered_slots": 9, "tracked_slots": 10}] * 2}
-    ms = [{"coverage_after_split_min": v, "team": team} for v in (0.97, 0.90, None)]  # None: never parted
-    assert _after_split(ms) == (("93.5 %, 90.0 %", "1 of 2 (1 not parted)", "90.00 %"), "1 of 2 runs (1 not parted)")
-    assert _after_split(ms[:2])[1] == "1 of 2 runs"
-    assert _after_split(ms[2:])[0][:2] == ("–", "0 of 0 (1 not parted)")
+    def run(after: tuple[float | None, float | None]) -> dict:
+        targets = [{"covered_slots": 9, "tracked_slots": 10, "coverage_after_split": a} for a in after]
+        least = None if None in after else min(after)
+        return {"coverage_after_split_min": least, "team": {"targets": targets}}
+
+    ms = [run((1.0, 0.97)), run((0.90, 0.98)), run((None, None))]  # the third never parted
+    assert _after_split(ms) == (("93.5 %, 90.0 %", "95.0 %, 97.5 %", "1 of 2 (1 not parted)", "90.00 %"),
+                                "1 of 2 runs (1 not parted), each target 95.0 %, 97.5 % averaged over runs")
+    assert _after_split(ms[:2])[1] == "1 of 2 runs, each target 95.0 %, 97.5 % averaged over runs"
+    assert _after_split(ms[2:])[0][:3] == ("–", "–", "0 of 0 (1 not parted)")
+    assert _after_split(ms[2:])[1] == "0 of 0 runs (1 not parted)"
 
 
 def test_the_layers_section_sets_layered_runs_beside_one_altitude(tmp_path) -> None:
@@ -241,8 +250,8 @@ def test_the_margin_section_sets_two_targets_that_part_beside_the_split_batch(tm
     assert [(row[1], row[2], row[3]) for row in rows] == [("one altitude", "0 m", "1"), ("one altitude", "2 m", "1")]
     twin = next(line.split(" | ") for line in section_team_split(load_batch(split, "team-split"))[0]
                 if line.startswith("| five routes |"))
-    assert (rows[0][4], rows[0][5], rows[0][6]) == (twin[4], twin[5], twin[6])  # lesser, both >= 95 %, both pooled
-    assert rows[1][5] in ("0 of 1", "1 of 1") and rows[1][7] == "0 |"
+    assert rows[0][4:8] == twin[4:8]  # lesser, each target, both >= 95 %, both pooled
+    assert rows[1][6] in ("0 of 1", "1 of 1") and rows[1][8] == "0 |"
 
 
 def test_the_switch_section_sets_each_penalty_beside_the_default_in_team_best(tmp_path) -> None:

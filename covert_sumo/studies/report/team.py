@@ -26,6 +26,8 @@ from covert_sumo.team.params import Team
 TEAM_PREDICTORS = (("route-aware", "route known"), ("road-network", "route hidden"))
 COVERAGE_TARGET = 0.995  # issue 14: two UAVs, one target, the five routes other than west-oakland-3, pooled
 SPLIT_TARGET = 0.95  # issue 14: two targets that part, each target's coverage after the split
+SPLIT_COLUMNS = (f"lesser target after the split (mean, least) | each target after the split (mean) | "
+                 f"both ≥ {100 * SPLIT_TARGET:.0f} %")
 
 
 def _covered(m: dict[str, Any]) -> tuple[int, int]:
@@ -142,13 +144,14 @@ def section_team_split(b: Batch | None, scenario: str = "team-split", flown: str
             "(`covert_sumo.sim.split`); both routes known to the team (route-aware). After the split: the slots "
             "from the one that ends at the first observation past the parting to the end, tracked or not. 'Lesser "
             "target': per run the lower of the two targets' coverage after the split (mean and least over runs); "
+            "'each target': target 0's and target 1's coverage after the split, each averaged over the runs; "
             "'both ≥ 95 %': runs in which each target is covered in at least 95 % of its slots after the split, of "
             "the runs whose targets parted before the first one arrived; "
             "coverage: both targets' tracked slots, pooled over runs; relays dealt: to the target least covered "
             "so far (`relay_by_coverage`, the default) or relay r to target r mod M (–: no relay).", "",
-            "| routes | UAVs | relays dealt | runs | lesser target after the split (mean, least) | both ≥ 95 % | "
+            "| routes | UAVs | relays dealt | runs | " + SPLIT_COLUMNS + " | "
             "coverage | hand-offs / run | exposure | least distance | slots below separation |",
-            "|---|---|---|---|---|---|---|---|---|---|---|"]
+            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     met = []
     for name, members in [("all routes", [str(r) for r in b.values("route")]),
                           *_route_groups([str(r) for r in b.values("route")])]:
@@ -167,7 +170,8 @@ def section_team_split(b: Batch | None, scenario: str = "team-split", flown: str
             if name == "all routes":
                 met.append(f"{uavs} UAVs{'' if how == '–' else f', relays {how}'}: {runs_met}")
     if met:
-        out += ["", f"The issue's target, each target ≥ {100 * SPLIT_TARGET:.0f} % after the split: "
+        out += ["", f"The issue's target, each target ≥ {100 * SPLIT_TARGET:.0f} % after the split (per run: the runs "
+                "meeting it; over the runs: each target's mean): "
                 + "; ".join(met) + "."]
     return out + [""], []
 
@@ -436,8 +440,8 @@ def _split_arms(b: Batch | None, title: str, scenario: str, what: str, intro: st
     out = _head(title, scenario, b)
     if b is None:
         return out, []
-    out += [intro, "", f"| routes | {what} | runs | lesser target after the split (mean, least) | both ≥ 95 % | "
-            "coverage | slots below separation |", "|---|---|---|---|---|---|---|"]
+    out += [intro, "", f"| routes | {what} | runs | {SPLIT_COLUMNS} | "
+            "coverage | slots below separation |", "|---|---|---|---|---|---|---|---|"]
     met = []
     for name, members in _route_groups([str(r) for r in b.values("route")]):
         for labels, label in arms:
@@ -450,7 +454,7 @@ def _split_arms(b: Batch | None, title: str, scenario: str, what: str, intro: st
                 met.append(f"{label}: {runs_met}")
     if met:
         out += ["", f"The issue's target over the five routes, each target ≥ {100 * SPLIT_TARGET:.0f} % after the "
-                "split: " + "; ".join(met) + "."]
+                "split (per run: the runs meeting it; over the runs: each target's mean): " + "; ".join(met) + "."]
     return out + [""], []
 
 
@@ -506,27 +510,33 @@ def section_team_margin(b: Batch | None, same: Batch | None, split: Batch | None
                                  f"{_separation(ms)[1]} |")
     if table:
         out += ["two targets that part:", "",
-                "| routes | team | zone margin | runs | lesser target after the split (mean, least) | both ≥ 95 % | "
-                "coverage | slots below separation |", "|---|---|---|---|---|---|---|---|", *table, ""]
+                "| routes | team | zone margin | runs | " + SPLIT_COLUMNS + " | "
+                "coverage | slots below separation |", "|---|---|---|---|---|---|---|---|---|", *table, ""]
     return out, []
 
 
-def _after_split(ms: list[dict[str, Any]]) -> tuple[tuple[str, str, str], str]:
-    """Two targets that part: the cells (lesser target, both >= 95 %, coverage) and the verdict's 'n of N runs'.
+def _after_split(ms: list[dict[str, Any]]) -> tuple[tuple[str, str, str, str], str]:
+    """Two targets that part: the cells (lesser target, each target, both >= 95 %, coverage) and the verdict.
 
     Lesser: per run the lower of the two targets' coverage after the split (mean and least over runs; a run
     whose targets did not part before the first one arrived, its ``coverage_after_split_min`` None, has none);
-    coverage: both targets' covered over tracked slots, pooled over runs.
+    each target: target j's coverage after the split, averaged over the runs that parted (the issue's "coverage
+    of each after the split" read over the batch, where 'both >= 95 %' reads it per run); coverage: both
+    targets' covered over tracked slots, pooled over runs. The verdict gives both readings.
     """
-    lesser = [float(m["coverage_after_split_min"]) for m in ms
-              if isinstance(m.get("coverage_after_split_min"), (int, float))]
+    parted = [m for m in ms if isinstance(m.get("coverage_after_split_min"), (int, float))]
+    lesser = [float(m["coverage_after_split_min"]) for m in parted]
+    each = [float(np.mean([m["team"]["targets"][j]["coverage_after_split"] for m in parted]))
+            for j in range(len(parted[0]["team"]["targets"]))] if parted else []
     both = sum(v >= SPLIT_TARGET for v in lesser)
     covered = sum(t["covered_slots"] for m in ms for t in m["team"]["targets"])
     tracked = sum(t["tracked_slots"] for m in ms for t in m["team"]["targets"])
     cell = f"{100 * np.mean(lesser):.1f} %, {100 * min(lesser):.1f} %" if lesser else "–"
+    per_target = ", ".join(f"{100 * v:.1f} %" for v in each) or "–"
     unparted = f" ({len(ms) - len(lesser)} not parted)" if len(lesser) < len(ms) else ""  # both count those that did
-    return ((cell, f"{both} of {len(lesser)}{unparted}", f"{100 * covered / max(tracked, 1):.2f} %"),
-            f"{both} of {len(lesser)} runs{unparted}")
+    verdict = f"{both} of {len(lesser)} runs{unparted}" + (f", each target {per_target} averaged over runs"
+                                                           if each else "")
+    return (cell, per_target, f"{both} of {len(lesser)}{unparted}", f"{100 * covered / max(tracked, 1):.2f} %"), verdict
 
 
 def _targets(row: dict[str, Any]) -> int:
