@@ -299,6 +299,14 @@ class ForwardDP:
         stages (commit 7e2eb84, reverted in 9deb8eb) was measured worse with ``covert-sumo run
         --route R --seed S`` over seeds 1-10 of the six known routes (in zone 95.8 % against
         96.2 %, 33 against 37 runs meeting both targets, though 736 against 1119 recovery plans).
+        Two UAVs following two targets that part (``scenarios/team-split-seeds.toml``, two-UAV arm, the
+        five routes other than west-oakland-3): of the 335 slots a target lost after it was first
+        covered, its assigned UAV flew 325 on a soft plan that ends it outside the zone planned in. Two
+        variants of its penalty were measured in ad-hoc runs of that arm (not recorded) and not kept:
+        each stage's penalty also counting the violation of the zone without uncertainty ten times, so
+        that a recovery ends in the true zone where it can (both targets >= 95 % after the split in 38
+        against 37 of 49 runs), and the look-ahead stages' penalties weighted 0.1, so that the coming
+        slots count more (37 of 49).
         """
         alpha0, dist0 = zones[0].relative(start.x, start.y)
         stages = [_Labels(np.array([start.x]), np.array([start.y]), np.array([start.heading]),

@@ -166,14 +166,16 @@ def _rows(lines: list[str]) -> dict[str, list[str]]:
 
 
 def test_the_ahead_sections_pair_the_seeds_with_and_without_the_rule(tmp_path) -> None:
-    for name, section, grid, labels in (
+    for case, (name, section, grid, labels) in enumerate((
             ("team-ahead", section_team_ahead, '"team.relay_ahead" = [false, true]', ("off", "on")),
             ("team-turn-ahead", section_team_turn_ahead, '"team.relay_turn_ahead_m" = [0.0, 80.0]', ("0 m", "80 m")),
             ("team-hedge-seeds", section_team_hedge, '"prediction.start_hedge_slots" = [0, 1]', ("off", "1 slot")),
+            ("team-hedge-seeds", section_team_hedge, '"prediction.growth_m_per_slot" = [1.0, 0.5]',
+             ("off", "off, radius growth 0.5 m/slot")),
             ("team-hedge-hidden", lambda b: section_team_hedge(b, "team-hedge-hidden"),
-             '"prediction.start_hedge_slots" = [0, 1]\npredictor = "road-network"', ("off", "1 slot"))):
+             '"prediction.start_hedge_slots" = [0, 1]\npredictor = "road-network"', ("off", "1 slot")))):
         key = grid.split(" = ")[0].strip('"')
-        results = t_junction_batch(tmp_path / name, name, ["route", key], f'seed = [1]\n"team.uavs" = [2]\n{grid}',
+        results = t_junction_batch(tmp_path / str(case), name, ["route", key], f'seed = [1]\n"team.uavs" = [2]\n{grid}',
                                    max_slots=20)
         rows = _rows(section(load_batch(results, name))[0])
         off, on = labels
@@ -273,7 +275,7 @@ def test_the_switch_section_sets_each_penalty_beside_the_default_in_team_best(tm
 def test_the_prediction_section_sets_each_predictor_beside_the_route_known_twin(tmp_path) -> None:
     results = t_junction_batch(tmp_path, "team-prediction", ["predictor", "prediction_signal_timing",
                                                              "prediction.start_hedge_slots", "prediction.base_m",
-                                                             "team.uavs", "route"],
+                                                             "prediction.growth_m_per_slot", "team.uavs", "route"],
                                '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
                                'predictor = "route-aware"\nprediction_signal_timing = [false, true]\n'
                                '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
@@ -284,18 +286,21 @@ def test_the_prediction_section_sets_each_predictor_beside_the_route_known_twin(
                                '"prediction.base_m" = 0.0\n"prediction.growth_m_per_slot" = 0.0\n'
                                '"prediction.heading_spread" = false\n'
                                '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
+                               'predictor = "route-aware"\nprediction_signal_timing = false\n'
+                               '"prediction.growth_m_per_slot" = 0.5\n'
+                               '[[grid]]\nseed = [1]\n"team.uavs" = [1, 2]\n"team.layer_spacing_m" = [10.0]\n'
                                'predictor = "oracle"\nprediction_signal_timing = false', max_slots=25)
     batch = load_batch(results, "team-prediction")
     assert batch is not None
     # each run's coverage set so that every arm differs: the lone UAV and the oracle beat the predictors two UAVs have
-    covered = {("route-aware", False, 0, 0.5, 2): 90, ("route-aware", True, 0, 0.5, 2): 95,
-               ("route-aware", False, 1, 0.5, 2): 92, ("route-aware", False, 0, 0.0, 2): 93,
-               ("oracle", False, None, None, 2): 99}
+    covered = {("route-aware", False, 0, 0.5, 1.0, 2): 90, ("route-aware", True, 0, 0.5, 1.0, 2): 95,
+               ("route-aware", False, 1, 0.5, 1.0, 2): 92, ("route-aware", False, 0, 0.0, 0.0, 2): 93,
+               ("route-aware", False, 0, 0.5, 0.5, 2): 94, ("oracle", False, None, None, None, 2): 99}
     for row in batch.rows:
         labels, metrics = row["labels"], row["metrics"]
         key = (labels["predictor"], labels["prediction_signal_timing"], labels["prediction.start_hedge_slots"],
-               labels["prediction.base_m"], int(labels["team.uavs"]))
-        if key[4] == 1:
+               labels["prediction.base_m"], labels["prediction.growth_m_per_slot"], int(labels["team.uavs"]))
+        if key[5] == 1:
             metrics.update(in_zone_share=1.0)
         else:
             metrics["team"]["targets"][0].update(covered_slots=covered[key], tracked_slots=100)
@@ -303,11 +308,13 @@ def test_the_prediction_section_sets_each_predictor_beside_the_route_known_twin(
     rows = {row[1]: row for row in (line.split(" | ") for line in lines if line.startswith("| five routes |"))}
     assert list(rows) == [f"{arm}, {team}" for team in ("1 UAV", "2 UAVs in layers")
                           for arm in ("route known", "route and light timing known", "route known, start hedge",
-                                      "route known, taken as exact", "perfect prediction")]
+                                      "route known, taken as exact", "route known, radius growth 0.5 m/slot",
+                                      "perfect prediction")]
     assert [rows[f"{arm}, 2 UAVs in layers"][3] for arm in ("route known", "route and light timing known",
                                                              "route known, start hedge", "route known, taken as exact",
+                                                             "route known, radius growth 0.5 m/slot",
                                                              "perfect prediction")] == \
-        ["90.00 %", "95.00 %", "92.00 %", "93.00 %", "99.00 %"]
+        ["90.00 %", "95.00 %", "92.00 %", "93.00 %", "94.00 %", "99.00 %"]
     for label, row in rows.items():  # each paired with the route-known run of its team, the baseline with none
         baseline = label in ("route known, 1 UAV", "route known, 2 UAVs in layers")
         assert row[5] == "–" if baseline else row[5] == "1 of 1"

@@ -319,14 +319,17 @@ def section_team_switch(b: Batch | None, best: Batch | None) -> tuple[list[str],
 
 
 _ROUTE_KNOWN = {"predictor": "route-aware", "prediction_signal_timing": False, "prediction.start_hedge_slots": 0,
-                "prediction.base_m": RouteAwareParams().base_m}  # the route-aware predictor at its defaults
+                "prediction.base_m": RouteAwareParams().base_m,
+                "prediction.growth_m_per_slot": RouteAwareParams().growth_m_per_slot}  # the route-aware defaults
 _EXACT = {**_ROUTE_KNOWN, "prediction.base_m": 0.0, "prediction.growth_m_per_slot": 0.0,
           "prediction.heading_spread": False}  # the route-aware prediction taken as exact (no radius e, no spread)
+_SLOW_GROWTH = {**_ROUTE_KNOWN, "prediction.growth_m_per_slot": 0.5}  # the radius e growing 0.5 m per slot
 _ORACLE = {"predictor": "oracle", "prediction_signal_timing": False, "prediction.base_m": None}
 PREDICTION_ARMS = ((_ROUTE_KNOWN, "route known"),
                    ({**_ROUTE_KNOWN, "prediction_signal_timing": True}, "route and light timing known"),
                    ({**_ROUTE_KNOWN, "prediction.start_hedge_slots": 1}, "route known, start hedge"),
                    (_EXACT, "route known, taken as exact"),
+                   (_SLOW_GROWTH, "route known, radius growth 0.5 m/slot"),
                    ({**_ORACLE, "prediction.start_hedge_slots": None}, "perfect prediction"))  # team-prediction
 
 
@@ -344,8 +347,10 @@ def section_team_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
             "known with the start hedge (`prediction.start_hedge_slots` 1: where the target waits at a red light, "
             "the zones also hold, where they can, for it one slot gone), the route known with the prediction taken "
             "as exact (no radius e: `prediction.base_m` and `growth_m_per_slot` 0, no `heading_spread`; a team "
-            "keeps its 2 m margin), and the `oracle` (SUMO drives the mission once without the UAVs to record the "
-            "target's track, which the planner then reads ahead: the paper's perfect prediction). Only the "
+            "keeps its 2 m margin), the route known with the radius e growing 0.5 m per slot "
+            "(`prediction.growth_m_per_slot` 0.5, against 1 by default: e_k = 0.5 + 0.5 k m), and the `oracle` "
+            "(SUMO drives the mission once without the UAVs to record the target's track, which the planner then "
+            "reads ahead: the paper's perfect prediction). Only the "
             "prediction differs between twins; "
             "'≥ route known' pairs each run with the route-known run of the same UAVs, route and seed. Pooled over "
             "routes, what perfect prediction gains indicates what a better predictor could; it is no bound per run "
@@ -372,7 +377,8 @@ HEDGE_BATCHES = {  # the start hedge's batches: scenario -> (title, what they fl
                          "Two UAVs in 10 m altitude layers with the team's 2 m zone margin, the route known, on seeds "
                          "11-20: the route-aware predictor's start hedge (`prediction.start_hedge_slots`) off and at "
                          "1 slot, the count picked on seeds 1-10 in ad-hoc runs (README, 'The start hedge'; the "
-                         "section above has the 1-slot arm)."),
+                         "section above has the 1-slot arm), and the hedge off with the radius e growing 0.5 m per "
+                         "slot (`prediction.growth_m_per_slot`, 1 by default; the section above has that arm too)."),
     "team-hedge-hidden": ("the start hedge with the route hidden",
                           "Two UAVs in 10 m altitude layers with the team's 2 m zone margin, the route hidden (the "
                           "road-network predictor: each route branch standing at a red light gets a twin one slot "
@@ -386,15 +392,20 @@ def section_team_hedge(b: Batch | None, scenario: str = "team-hedge-seeds") -> t
     out = _head(title, scenario, b)
     if b is None:
         return out, []
-    out += [f"{flown} Coverage pooled, hand-offs per run (mean); 'on ≥ off': seeds whose coverage with the hedge "
-            "is at least that without.", ""]
-    key = "prediction.start_hedge_slots"
+    out += [f"{flown} Coverage pooled, hand-offs per run (mean); 'on ≥ off': seeds whose coverage with the arm "
+            "is at least that with the hedge off.", ""]
+    key, growth = "prediction.start_hedge_slots", "prediction.growth_m_per_slot"
+    default_growth = RouteAwareParams().growth_m_per_slot
 
-    def label(m: Any) -> str:
-        return f"{int(m)} slot{'s' * (int(m) > 1)}" if m else "off"
+    def label(m: Any, g: Any) -> str:  # g None: a batch without the growth as a grid key (at its default)
+        hedge = f"{int(m)} slot{'s' * (int(m) > 1)}" if m else "off"
+        return hedge if g is None or labels_equal(g, default_growth) else f"{hedge}, radius growth {float(g):g} m/slot"
 
-    verdict = _verdict([(label(m), b.finished_rows(**{key: m})) for m in b.values(key)])
-    return out + _off_on(b, key, "start hedge", label) + ([""] + [verdict] if verdict else []) + [""], []
+    arms = [(label(m, g), runs) for m, g in itertools.product(b.values(key), b.values(growth))
+            if (runs := b.finished_rows(**{key: m, growth: g}))]
+    verdict = _verdict(arms)
+    return (out + _arms(arms, "off", "start hedge", "on ≥ off", hand_offs=True) + ([""] + [verdict] if verdict else [])
+            + [""]), []
 
 
 SPLIT_PREDICTION_ARMS = (({"predictor": "route-aware", "prediction.start_hedge_slots": 0}, "routes known"),
@@ -406,6 +417,8 @@ SPLIT_SEEDS_ARMS = (({"team.uavs": 2, **_ROUTE_KNOWN}, "two UAVs"), ({"team.uavs
                     ({"team.uavs": 2, **_ROUTE_KNOWN, "prediction.start_hedge_slots": 1}, "two UAVs, start hedge"),
                     ({"team.uavs": 2, **_EXACT}, "two UAVs, prediction taken as exact"),
                     ({"team.uavs": 3, **_EXACT}, "three UAVs, prediction taken as exact"),
+                    ({"team.uavs": 2, **_SLOW_GROWTH}, "two UAVs, radius growth 0.5 m/slot"),
+                    ({"team.uavs": 3, **_SLOW_GROWTH}, "three UAVs, radius growth 0.5 m/slot"),
                     ({"team.uavs": 2, **_ORACLE}, "two UAVs, perfect prediction"),
                     ({"team.uavs": 3, **_ORACLE}, "three UAVs, perfect prediction"))  # team-split-seeds
 
@@ -429,7 +442,9 @@ def section_team_split_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
                        "(`prediction_signal_timing`) and with the start hedge (`prediction.start_hedge_slots` 1); "
                        "two and three UAVs taking the route-aware prediction as exact "
                        "(no radius e: `prediction.base_m` and `growth_m_per_slot` 0, no `heading_spread`; the 2 m "
-                       "margin kept); and two and three UAVs with the `oracle`'s perfect prediction (SUMO drives "
+                       "margin kept); two and three UAVs with the radius e growing 0.5 m per slot "
+                       "(`prediction.growth_m_per_slot` 0.5, against 1); and two and three UAVs with the `oracle`'s "
+                       "perfect prediction (SUMO drives "
                        "the mission once without the UAVs to record the targets' tracks). Columns as in the split "
                        "sections above.", SPLIT_SEEDS_ARMS)
 
