@@ -541,8 +541,8 @@ def _after_split(ms: list[dict[str, Any]]) -> tuple[tuple[str, str, str, str], s
     """
     parted = [m for m in ms if isinstance(m.get("coverage_after_split_min"), (int, float))]
     lesser = [float(m["coverage_after_split_min"]) for m in parted]
-    each = [float(np.mean([m["team"]["targets"][j]["coverage_after_split"] for m in parted]))
-            for j in range(len(parted[0]["team"]["targets"]))] if parted else []
+    each = [float(np.nanmean([m["team"]["targets"][j]["coverage_after_split"] for m in parted]))
+            for j in range(len(parted[0]["team"]["targets"]))] if parted else []  # NaN: no slot after its split
     both = sum(v >= SPLIT_TARGET for v in lesser)
     covered = sum(t["covered_slots"] for m in ms for t in m["team"]["targets"])
     tracked = sum(t["tracked_slots"] for m in ms for t in m["team"]["targets"])
