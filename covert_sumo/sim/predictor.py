@@ -77,7 +77,9 @@ the prediction's"; ``scenarios/team-prediction.toml``, ``team-hedge-seeds.toml``
 95 % after the split in 39 against 37 of 49 runs with two UAVs and in 47 against 42 with three. (Measured
 and not kept, ad-hoc, not recorded: a radius of 1.5 m that does not grow, two UAVs following two targets
 that part, seeds 1-10: both >= 95 % after the split in 39 against 37 of 49 runs; ``MIN_HALF_WIDTH_RAD``
-0.15 instead of 0.05 on the same runs, stopped after 21 of them: 15 against 16 met it.)
+0.15 instead of 0.05 on the same runs, stopped after 21 of them: 15 against 16 met it; three UAVs with
+the growth at 0.5 and at 1 on seeds 11-15 of the five routes: both >= 95 % in 21 against 20 of the 24
+runs that parted.)
 
 The start hedge (``start_hedge_slots`` m > 0, "driver" model; off by default): holding the lights'
 states, the prediction has a target waiting at a red light stand there for the whole horizon, while

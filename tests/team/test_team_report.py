@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import pytest
@@ -144,6 +145,10 @@ def test_the_split_cells_count_only_the_runs_whose_targets_parted() -> None:
     assert _after_split(ms[:2])[1] == "1 of 2 runs, each target 95.0 %, 97.5 % averaged over runs"
     assert _after_split(ms[2:])[0][:3] == ("–", "–", "0 of 0 (1 not parted)")
     assert _after_split(ms[2:])[1] == "0 of 0 runs (1 not parted)"
+    three = run((0.96, 0.99)), run((0.98, 0.97))  # a third target: never parted in one run (null), no slot in the other
+    three[0]["team"]["targets"].append({"covered_slots": 9, "tracked_slots": 10, "coverage_after_split": None})
+    three[1]["team"]["targets"].append({"covered_slots": 9, "tracked_slots": 10, "coverage_after_split": math.nan})
+    assert _after_split(list(three))[0][1] == "97.0 %, 98.0 %, –"
 
 
 def test_the_layers_section_sets_layered_runs_beside_one_altitude(tmp_path) -> None:

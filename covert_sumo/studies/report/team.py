@@ -403,9 +403,10 @@ def section_team_hedge(b: Batch | None, scenario: str = "team-hedge-seeds") -> t
 
     arms = [(label(m, g), runs) for m, g in itertools.product(b.values(key), b.values(growth))
             if (runs := b.finished_rows(**{key: m, growth: g}))]
+    baseline = "off" if any(name == "off" for name, _ in arms) else None  # none finished yet: nothing paired
     verdict = _verdict(arms)
-    return (out + _arms(arms, "off", "start hedge", "on ≥ off", hand_offs=True) + ([""] + [verdict] if verdict else [])
-            + [""]), []
+    return (out + _arms(arms, baseline, "start hedge", "on ≥ off", hand_offs=True)
+            + ([""] + [verdict] if verdict else []) + [""]), []
 
 
 SPLIT_PREDICTION_ARMS = (({"predictor": "route-aware", "prediction.start_hedge_slots": 0}, "routes known"),
@@ -541,17 +542,25 @@ def _after_split(ms: list[dict[str, Any]]) -> tuple[tuple[str, str, str, str], s
     """
     parted = [m for m in ms if isinstance(m.get("coverage_after_split_min"), (int, float))]
     lesser = [float(m["coverage_after_split_min"]) for m in parted]
-    each = [float(np.nanmean([m["team"]["targets"][j]["coverage_after_split"] for m in parted]))
-            for j in range(len(parted[0]["team"]["targets"]))] if parted else []  # NaN: no slot after its split
+    each = []  # per target, the mean of its coverage after the split over the runs where it has one
+    for j in range(len(parted[0]["team"]["targets"]) if parted else 0):
+        shares = [v for m in parted if (v := _share_of(m["team"]["targets"][j])) is not None]
+        each.append(float(np.mean(shares)) if shares else math.nan)
     both = sum(v >= SPLIT_TARGET for v in lesser)
     covered = sum(t["covered_slots"] for m in ms for t in m["team"]["targets"])
     tracked = sum(t["tracked_slots"] for m in ms for t in m["team"]["targets"])
     cell = f"{100 * np.mean(lesser):.1f} %, {100 * min(lesser):.1f} %" if lesser else "–"
-    per_target = ", ".join(f"{100 * v:.1f} %" for v in each) or "–"
+    per_target = ", ".join("–" if math.isnan(v) else f"{100 * v:.1f} %" for v in each) or "–"
     unparted = f" ({len(ms) - len(lesser)} not parted)" if len(lesser) < len(ms) else ""  # both count those that did
     verdict = f"{both} of {len(lesser)} runs{unparted}" + (f", each target {per_target} averaged over runs"
                                                            if each else "")
     return (cell, per_target, f"{both} of {len(lesser)}{unparted}", f"{100 * covered / max(tracked, 1):.2f} %"), verdict
+
+
+def _share_of(target: dict[str, Any]) -> float | None:
+    """A target's ``coverage_after_split``, or None where it has none (no split, or no slot after it: null or NaN)."""
+    v = target.get("coverage_after_split")
+    return float(v) if isinstance(v, (int, float)) and not math.isnan(v) else None
 
 
 def _targets(row: dict[str, Any]) -> int:
