@@ -189,6 +189,12 @@ def test_the_ahead_sections_pair_the_seeds_with_and_without_the_rule(tmp_path) -
         assert rows[on][6] == ("1 of 1" if covered[on] >= covered[off] else "0 of 1") and rows[off][6] == "–"
         assert rows[on][7] == rows[off][7] == "0 |"  # no slot below the separation
         assert section(None)[0][2].startswith("Not measured")
+        if name == "team-hedge-seeds":  # while no 'off' run has finished, the other arms are shown unpaired
+            batch = load_batch(results, name)
+            assert batch is not None
+            off_value = 0 if key == "prediction.start_hedge_slots" else 1.0
+            batch.rows = [r for r in batch.rows if r["labels"].get(key) != off_value]
+            assert set(_rows(section(batch)[0])) == {on} and _rows(section(batch)[0])[on][6] == "0 of 0"
 
 
 def test_the_mixed_and_best_sections_set_their_runs_beside_the_team_batch(tmp_path, same_team) -> None:
