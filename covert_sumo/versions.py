@@ -5,8 +5,9 @@ cut-off turn a last-bit difference into another plan, and the run diverges from 
 code and seeds in another environment give other runs: the ``team-best`` batch measured with two
 sets of packages (README, the set-up) differed in 85 of its 120 runs, and its 50 runs with gap
 filling on the five routes lost 57 against 50 of 8,542 slots. So a result records every package
-that computes it and the processor (whose instruction set selects numpy's and LLVM's code paths);
-``constraints.txt`` pins the packages ``make`` installs.
+that computes it, the processor (whose instruction set selects numpy's and LLVM's code paths) and
+numpy's paths in use (``numpy_paths``; importing covert_sumo turns its AVX-512 ones off,
+:mod:`covert_sumo.numpy_paths`); ``constraints.txt`` pins the packages ``make`` installs.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import covert_sumo
+from covert_sumo.numpy_paths import numpy_paths
 
 # key -> the distribution whose arithmetic or data reach a run's numbers ("sumo": the eclipse-sumo wheel)
 NUMERIC_PACKAGES = {"numpy": "numpy", "scipy": "scipy", "numba": "numba", "llvmlite": "llvmlite", "pyproj": "pyproj",
@@ -34,7 +36,7 @@ def cpu_model() -> str:
 
 
 def software_versions() -> dict[str, str]:
-    """covert_sumo's, Python's and each installed :data:`NUMERIC_PACKAGES` version, the machine and the CPU model."""
+    """covert_sumo's, Python's and each :data:`NUMERIC_PACKAGES` version, the machine, CPU model and numpy's paths."""
     out = {"covert_sumo": covert_sumo.__version__, "python": platform.python_version()}
     for key, distribution in NUMERIC_PACKAGES.items():
         try:
@@ -43,10 +45,16 @@ def software_versions() -> dict[str, str]:
             continue
     out["machine"] = platform.machine()
     out["cpu"] = cpu_model()
+    out["numpy_paths"] = numpy_paths()
     return out
 
 
 def describe(versions: dict[str, str]) -> str:
-    """One line of :func:`software_versions`' packages and processor: 'python 3.11.7, numpy 2.4.6, ...; x86_64 CPU'."""
-    packages = ", ".join(f"{k} {v}" for k, v in versions.items() if k not in ("covert_sumo", "machine", "cpu"))
-    return f"{packages}; {versions.get('machine', '?')} {versions.get('cpu') or 'CPU not told'}"
+    """One line of :func:`software_versions`' packages and processor: 'python 3.11.7, numpy 2.4.6, ...; x86_64 CPU'.
+
+    The processor is followed by numpy's paths where they were recorded: '(numpy paths X86_V3)'.
+    """
+    packages = ", ".join(f"{k} {v}" for k, v in versions.items()
+                         if k not in ("covert_sumo", "machine", "cpu", "numpy_paths"))
+    paths = f" (numpy paths {versions['numpy_paths'] or 'baseline'})" if "numpy_paths" in versions else ""
+    return f"{packages}; {versions.get('machine', '?')} {versions.get('cpu') or 'CPU not told'}{paths}"

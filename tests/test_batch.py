@@ -498,6 +498,10 @@ def test_resuming_a_batch_made_with_other_packages_warns(tmp_path):
     assert package_changes([older, {}], versions) == ["numpy 2.3.1 (now 2.4.6)"]  # covert_sumo's own: the commit's
     assert package_changes([{**versions, "cpu": "Intel Xeon"}], versions) == ["cpu Intel Xeon (now AMD EPYC)"]
     assert package_changes([versions], versions) == []
+    paths = {**versions, "numpy_paths": "X86_V3"}  # recorded since numpy's paths are pinned
+    assert package_changes([versions], paths) == []  # not recorded then: no known change
+    avx512 = {**paths, "numpy_paths": "X86_V3 X86_V4"}
+    assert package_changes([avx512], paths) == ["numpy_paths X86_V3 X86_V4 (now X86_V3)"]
 
 
 def test_a_batch_status_line_names_the_packages_its_sessions_ran_with():
