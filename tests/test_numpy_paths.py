@@ -45,7 +45,7 @@ def test_the_environment_or_numpy_imported_first_keeps_numpys_own_choice() -> No
     assert _child(**{VARIABLE: ""}) == ("", native)  # set empty: numpy's own choice
     variable, paths = _child("import numpy; ")
     assert paths == native  # too late to pin this process: recorded as it is
-    assert variable is not None and AVX512 >= set(variable.split())  # the processes it starts are pinned
+    assert variable is not None and set(variable.split()) <= AVX512  # the processes it starts are pinned
 
 
 def test_a_results_packages_line_names_numpys_paths() -> None:
