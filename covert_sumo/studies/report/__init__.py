@@ -4,7 +4,7 @@ Reads the batch folders ``<results>/batch/{paper-fig6, paper-fig8, turns, real-r
 co-sim-seeds, junctions, city-sample, vehicles, team, team-split, team-relay, team-layers,
 team-ahead, team-mixed, team-turn-ahead, team-best, team-split-best, team-rules, team-margin, team-switch,
 team-prediction, team-hedge-seeds, team-hedge-hidden, team-split-prediction,
-team-split-seeds}`` (whichever exist), recomputes their group tables from the run folders
+team-split-seeds, team-split-other-seeds}`` (whichever exist), recomputes their group tables from the run folders
 (:mod:`covert_sumo.batch.aggregate`), draws their figures (:mod:`covert_sumo.studies.plots`) into
 each batch's ``figures/`` and writes one Markdown file: our
 Table II and Fig. 8 numbers beside the paper's, each of the paper's claims with the comparison that
@@ -57,6 +57,7 @@ from covert_sumo.studies.report.team import (
     section_team_relay,
     section_team_rules,
     section_team_split,
+    section_team_split_other_seeds,
     section_team_split_prediction,
     section_team_split_seeds,
     section_team_switch,
@@ -86,7 +87,8 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                             "city-sample", "vehicles", "team", "team-split", "team-relay", "team-layers", "team-ahead",
                             "team-mixed", "team-turn-ahead", "team-best", "team-split-best", "team-rules",
                             "team-margin", "team-switch", "team-prediction", "team-hedge-seeds",
-                            "team-hedge-hidden", "team-split-prediction", "team-split-seeds")}
+                            "team-hedge-hidden", "team-split-prediction", "team-split-seeds",
+                            "team-split-other-seeds")}
     if not any(batches.values()) and not (results / "terrain" / "terrain.json").is_file():
         raise InputFileError(f"{results / 'batch'}: no batch folders (nor {results / 'terrain' / 'terrain.json'}); run "
                              "e.g. `covert-sumo batch scenarios/paper-fig8.toml` or `covert-sumo terrain` first")
@@ -98,7 +100,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
             ("team-turn-ahead",), ("team-best", "team"), ("team-split-best",),
             ("team-rules", "team"), ("team-margin", "team", "team-split", "team-split-best"),
             ("team-switch", "team-best"), ("team-prediction",), ("team-hedge-seeds",), ("team-hedge-hidden",),
-            ("team-split-prediction",), ("team-split-seeds",))
+            ("team-split-prediction",), ("team-split-seeds",), ("team-split-other-seeds",))
     for names, part in zip(uses, (section_fig6(batches["paper-fig6"], report_dir),
                  section_fig8(batches["paper-fig8"], report_dir, batches["planners"]),
                  section_turns(batches["turns"], report_dir, "## Figs. 9–10: hand-made roads with large turns "
@@ -128,7 +130,8 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                  section_team_hedge(batches["team-hedge-seeds"]),
                  section_team_hedge(batches["team-hedge-hidden"], "team-hedge-hidden"),
                  section_team_split_prediction(batches["team-split-prediction"]),
-                 section_team_split_seeds(batches["team-split-seeds"])), strict=True):
+                 section_team_split_seeds(batches["team-split-seeds"]),
+                 section_team_split_other_seeds(batches["team-split-other-seeds"])), strict=True):
         incomplete = [batch for batch in (batches[name] for name in names) if batch is not None and not batch.complete]
         if not incomplete:
             sections.append(part[0])
