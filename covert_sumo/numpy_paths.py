@@ -4,11 +4,12 @@ At import numpy picks, per math function, the fastest implementation the process
 dispatch). With AVX-512 (numpy's ``X86_V4`` target and above) ``sin``, ``cos``, ``arcsin``,
 ``arctan2``, ``exp``, ... run other code than without, whose results differ in the last bit, and
 the flown plans are a chaotic function of such bits (:mod:`covert_sumo.versions`). Measured on a
-processor with AVX-512 (LLVM's ``znver5``), the same code, packages and seeds: of the
-``team-split-seeds`` batch's runs that the machine without it had made, most flew otherwise
-(README, the set-up); with numpy's AVX-512 paths off, every one the same. The numba kernels
-gave the same runs with LLVM compiling for that processor or for one without AVX-512
-(``NUMBA_CPU_NAME=znver3``): they use no fast-math, so LLVM does not reorder their arithmetic.
+processor with AVX-512 (LLVM's ``znver5``) against runs made on one without, the same code,
+packages and seeds (README, the set-up): of ``team-split``'s 54 runs 45 flew otherwise with
+numpy's own paths; with its AVX-512 paths off, 264 of 264 runs of four batches flew the same.
+In 4 runs checked the numba kernels flew the same with LLVM compiling for that processor or for
+one without AVX-512 (``NUMBA_CPU_NAME=znver3``): they use no fast-math, so LLVM does not reorder
+their arithmetic.
 
 So importing :mod:`covert_sumo` turns numpy's AVX-512 paths off (``NPY_DISABLE_CPU_FEATURES``,
 :func:`pin`) unless the environment sets that variable already (set it empty to keep numpy's own

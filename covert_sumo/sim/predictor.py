@@ -71,15 +71,15 @@ Measured on Helsinki route 1 (SUMO run of the target alone, seed 1, a prediction
 
 The radius' growth (``growth_m_per_slot``, 1 m per slot by default) at 0.5 (README, "How much of it is
 the prediction's"; ``scenarios/team-prediction.toml``, ``team-hedge-seeds.toml``,
-``team-split-seeds.toml``; the five routes other than west-oakland-3): one UAV 97.53 % against 97.67 %
-(seeds 1-10), two UAVs in layers with the team's 2 m margin 99.52 % against 99.44 % on seeds 1-10 but
-99.45 % against 99.49 % on seeds 11-20, so the default stays; two targets that part (seeds 1-10): both >=
-95 % after the split in 39 against 37 of 49 runs with two UAVs and in 47 against 42 with three. (Measured
-and not kept, ad-hoc, not recorded: a radius of 1.5 m that does not grow, two UAVs following two targets
-that part, seeds 1-10: both >= 95 % after the split in 39 against 37 of 49 runs; ``MIN_HALF_WIDTH_RAD``
-0.15 instead of 0.05 on the same runs, stopped after 21 of them: 15 against 16 met it; three UAVs with
-the growth at 0.5 and at 1 on seeds 11-15 of the five routes: both >= 95 % in 21 against 20 of the 24
-runs that parted.)
+``team-split-seeds.toml``, ``team-split-other-seeds.toml``; the five routes other than west-oakland-3):
+one UAV 97.53 % against 97.67 % (seeds 1-10), two UAVs in layers with the team's 2 m margin 99.52 %
+against 99.44 % on seeds 1-10 but 99.45 % against 99.49 % on seeds 11-20, so the default stays; two
+targets that part: both >= 95 % after the split in 39 against 37 of 49 runs with two UAVs and in 47
+against 42 with three on seeds 1-10, in 38 against 32 and 44 against 42 on seeds 11-20: a gain on both
+seed sets with several targets, the setting to choose for them. (Measured and not kept, ad-hoc, not
+recorded: a radius of 1.5 m that does not grow, two UAVs following two targets that part, seeds 1-10:
+both >= 95 % after the split in 39 against 37 of 49 runs; ``MIN_HALF_WIDTH_RAD`` 0.15 instead of 0.05
+on the same runs, stopped after 21 of them: 15 against 16 met it.)
 
 The start hedge (``start_hedge_slots`` m > 0, "driver" model; off by default): holding the lights'
 states, the prediction has a target waiting at a red light stand there for the whole horizon, while

@@ -27,7 +27,8 @@ gap filling, and with it lowered it (99.33 % at 6 m against 99.38 %). Dealing th
 three UAVs over the five routes, 15 of 15, against 12 of 15 at one altitude and 13 of 15 in layers
 with relay r serving target r mod M (``scenarios/team-split.toml``, ``team-split-best.toml``), on
 seeds 1-3; over seeds 1-10 (in layers with the 2 m margin, ``scenarios/team-split-seeds.toml``) 42 of 49
-(47 with the prediction's radius growing 0.5 m per slot).
+(47 with the prediction's radius growing 0.5 m per slot), over seeds 11-20 42 of 49 (44;
+``team-split-other-seeds.toml``).
 The team's zone margin (``zone_margin_m``, every UAV's predicted zones shrunk by that much more)
 is off: 2 m lowers the slots lost with the route known and raises them with it hidden (two UAVs,
 the five routes other than west-oakland-3, seeds 1-10; REPORT, "the team's zone margin" and "altitude

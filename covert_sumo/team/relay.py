@@ -12,8 +12,9 @@ after the split in 15 of 15 runs over the five routes other than west-oakland-3 
 63 against 72 slots lost of 4,995; on west-oakland-3, whose target 0 outruns Vmax, 47 lost either
 way. That was seeds 1-3: over seeds 1-10, with the 2 m margin, 42 of 49
 (``scenarios/team-split-seeds.toml``; 47 of 49 with the prediction's radius growing 0.5 m per slot,
-:mod:`covert_sumo.sim.predictor`). (Measured and not kept: dealing the relays first to the targets
-whose relay would have a branch, a turn or a road turn to cover, keeping its target otherwise: three
+:mod:`covert_sumo.sim.predictor`), over seeds 11-20 42 and 44 of 49 (``team-split-other-seeds.toml``).
+(Measured and not kept: dealing the relays first to the targets whose relay would have a branch, a
+turn or a road turn to cover, keeping its target otherwise: three
 UAVs in 10 m layers on the ``team-split-best`` routes and seeds, with the packages of 15 December, not
 recorded: both targets >= 95 % after the split in 13 of 15 runs over the five routes either way, pooled
 98.86 % against 98.58 %, and west-oakland-3's lesser target 57.6 % against 66.1 %.) It plans in:

@@ -135,20 +135,23 @@ def test_the_split_seeds_section_has_a_row_per_team_size(tmp_path) -> None:
 
 
 def test_the_split_other_seeds_section_pairs_team_size_with_the_radius_growth(tmp_path) -> None:
-    group_by = ["prediction.growth_m_per_slot", "team.uavs", "route"]
-    results = t_junction_batch(tmp_path, "team-split-other-seeds", group_by,
-                               'seed = [1]\n"team.targets" = [2]\npredictor = "route-aware"\n"team.uavs" = [2, 3]\n'
-                               '"prediction.growth_m_per_slot" = [1.0, 0.5]', max_slots=30)
+    grid = '[[grid]]\nseed = [1]\n"team.targets" = [2]\n"team.uavs" = [2, 3]\n'
+    results = t_junction_batch(tmp_path, "team-split-other-seeds",
+                               ["predictor", "prediction.growth_m_per_slot", "team.uavs", "route"],
+                               grid + 'predictor = "route-aware"\n"prediction.growth_m_per_slot" = [1.0, 0.5]\n'
+                               + grid + 'predictor = "oracle"', max_slots=30)
     lines, _ = section_team_split_other_seeds(load_batch(results, "team-split-other-seeds"))
     rows = [line.split(" | ") for line in lines if line.startswith("| five routes |")]
     assert [(row[1], row[2]) for row in rows] == [("two UAVs", "1"), ("three UAVs", "1"),
                                                   ("two UAVs, radius growth 0.5 m/slot", "1"),
-                                                  ("three UAVs, radius growth 0.5 m/slot", "1")]
+                                                  ("three UAVs, radius growth 0.5 m/slot", "1"),
+                                                  ("two UAVs, perfect prediction", "1"),
+                                                  ("three UAVs, perfect prediction", "1")]
     for row in rows:  # one run each: its lesser target's mean is its least, and it meets the target or not
         lesser, least = (float(v.rstrip(" %")) for v in row[3].split(", "))
         assert lesser == least and (row[5] == "1 of 1") == (lesser >= 95.0)
     verdict = next(line for line in lines if line.startswith("The issue's target over the five routes"))
-    assert verdict.count(" of 1 runs") == 4
+    assert verdict.count(" of 1 runs") == 6
     assert section_team_split_other_seeds(None)[0][2].startswith("Not measured")
 
 

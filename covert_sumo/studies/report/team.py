@@ -422,10 +422,13 @@ SPLIT_SEEDS_ARMS = (({"team.uavs": 2, **_ROUTE_KNOWN}, "two UAVs"), ({"team.uavs
                     ({"team.uavs": 3, **_SLOW_GROWTH}, "three UAVs, radius growth 0.5 m/slot"),
                     ({"team.uavs": 2, **_ORACLE}, "two UAVs, perfect prediction"),
                     ({"team.uavs": 3, **_ORACLE}, "three UAVs, perfect prediction"))  # team-split-seeds
-_GROWTH = "prediction.growth_m_per_slot"
-SPLIT_OTHER_SEEDS_ARMS = tuple(({"team.uavs": uavs, _GROWTH: growth}, f"{name}{suffix}")
-                               for growth, suffix in ((RouteAwareParams().growth_m_per_slot, ""),
-                                                      (0.5, ", radius growth 0.5 m/slot"))
+SPLIT_OTHER_SEEDS_ARMS = tuple(({"team.uavs": uavs, **labels}, f"{name}{suffix}")
+                               for labels, suffix in (({"predictor": "route-aware", "prediction.growth_m_per_slot":
+                                                        RouteAwareParams().growth_m_per_slot}, ""),
+                                                      ({"predictor": "route-aware",
+                                                        "prediction.growth_m_per_slot": 0.5},
+                                                       ", radius growth 0.5 m/slot"),
+                                                      ({"predictor": "oracle"}, ", perfect prediction"))
                                for uavs, name in ((2, "two UAVs"), (3, "three UAVs")))  # team-split-other-seeds
 
 
@@ -456,12 +459,12 @@ def section_team_split_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
 
 
 def section_team_split_other_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
-    """Return two targets that part on seeds 11-20, two and three UAVs, the radius growing 1 and 0.5 m per slot."""
+    """Return two targets that part on seeds 11-20, two and three UAVs: the radius growing 1 and 0.5 m/slot, perfect."""
     return _split_arms(b, "two targets that part, seeds 11-20", "team-split-other-seeds", "arm",
-                       "The default and slower-growth arms of the section above (routes known, the UAVs in 10 m "
-                       "altitude layers with the team's 2 m zone margin, two and three UAVs, the radius e growing 1 "
-                       "and 0.5 m per slot) on other seeds, 11-20: whether what seeds 1-10 show holds up. Columns as "
-                       "in the split sections above.", SPLIT_OTHER_SEEDS_ARMS)
+                       "The default, slower-growth and perfect-prediction arms of the section above (routes known, "
+                       "the UAVs in 10 m altitude layers with the team's 2 m zone margin, two and three UAVs: the "
+                       "radius e growing 1 and 0.5 m per slot, and the `oracle`) on other seeds, 11-20: whether what "
+                       "seeds 1-10 show holds up. Columns as in the split sections above.", SPLIT_OTHER_SEEDS_ARMS)
 
 
 def _split_arms(b: Batch | None, title: str, scenario: str, what: str, intro: str,
