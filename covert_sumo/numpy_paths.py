@@ -1,4 +1,4 @@
-"""numpy's instruction-set paths: pinned so that a run flies the same on any x86-64 processor with AVX2, and recorded.
+"""numpy's instruction-set paths: pinned so that a run flies the same on x86-64 processors with AVX2, and recorded.
 
 At import numpy picks, per math function, the fastest implementation the processor has (its CPU
 dispatch). With AVX-512 (numpy's ``X86_V4`` target and above) ``sin``, ``cos``, ``arcsin``,
@@ -14,10 +14,11 @@ their arithmetic.
 So importing :mod:`covert_sumo` turns numpy's AVX-512 paths off (``NPY_DISABLE_CPU_FEATURES``,
 :func:`pin`) unless the environment sets that variable already (set it empty to keep numpy's own
 choice). numpy reads it once, at its import: where numpy was imported before covert_sumo (a
-notebook, pytest), that process keeps its paths and the processes it starts are pinned. Each run records
+notebook, pytest), that process keeps its paths and the processes it starts are pinned; a Dask cluster
+started elsewhere needs the variable in its workers' environment. Each run records
 the paths numpy used (``versions.numpy_paths`` in ``summary.json``, a batch's sessions and the
-bench; :func:`numpy_paths`). Processors without AVX2 (numpy's ``X86_V3``) and other architectures
-run other code still, and may fly other runs.
+bench; :func:`numpy_paths`). Processors without AVX2 (numpy's ``X86_V3``), other architectures and
+other system maths libraries run other code still, and may fly other runs.
 """
 
 from __future__ import annotations

@@ -543,13 +543,13 @@ def stale_code_warning(name: str, folder: Path, code: dict[str, Any], kept: int)
 def package_changes(earlier: Sequence[dict[str, str]], now: dict[str, str]) -> list[str]:
     """Each package (and the processor) of ``now`` differing in a recorded ``earlier`` set: 'numpy 2.3.1 (now 2.4.6)'.
 
-    ``covert_sumo``'s own version is left out (the commit tells the code); an empty ``earlier`` entry, or a key it
-    lacks (``numpy_paths`` before it was recorded), was not recorded.
+    ``covert_sumo``'s own version is left out (the commit tells the code); an empty ``earlier`` entry was not
+    recorded, nor ``numpy_paths`` in an entry from before it was (a package an entry lacks was not installed).
     """
     out = set()
     for then in earlier:
         for key, value in now.items():
-            if key in then and key != "covert_sumo" and then[key] != value:
+            if then and key != "covert_sumo" and then.get(key, value if key == "numpy_paths" else None) != value:
                 out.add(f"{key} {then.get(key)} (now {value})")
     return sorted(out)
 
