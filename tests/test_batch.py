@@ -500,7 +500,7 @@ def test_resuming_a_batch_made_with_other_packages_warns(tmp_path):
     assert package_changes([versions], versions) == []
     paths = {**versions, "numpy_paths": "X86_V3"}  # recorded since numpy's paths are pinned
     assert package_changes([versions], paths) == []  # not recorded then: no known change
-    assert package_changes([versions], {**versions, "pyproj": "3.7.2"}) == ["pyproj None (now 3.7.2)"]  # installed since
+    assert package_changes([versions], {**versions, "pyproj": "3.7.2"}) == ["pyproj None (now 3.7.2)"]  # new since
     avx512 = {**paths, "numpy_paths": "X86_V3 X86_V4"}
     assert package_changes([avx512], paths) == ["numpy_paths X86_V3 X86_V4 (now X86_V3)"]
 
