@@ -5,8 +5,8 @@ Surveillance of Mobile Targets". The numerical core (``geometry``, ``kinematics`
 ``zones``, ``planners``, ``metrics``, ``energy``, ``baselines``, ``mission``) imports
 only numpy and scipy; ``covert_sumo.sim`` wraps SUMO and the OSM map pipeline.
 
-Importing it turns numpy's AVX-512 paths off, so that runs fly the same on x86-64 processors
-with AVX2, with AVX-512 or without (:mod:`covert_sumo.numpy_paths`).
+Importing it turns numpy's AVX-512 paths off, so that a run flies on a processor with AVX-512 as on
+one without (:mod:`covert_sumo.numpy_paths`).
 """
 
 from .numpy_paths import pin as _pin_numpy_paths

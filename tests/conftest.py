@@ -2,6 +2,10 @@
 
 import os
 
+# isort: off
+import covert_sumo  # noqa: F401  (first: it turns numpy's AVX-512 paths off before numba imports numpy)
+
+# isort: on
 import numba
 import pytest
 

@@ -499,8 +499,8 @@ def test_resuming_a_batch_made_with_other_packages_warns(tmp_path):
     assert package_changes([{**versions, "cpu": "Intel Xeon"}], versions) == ["cpu Intel Xeon (now AMD EPYC)"]
     assert package_changes([versions], versions) == []
     paths = {**versions, "numpy_paths": "X86_V3"}  # recorded since numpy's paths are pinned
-    assert package_changes([versions], paths) == []  # not recorded then: no known change
-    assert package_changes([versions], {**versions, "pyproj": "3.7.2"}) == ["pyproj None (now 3.7.2)"]  # new since
+    assert package_changes([versions], paths) == ["numpy_paths not recorded (now X86_V3)"]  # they may have differed
+    assert package_changes([{**paths, "numpy_paths": ""}], paths) == ["numpy_paths '' (now X86_V3)"]  # baseline only
     avx512 = {**paths, "numpy_paths": "X86_V3 X86_V4"}
     assert package_changes([avx512], paths) == ["numpy_paths X86_V3 X86_V4 (now X86_V3)"]
 

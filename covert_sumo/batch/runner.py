@@ -544,13 +544,14 @@ def package_changes(earlier: Sequence[dict[str, str]], now: dict[str, str]) -> l
     """Each package (and the processor) of ``now`` differing in a recorded ``earlier`` set: 'numpy 2.3.1 (now 2.4.6)'.
 
     ``covert_sumo``'s own version is left out (the commit tells the code); an empty ``earlier`` entry was not
-    recorded, nor ``numpy_paths`` in an entry from before it was (a package an entry lacks was not installed).
+    recorded; a key an entry lacks ('numpy_paths not recorded (now X86_V3)': a package not installed then, or
+    numpy's paths before they were recorded) counts as a change, as the runs may have flown otherwise.
     """
     out = set()
     for then in earlier:
         for key, value in now.items():
-            if then and key != "covert_sumo" and then.get(key, value if key == "numpy_paths" else None) != value:
-                out.add(f"{key} {then.get(key)} (now {value})")
+            if then and key != "covert_sumo" and then.get(key) != value:
+                out.add(f"{key} {(then[key] or repr(then[key])) if key in then else 'not recorded'} (now {value})")
     return sorted(out)
 
 

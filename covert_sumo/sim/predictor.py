@@ -75,8 +75,9 @@ the prediction's"; ``scenarios/team-prediction.toml``, ``team-hedge-seeds.toml``
 one UAV 97.53 % against 97.67 % (seeds 1-10), two UAVs in layers with the team's 2 m margin 99.52 %
 against 99.44 % on seeds 1-10 but 99.45 % against 99.49 % on seeds 11-20, so the default stays; two
 targets that part: both >= 95 % after the split in 39 against 37 of 49 runs with two UAVs and in 47
-against 42 with three on seeds 1-10, in 38 against 32 and 44 against 42 on seeds 11-20: a gain on both
-seed sets with several targets, the setting to choose for them. (Measured and not kept, ad-hoc, not
+against 42 with three on seeds 1-10, in 38 against 32 and 44 against 42 on seeds 11-20: the same sign
+on both seed sets with several targets, the three-UAV gains within the spread floating-point chaos alone
+gives (README, the split paragraphs), the setting to try first for them. (Measured and not kept, ad-hoc, not
 recorded: a radius of 1.5 m that does not grow, two UAVs following two targets that part, seeds 1-10:
 both >= 95 % after the split in 39 against 37 of 49 runs; ``MIN_HALF_WIDTH_RAD`` 0.15 instead of 0.05
 on the same runs, stopped after 21 of them: 15 against 16 met it.)

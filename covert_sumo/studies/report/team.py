@@ -422,14 +422,15 @@ SPLIT_SEEDS_ARMS = (({"team.uavs": 2, **_ROUTE_KNOWN}, "two UAVs"), ({"team.uavs
                     ({"team.uavs": 3, **_SLOW_GROWTH}, "three UAVs, radius growth 0.5 m/slot"),
                     ({"team.uavs": 2, **_ORACLE}, "two UAVs, perfect prediction"),
                     ({"team.uavs": 3, **_ORACLE}, "three UAVs, perfect prediction"))  # team-split-seeds
-SPLIT_OTHER_SEEDS_ARMS = tuple(({"team.uavs": uavs, **labels}, f"{name}{suffix}")
-                               for labels, suffix in (({"predictor": "route-aware", "prediction.growth_m_per_slot":
-                                                        RouteAwareParams().growth_m_per_slot}, ""),
-                                                      ({"predictor": "route-aware",
-                                                        "prediction.growth_m_per_slot": 0.5},
-                                                       ", radius growth 0.5 m/slot"),
-                                                      ({"predictor": "oracle"}, ", perfect prediction"))
-                               for uavs, name in ((2, "two UAVs"), (3, "three UAVs")))  # team-split-other-seeds
+_OTHER_KNOWN = {"predictor": "route-aware", "prediction.growth_m_per_slot": RouteAwareParams().growth_m_per_slot}
+_OTHER_SLOW = {"predictor": "route-aware", "prediction.growth_m_per_slot": 0.5}
+SPLIT_OTHER_SEEDS_ARMS = (({"team.uavs": 2, **_OTHER_KNOWN}, "two UAVs"),
+                          ({"team.uavs": 3, **_OTHER_KNOWN}, "three UAVs"),
+                          ({"team.uavs": 2, **_OTHER_SLOW}, "two UAVs, radius growth 0.5 m/slot"),
+                          ({"team.uavs": 3, **_OTHER_SLOW}, "three UAVs, radius growth 0.5 m/slot"),
+                          ({"team.uavs": 2, "predictor": "oracle"}, "two UAVs, perfect prediction"),
+                          ({"team.uavs": 3, "predictor": "oracle"}, "three UAVs, perfect prediction"),
+                          )  # team-split-other-seeds: its runs carry only these labels (and route, seed)
 
 
 def section_team_split_prediction(b: Batch | None) -> tuple[list[str], list[Claim]]:
