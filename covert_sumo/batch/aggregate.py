@@ -48,6 +48,9 @@ NONDETERMINISTIC = ("planner_ms_median",)
 VIEW_3D_METRICS = ("mean_abs_dalpha_3d", "mean_abs_dd_3d", "mean_disguise_3d", "min_height_above_target_m",
                    "climb_energy_j")
 _SCALE = {"energy_j": 1e-3, "in_zone_share": 100.0}
+# runs.csv's metric columns, after the key, the state and the grid's label columns
+RUN_METRICS = (*(m for m, _, _ in METRICS), "approach_slots", "replans", "out_of_zone_physics", "out_of_zone_planning",
+               "slots", "length_m", *VIEW_3D_METRICS)
 
 
 def mean_ci95(values: list[float]) -> tuple[float, float, int]:
@@ -218,8 +221,7 @@ def runs_csv_text(rows: list[dict[str, Any]], axes: list[str]) -> str:
     str
         The CSV text; a metric that is not a number is an empty cell.
     """
-    metric_keys = [m for m, _, _ in METRICS] + ["approach_slots", "replans", "out_of_zone_physics",
-                                                "out_of_zone_planning", "slots", "length_m", *VIEW_3D_METRICS]
+    metric_keys = RUN_METRICS
     cols = ["key", "state", *axes, *metric_keys, "wall_s", "error"]
     recs = []
     for r in rows:

@@ -108,6 +108,15 @@ def test_the_split_and_relay_sections_read_their_batches(tmp_path) -> None:
     assert section_team_relay(None)[0][2].startswith("Not measured")
 
 
+def _one_parted_run_each(rows: list[list[str]]) -> None:
+    """Rows of a split-arms table over one run each on the T junction, whose targets part."""
+    for row in rows:
+        assert row[5] in ("1 of 1", "0 of 1") and row[7] == "0 |"  # parted, no slot below the separation
+        lesser, least = (float(v.rstrip(" %")) for v in row[3].split(", "))  # one run: its mean is its least
+        assert lesser == least and (row[5] == "1 of 1") == (lesser >= 95.0)
+        assert min(float(v.rstrip(" %")) for v in row[4].split(", ")) == lesser  # the lesser of each target's
+
+
 def test_the_split_seeds_section_has_a_row_per_team_size(tmp_path) -> None:
     arm = '[[grid]]\nseed = [1]\n"team.targets" = [2]\nprediction_signal_timing = false\n'
     results = t_junction_batch(tmp_path, "team-split-seeds",
@@ -124,11 +133,7 @@ def test_the_split_seeds_section_has_a_row_per_team_size(tmp_path) -> None:
                                                   ("two UAVs, start hedge", "1"),
                                                   ("two UAVs, prediction taken as exact", "1"),
                                                   ("two UAVs, perfect prediction", "1")]
-    for row in rows:
-        assert row[5] in ("1 of 1", "0 of 1") and row[7] == "0 |"  # the T junction's targets part
-        lesser, least = (float(v.rstrip(" %")) for v in row[3].split(", "))
-        assert lesser == least and (row[5] == "1 of 1") == (lesser >= 95.0)
-        assert min(float(v.rstrip(" %")) for v in row[4].split(", ")) == lesser
+    _one_parted_run_each(rows)
     verdict = next(line for line in lines if line.startswith("The issue's target over the five routes"))
     assert "two UAVs: " in verdict and "three UAVs: " in verdict and "perfect prediction: " in verdict
     assert section_team_split_seeds(None)[0][2].startswith("Not measured")
@@ -147,9 +152,7 @@ def test_the_split_other_seeds_section_pairs_team_size_with_the_radius_growth(tm
                                                   ("three UAVs, radius growth 0.5 m/slot", "1"),
                                                   ("two UAVs, perfect prediction", "1"),
                                                   ("three UAVs, perfect prediction", "1")]
-    for row in rows:  # one run each: its lesser target's mean is its least, and it meets the target or not
-        lesser, least = (float(v.rstrip(" %")) for v in row[3].split(", "))
-        assert lesser == least and (row[5] == "1 of 1") == (lesser >= 95.0)
+    _one_parted_run_each(rows)
     verdict = next(line for line in lines if line.startswith("The issue's target over the five routes"))
     assert verdict.count(" of 1 runs") == 6
     assert section_team_split_other_seeds(None)[0][2].startswith("Not measured")
