@@ -321,8 +321,12 @@ class RouteAwarePredictor:
             return None
         return path, start + road.lane_pos_m
 
-    def road_ahead(self, observation: TargetObservation, distances_m: FloatArray) -> FloatArray | None:
-        """Poses (n, 3) the target will have ``distances_m`` [m] further along its route (None off the route)."""
+    def road_ahead(self, observation: TargetObservation, distances_m: FloatArray,
+                   branch: str | None = None) -> FloatArray | None:
+        """Poses (n, 3) the target will have ``distances_m`` [m] further along its route (None off the route).
+
+        One route: ``branch`` is not read.
+        """
         found = self._on_route(observation)
         if found is None:
             return None

@@ -479,13 +479,16 @@ class RoadNetworkPredictor:
         self._last = (observation, horizon, result)
         return result
 
-    def road_ahead(self, observation: TargetObservation, distances_m: FloatArray) -> FloatArray | None:
+    def road_ahead(self, observation: TargetObservation, distances_m: FloatArray,
+                   branch: str | None = None) -> FloatArray | None:
         """Poses (n, 3) [m, m, rad] the target will have ``distances_m`` [m] further along its most probable branch.
 
         The branch is the heaviest (choice weights and blinker, as in :meth:`branches`) of the hypotheses
         :meth:`branches` would start from now, extended through the lane connections until it covers the
         largest distance; past a dead end the poses stay at the lane's end. The heading is the body's. The
-        kept set is read, not updated. None without a road observation or on a lane unknown to the network.
+        kept set is read, not updated. ``branch`` (a :attr:`Branch.name`, the lane it is named by): the heaviest
+        of those that drive that lane instead (None when none does). None without a road observation or on a lane
+        unknown to the network.
         """
         road = observation.road
         if road is None or not self._known_lane(road.lane_id):
@@ -494,9 +497,12 @@ class RoadNetworkPredictor:
         reach = float(s.max(initial=road.lane_pos_m))
         leaves = self._expand(self._start(road, observation.slot)[0], road.vehicle_class,
                               lambda _lanes, path, _dead_end: reach <= path.length_m)
-        if not leaves:
+        weights = self._effective(leaves, blinker_side(road.vehicle_signals)) if leaves else np.zeros(0)
+        if branch is not None:
+            weights = np.where([branch in h.lanes for h in leaves], weights, -1.0)
+        if not leaves or weights.max() < 0.0:
             return None
-        top = leaves[int(np.argmax(self._effective(leaves, blinker_side(road.vehicle_signals))))]
+        top = leaves[int(np.argmax(weights))]
         return body_poses(self.path(top.lanes), s, self._body_length_m(road))
 
     def branch_set(self, observation: TargetObservation, horizon: int) -> tuple[str, ...]:

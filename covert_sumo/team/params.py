@@ -149,6 +149,11 @@ class Team(Section):
                                       "target a few metres off its prediction still has the UAV in its zone (0: a "
                                       "lone UAV's zones; 2 m gains with the route known and loses with it hidden: "
                                       "module docstring)")
+    relay_branch_turns: bool = param(True, help="with the route hidden (a road-network mixture), relays first wait "
+                                                 "past the sharp turns (sharper than relay_turn_rad) of its branches, "
+                                                 "the heaviest first, in their prediction or within "
+                                                 "relay_turn_ahead_m on their roads (off: relay r flies branch r's "
+                                                 "zones)")
     relay_turn_rad: float = param(math.pi / 4.0, unit="rad", ge=0.0, le=math.pi,
                                   help="a relay without a branch to cover waits behind the road after a coming turn "
                                        "sharper than this (the predicted heading change over the horizon; pi: never)")

@@ -35,14 +35,25 @@ recorded: both targets >= 95 % after the split in 13 of 15 runs over the five ro
    ``constraints.txt``, against 57 slots lost of 8,542 by this rule: a gap foreseen, the relay
    holding the zone of the first later slot the assigned UAV's plan in force misses, 71; the gap
    rule after the turn and road-turn rules, so that a relay waiting past a turn stays there, 73.)
-1. **the branch its rank names**, when the target's prediction is a mixture over routes
-   (:meth:`~covert_sumo.prediction.Prediction.mixture`, a road-network predictor) that keeps more
-   branches than that rank: the zones of ``prediction.route_branches[rank]`` alone (the start hedge's
-   branches are of timing, not of route: a relay does not take them). The branches are
-   heaviest first and the UAV assigned to the target plans first in the branch-weighted zones,
-   in which the most probable branch always counts, so rank 1 is the most probable outcome of the
-   coming junction the assigned UAV does not cover (where the two branches' zones still overlap,
-   both UAVs are in them);
+1. **a branch**, when the target's prediction is a mixture over routes
+   (:meth:`~covert_sumo.prediction.Prediction.mixture`, a road-network predictor; the start hedge's
+   branches are of timing, not of route: a relay does not take them). The relays of a mixture take
+   its branches in rank order (:func:`relay_branches`):
+
+   a. first (with ``[team] relay_branch_turns``, the default) the branches, heaviest first, that turn
+      more than ``turn_rad`` from the target's heading now, in their predicted poses or within
+      ``relay_turn_ahead_m`` along their own roads (a target waiting at a light before the junction):
+      the relay waits in the zone past that turn, as rule 2 does for one route. The UAV assigned to the
+      target plans in the branch-weighted zones, in which the most probable branch always counts, so it
+      follows the heaviest branch where the branches part, but no more than a lone UAV can it follow a
+      sharp turn, the heaviest branch's included;
+   b. then the other branches but the heaviest, heaviest first: the zones of that branch alone
+      (where its zones and the heaviest's still overlap, both UAVs are in them).
+
+   Rank r takes entry r of that list; a relay of a rank beyond it follows the rules below (of the
+   heaviest branch). With the route hidden, two UAVs in 10 m layers, the five routes other than
+   west-oakland-3, seeds 1-10, rule a lost 63 slots of 8,542 against 121 with b alone (README, "The
+   relays' branch turns");
 2. **otherwise, the far side of a coming turn**, when the target's predicted heading (of the
    heaviest branch) differs from its heading now by more than ``turn_rad`` (``[team]
    relay_turn_rad``) at some predicted slot t: up to t the zone of the predicted pose at t (a
@@ -75,7 +86,7 @@ import numpy as np
 
 from ..geometry import wrap_angle
 from ..mission import CovertTracker
-from ..prediction import FloatArray, Prediction, TargetObservation
+from ..prediction import FloatArray, PredictedBranch, Prediction, TargetObservation
 from ..zones import FlightZone
 
 
@@ -152,39 +163,77 @@ def predicted_speed_mps(observation: TargetObservation, prediction: Prediction, 
     return float(np.hypot(*np.diff(xy, axis=0).T).sum()) / (len(prediction.poses) * slot_s)
 
 
-GAP, BRANCH, TURN, ROAD_TURN, AHEAD, OFFSET = "gap", "branch", "turn", "road-turn", "ahead", "offset"  # rules 0-5
+GAP, BRANCH_TURN, BRANCH, TURN, ROAD_TURN, AHEAD, OFFSET = ("gap", "branch-turn", "branch", "turn", "road-turn",
+                                                             "ahead", "offset")  # rules 0, 1a, 1b, 2-5
+
+# poses ahead on the target's most probable road, or what gives them for a branch name (None: the most probable)
+Road = FloatArray | Callable[[str | None], FloatArray | None] | None
+Sharp = int | FloatArray | None  # where a branch turns sharply: a predicted slot, a pose on its road, or None
 
 
-Road = FloatArray | Callable[[], FloatArray | None] | None  # poses ahead on the road, or what gives them when asked
-
-
-def road_turn(observation: TargetObservation, road: Road, turn_rad: float) -> FloatArray | None:
+def road_turn(observation: TargetObservation, road: Road, turn_rad: float,
+              branch: str | None = None) -> FloatArray | None:
     """The first pose of ``road`` (poses ahead on the target's road) turned more than ``turn_rad`` from now (None).
 
-    A callable ``road`` is called only when the turn rule can use it (``turn_rad`` < pi).
+    A callable ``road`` is called (with ``branch``) only when the turn rule can use it (``turn_rad`` < pi);
+    an array is the most probable road's, so it has no pose for a ``branch``.
     """
     if road is None or turn_rad >= math.pi:
         return None
     if callable(road):
-        road = road()
-        if road is None:
-            return None
+        road = road(branch)
+    elif branch is not None:
+        return None
+    if road is None:
+        return None
     turned = np.abs(wrap_angle(road[:, 2] - observation.heading)) > turn_rad
     return road[int(np.argmax(turned))] if turned.any() else None
 
 
+def branch_prediction(branch: PredictedBranch) -> Prediction:
+    """One branch of a mixture as a prediction of one route."""
+    return Prediction(branch.poses, branch.uncertainty_m, branch.heading_uncertainty_rad)
+
+
+def relay_branches(observation: TargetObservation, prediction: Prediction, turn_rad: float = math.pi,
+                   road: Road = None) -> list[tuple[PredictedBranch, Sharp]]:
+    """The route branches the relays of a mixture take, rank 1 first, each with where it turns sharply.
+
+    First the branches (heaviest first) that turn more than ``turn_rad`` from the heading now, in their
+    predicted poses (the slot) or within the road looked along (``road`` for the branch's name; the pose
+    past the turn): the UAV assigned to the target plans in the heaviest branch's zones where the branches
+    part, and cannot follow a sharp turn (not even the heaviest's). Then the others but the heaviest, with
+    None. ``turn_rad`` = pi: no branch is sharp, so the relays take the branches but the heaviest in order.
+    """
+    branches = prediction.route_branches
+    sharp: list[tuple[PredictedBranch, Sharp]] = []
+    if turn_rad < math.pi:
+        for b in branches:
+            turn: Sharp = turn_slot(observation, branch_prediction(b), turn_rad)
+            if turn is None:
+                turn = road_turn(observation, road, turn_rad, b.name)
+            if turn is not None:
+                sharp.append((b, turn))
+    taken = {id(b) for b, _ in sharp}
+    return sharp + [(b, None) for b in branches[1:] if id(b) not in taken]
+
+
 def relay_rule(observation: TargetObservation, prediction: Prediction, rank: int, turn_rad: float = math.pi,
-               ahead_mps: float = math.inf, slot_s: float = 1.0, road: Road = None, gap: bool = False) -> str:
+               ahead_mps: float = math.inf, slot_s: float = 1.0, road: Road = None, gap: bool = False,
+               branch_turns: bool = True) -> str:
     """Which rule of the module docstring a relay of ``rank`` follows (:data:`GAP`, :data:`BRANCH`, ...).
 
     ``road``: poses ahead on the target's road (:class:`~covert_sumo.prediction.RoadAheadPredictor`), a callable
-    giving them (asked only when the rules before do not decide), or None;
-    ``gap``: the assigned UAV's plan misses the target's coming zone (and the team fills gaps).
+    giving them for a branch name (asked only when the rules before do not decide), or None;
+    ``gap``: the assigned UAV's plan misses the target's coming zone (and the team fills gaps);
+    ``branch_turns``: rule 1a (``[team] relay_branch_turns``).
     """
     if gap:
         return GAP
-    if len(prediction.route_branches) > rank:
-        return BRANCH
+    if len(prediction.route_branches) > 1:
+        entries = relay_branches(observation, prediction, turn_rad if branch_turns else math.pi, road)
+        if rank <= len(entries):
+            return BRANCH if entries[rank - 1][1] is None else BRANCH_TURN
     if turn_rad < math.pi and turn_slot(observation, prediction, turn_rad) is not None:
         return TURN
     if road_turn(observation, road, turn_rad) is not None:
@@ -197,7 +246,7 @@ def relay_rule(observation: TargetObservation, prediction: Prediction, rank: int
 def relay_zones(tracker: CovertTracker, observation: TargetObservation, prediction: Prediction, rank: int,
                 offset_m: float, turn_rad: float = math.pi, ahead_mps: float = math.inf, slot_s: float = 1.0,
                 wind_mps: tuple[float, float] = (0.0, 0.0), road: Road = None,
-                gap: bool = False) -> list[FlightZone]:
+                gap: bool = False, branch_turns: bool = True) -> list[FlightZone]:
     """The zones relay of ``rank`` (>= 1) plans in for its target's ``prediction`` (the rule in the docstring).
 
     ``offset_m`` [m] and ``turn_rad`` [rad] are the ``[team]`` section's ``relay_offset_m`` and ``relay_turn_rad``;
@@ -205,14 +254,18 @@ def relay_zones(tracker: CovertTracker, observation: TargetObservation, predicti
     ``wind_mps`` [m/s] the air mass ``prediction`` is in (:func:`after_turn`); ``road`` the poses ahead on
     the target's road and ``gap`` whether the assigned UAV misses the coming zone (:func:`relay_rule`).
     """
-    rule = relay_rule(observation, prediction, rank, turn_rad, ahead_mps, slot_s, road, gap)
+    rule = relay_rule(observation, prediction, rank, turn_rad, ahead_mps, slot_s, road, gap, branch_turns)
     if rule == GAP:
         coming = prediction.poses[0].copy()  # in the air-mass frame of slot 1: the ground pose less w delta
         coming[:2] += np.asarray(wind_mps) * slot_s
         obs, pred = held_at(observation, prediction, coming, wind_mps, slot_s)
-    elif rule == BRANCH:
-        b = prediction.route_branches[rank]
-        obs, pred = observation, Prediction(b.poses, b.uncertainty_m, b.heading_uncertainty_rad)
+    elif rule in (BRANCH_TURN, BRANCH):
+        b, sharp = relay_branches(observation, prediction, turn_rad if branch_turns else math.pi, road)[rank - 1]
+        obs, pred = observation, branch_prediction(b)
+        if isinstance(sharp, int):
+            obs, pred = after_turn(observation, pred, sharp, wind_mps, slot_s)
+        elif sharp is not None:
+            obs, pred = held_at(observation, pred, sharp, wind_mps, slot_s)
     elif rule == TURN:
         turn = turn_slot(observation, prediction, turn_rad)
         assert turn is not None

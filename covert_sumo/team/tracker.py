@@ -83,25 +83,32 @@ class Seat:
     ahead_mps: float  # a relay waits ahead of a target predicted faster than this [m/s] (inf: never)
     slot_s: float  # [s]
     turn_ahead_m: float = 0.0  # a relay also looks this far along the target's road for a sharp turn [m] (0: not)
+    branch_turns: bool = True  # relays of a mixture wait past its branches' sharp turns first (relay_branch_turns)
     gap: bool = False  # a relay: its target's assigned UAV plans to miss the coming zone (relay_fill_gaps)
     target: int = 0
     rank: int = 0  # 0: assigned to ``target``; r >= 1: relay of rank r (covert_sumo.team.relay)
     others: list[tuple[FloatArray, FloatArray]] = field(default_factory=list)  # other plans' points per stage
 
-    def road(self, tracker: CovertTracker, observation: TargetObservation) -> FloatArray | None:
-        """A relay's poses ahead on its target's road, every :data:`ROAD_STEP_M` up to ``turn_ahead_m`` (None: none)."""
+    def road(self, tracker: CovertTracker, observation: TargetObservation,
+             branch: str | None = None) -> FloatArray | None:
+        """A relay's poses ahead on its target's road, every :data:`ROAD_STEP_M` up to ``turn_ahead_m`` (None: none).
+
+        ``branch``: along that branch of the target's mixture (None: the most probable).
+        """
         if self.rank == 0 or self.turn_ahead_m <= 0.0 or not isinstance(tracker.predictor, RoadAheadPredictor):
             return None
         steps = np.arange(1, math.ceil(self.turn_ahead_m / ROAD_STEP_M) + 1, dtype=np.float64)
-        return tracker.predictor.road_ahead(observation, steps * ROAD_STEP_M)
+        return tracker.predictor.road_ahead(observation, steps * ROAD_STEP_M, branch)
 
     def zones(self, tracker: CovertTracker, observation: TargetObservation, prediction: Prediction) -> list[FlightZone]:
         """The target's zones when assigned, a relay's otherwise."""
         if self.rank == 0:
             return tracker.zones_for(observation, prediction)
-        road = functools.cache(lambda: self.road(tracker, observation))  # looked up once, only if a rule needs it
+        # looked up once per branch, only if a rule needs it
+        road = functools.cache(lambda branch=None: self.road(tracker, observation, branch))
         return relay_zones(tracker, observation, prediction, self.rank, self.offset_m, self.turn_rad,
-                           self.ahead_mps, self.slot_s, tracker.plan_wind_mps, road, self.gap)
+                           self.ahead_mps, self.slot_s, tracker.plan_wind_mps, road, gap=self.gap,
+                           branch_turns=self.branch_turns)
 
     def constrain(self, zones: list[FlightZone]) -> list[FlightZone]:
         """The zones less the discs around the other members' planned points."""
@@ -201,7 +208,8 @@ class TeamTracker:
         # one disc radius for every pair: the separation plus a slot at the team's largest Vmax (separation module)
         radius = planning_radius_m(self.team.separation_m, max(lim.v_max for lim in self.member_limits), self.slot_s)
         self.seats = [Seat(radius, self.team.relay_offset_m, self.team.relay_turn_rad,
-                           lim.v_max if self.team.relay_ahead else math.inf, self.slot_s, self.team.relay_turn_ahead_m)
+                           lim.v_max if self.team.relay_ahead else math.inf, self.slot_s, self.team.relay_turn_ahead_m,
+                           self.team.relay_branch_turns)
                       for lim in self.member_limits]
         self._probed = [_Probed(m.planner) for m in self.members]
         for member, seat, probed in zip(self.members, self.seats, self._probed, strict=True):

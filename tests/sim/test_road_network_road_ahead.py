@@ -120,6 +120,25 @@ def test_stopped_at_a_red_light_the_road_ahead_takes_the_heaviest_branch(nets) -
         assert sumolib.geomhelper.distancePointToPolygon(tuple(ahead[-1, :2]), on) < 1e-6
 
 
+def test_the_road_ahead_of_a_named_branch_follows_that_branch(nets) -> None:
+    """Stopped at the red light without a blinker: each kept branch's road turns its own way; no other name has one."""
+    net = network.load_network(nets["tls"][0])
+    approach = net.getLane("W2C_0")
+    red = tuple((c.getViaLaneID() or c.getToLane().getID(), "r") for c in approach.getOutgoing())
+    obs = _obs(net, 0, "W2C_0", approach.getLength() - 5.0, 0.0, None, red)
+    pred = RoadNetworkPredictor(net, 1.0)
+    mixture = pred.predict(obs, H)
+    ends = {}
+    for b in mixture.route_branches:
+        ahead = pred.road_ahead(obs, AHEAD, b.name)
+        assert ahead is not None
+        ends[b.name] = round(float(ahead[-1, 2]) / (math.pi / 2))  # quarter turns: 0 east, 1 north, -1 south
+    # a branch named by an internal lane (its lanes end in the junction) has its road on past it all the same
+    assert sorted(ends.values()) == [-1, 0, 1] and any(name.startswith(":") for name in ends)
+    assert np.array_equal(pred.road_ahead(obs, AHEAD, mixture.route_branches[0].name), pred.road_ahead(obs, AHEAD))
+    assert pred.road_ahead(obs, AHEAD, "no-such-lane") is None
+
+
 def test_moving_car_follows_the_predicted_heaviest_branch(four_way) -> None:
     """At constant speed the road ahead at the distances of the slots is the prediction's heaviest branch."""
     net = four_way

@@ -12,16 +12,18 @@ from covert_sumo.errors import ConfigError
 from covert_sumo.mission import CovertTracker, SlotDecision, fly_synthetic
 from covert_sumo.model import Mission, synthetic
 from covert_sumo.planners.plan import RECOVERY, Plan, Planner, UavState, WarmStart
-from covert_sumo.prediction import PredictedBranch, Prediction, TargetObservation
+from covert_sumo.prediction import FloatArray, PredictedBranch, Prediction, TargetObservation
 from covert_sumo.roads import paper_road
 from covert_sumo.team.metrics import flown_tracks, presence, team_summary
 from covert_sumo.team.relay import (
     AHEAD,
     BRANCH,
+    BRANCH_TURN,
     GAP,
     OFFSET,
     ROAD_TURN,
     TURN,
+    relay_branches,
     relay_order,
     relay_rule,
     relay_target,
@@ -173,7 +175,8 @@ def test_relay_rule_takes_the_next_branch_else_the_offset_track() -> None:
     assert [(z.qx, z.qy) for z in zones] == [(15.0, 0.0)] * 4  # the last predicted pose's zone, held
     zones = relay_zones(tracker, obs, one, rank=1, offset_m=0.0, ahead_mps=5.1, slot_s=1.0)  # not faster
     assert [z.qx for z in zones] == [0.0, 5.0, 10.0, 15.0]
-    assert [relay_rule(obs, p, 1, np.pi / 4, 4.9) for p in (mixture, turning, one)] == [BRANCH, TURN, AHEAD]
+    assert [relay_rule(obs, p, 1, np.pi / 4, 4.9) for p in (mixture, turning, one)] == [BRANCH_TURN, TURN, AHEAD]
+    assert relay_rule(obs, mixture, 1, np.pi / 4, branch_turns=False) == relay_rule(obs, mixture, 1) == BRANCH
     assert relay_rule(obs, one, 1, np.pi / 4, 5.1) == relay_rule(obs, turning, 1) == OFFSET  # no turn rule at pi
     # a branch of timing (the start hedge) is not a route: the relay keeps its own rules, the count is of routes
     hedged = Prediction.mixture([PredictedBranch("waits", 0.75, turning.poses, turning.uncertainty_m,
@@ -191,6 +194,47 @@ def test_relay_rule_takes_the_next_branch_else_the_offset_track() -> None:
     assert [(z.qx, z.qy) for z in zones] == [(16.0, 8.0)] * 4 and all(z.heading == np.pi / 2 for z in zones)
     zones = relay_zones(tracker, obs, one, rank=1, offset_m=0.0, turn_rad=np.pi / 4, wind_mps=(2.0, 0.0), road=road)
     assert [z.qx for z in zones] == pytest.approx([16.0, 14.0, 12.0, 10.0])  # a ground point in the air mass
+
+
+def test_relays_of_a_mixture_wait_past_its_sharp_turns_first() -> None:
+    mission = synthetic()
+    tracker = CovertTracker(None, None, mission.zone, UavState(0.0, 0.0, 0.0))  # type: ignore[arg-type]
+    obs = TargetObservation(0, 0.0, 0.0, 0.0, 0.0)  # waiting at a light: no branch's prediction reaches its turn
+    h, e = 3, np.zeros(3)
+    waits = np.tile([0.0, 0.0, 0.0], (h, 1))
+    mixture = Prediction.mixture([PredictedBranch(name, w, waits, e, e)
+                                  for name, w in (("right", 0.5), ("straight", 0.3), ("left", 0.2))])
+    roads = {"right": np.array([[10.0, 0.0, 0.0], [14.0, -4.0, -1.2], [15.0, -9.0, -np.pi / 2]]),
+             "straight": np.array([[10.0, 0.0, 0.0], [20.0, 0.0, 0.1]]),
+             "left": np.array([[10.0, 0.0, 0.0], [14.0, 4.0, 1.2]]), None: None}
+    asked: list[str | None] = []
+
+    def road(branch: str | None) -> FloatArray | None:
+        asked.append(branch)
+        return roads[branch]
+
+    entries = relay_branches(obs, mixture, np.pi / 4, road)
+    # the sharp ones heaviest first (the heaviest too: its zones swing round as the others'), then the rest
+    assert [(b.name, None if t is None else tuple(t)) for b, t in entries] == [
+        ("right", (14.0, -4.0, -1.2)), ("left", (14.0, 4.0, 1.2)), ("straight", None)]
+    assert asked == ["right", "straight", "left"]
+    assert [relay_rule(obs, mixture, r, np.pi / 4, road=road) for r in (1, 2, 3)] == [BRANCH_TURN, BRANCH_TURN,
+                                                                                       BRANCH]
+    assert relay_rule(obs, mixture, 4, np.pi / 4, road=road) == OFFSET  # more relays than branches: rules 2-5
+    zones = relay_zones(tracker, obs, mixture, rank=1, offset_m=0.0, turn_rad=np.pi / 4, road=road)
+    assert [(z.qx, z.qy, z.heading) for z in zones] == [(14.0, -4.0, -1.2)] * (h + 1)  # held past the turn
+    # rule 1a off, or no turn rule: relay r flies branch r's zones, the heaviest left to the assigned UAV
+    assert [(b.name, t) for b, t in relay_branches(obs, mixture, np.pi, road)] == [("straight", None), ("left", None)]
+    assert relay_rule(obs, mixture, 1, np.pi / 4, road=road, branch_turns=False) == BRANCH
+    assert relay_rule(obs, mixture, 1, road=road) == BRANCH
+    # a branch whose own prediction turns: it waits at the first predicted pose past the turn, then follows
+    moving = TargetObservation(0, 0.0, 0.0, 0.0, 5.0)
+    straight = np.column_stack([np.arange(1, h + 1) * 5.0, np.zeros(h), np.zeros(h)])
+    left = np.array([[5.0, 0.0, 0.0], [8.0, 3.0, 1.0], [8.0, 8.0, np.pi / 2]])
+    forks = Prediction.mixture([PredictedBranch("straight", 0.6, straight, e, e), PredictedBranch("left", 0.4, left,
+                                                                                                  e, e)])
+    zones = relay_zones(tracker, moving, forks, rank=1, offset_m=0.0, turn_rad=np.pi / 4)
+    assert [(z.qx, z.qy) for z in zones] == [(8.0, 3.0)] * 3 + [(8.0, 8.0)]
 
 
 def test_a_gap_holds_the_coming_zone() -> None:
@@ -250,7 +294,7 @@ def test_a_relay_fills_the_assigned_uavs_gap_replanning_every_slot_of_it(fill: b
 
     def recorded(tracker: CovertTracker, observation: TargetObservation, *args: object, **kwargs: object
                  ) -> list[FlightZone]:
-        gaps.append((observation.slot, bool(args[-1])))
+        gaps.append((observation.slot, bool(kwargs["gap"])))
         return relay_zones_(tracker, observation, *args, **kwargs)  # type: ignore[arg-type]
 
     monkeypatch.setattr(team_tracker, "relay_zones", recorded)
