@@ -18,7 +18,12 @@ The road look-ahead (``relay_turn_ahead_m`` 80 m) and gap filling (``relay_fill_
 both, two UAVs at one altitude covered 98.93 % pooled over the five routes with the route known
 (``scenarios/team.toml``), against 98.57 % with neither (``scenarios/team-rules.toml``; seeds 1-10;
 REPORT, "the relay rules before"); with the route hidden they gain nothing, 98.26 % against 98.28 %
-(with the packages of 15 December: 98.99 % and 98.33 % against 98.60 % and 98.22 %). A relay zone margin
+(with the packages of 15 December: 98.99 % and 98.33 % against 98.60 % and 98.22 %). The relays'
+branch turns (``relay_branch_turns``) are on: with the route hidden the first relay waits past the sharp
+turn of the heaviest branch that has one (:mod:`covert_sumo.team.relay`, rule 1a); two UAVs in 10 m
+layers lost 63 of 8,542 slots over the five routes with it against 121 without (seeds 1-10), 76 of 8,869
+against 130 (seeds 11-20), and with the 2 m zone margin 52 against 135 and 58 against 129
+(``scenarios/team-branch-turns.toml``; REPORT, "the relays' branch turns"). A relay zone margin
 (the relay's zones shrunk by 3-9 m more) was measured and removed (two UAVs in layers, before the
 layers stopped replanning for horizontal closeness; ``git show d8503d1:results/REPORT.md``, "the
 relay's zone margin and gap filling"): it raised coverage from 99.15 % to at most 99.30 % without
@@ -149,11 +154,11 @@ class Team(Section):
                                       "target a few metres off its prediction still has the UAV in its zone (0: a "
                                       "lone UAV's zones; 2 m gains with the route known and loses with it hidden: "
                                       "module docstring)")
-    relay_branch_turns: bool = param(True, help="with the route hidden (a road-network mixture), relays first wait "
-                                                 "past the sharp turns (sharper than relay_turn_rad) of its branches, "
-                                                 "the heaviest first, in their prediction or within "
-                                                 "relay_turn_ahead_m on their roads (off: relay r flies branch r's "
-                                                 "zones)")
+    relay_branch_turns: bool = param(True, help="with the route hidden (a road-network mixture), the first relay "
+                                                 "waits past the sharp turn (sharper than relay_turn_rad) of the "
+                                                 "heaviest branch that has one, in its prediction or within "
+                                                 "relay_turn_ahead_m on its road, the next fly the other branches "
+                                                 "(off: relay r flies branch r's zones)")
     relay_turn_rad: float = param(math.pi / 4.0, unit="rad", ge=0.0, le=math.pi,
                                   help="a relay without a branch to cover waits behind the road after a coming turn "
                                        "sharper than this (the predicted heading change over the horizon; pi: never)")

@@ -40,10 +40,12 @@ recorded: both targets >= 95 % after the split in 13 of 15 runs over the five ro
    branches are of timing, not of route: a relay does not take them). The relays of a mixture take
    its branches in rank order (:func:`relay_branches`):
 
-   a. first (with ``[team] relay_branch_turns``, the default) the branches, heaviest first, that turn
-      more than ``turn_rad`` from the target's heading now, in their predicted poses or within
-      ``relay_turn_ahead_m`` along their own roads (a target waiting at a light before the junction):
-      the relay waits in the zone past that turn, as rule 2 does for one route. The UAV assigned to the
+   a. first (with ``[team] relay_branch_turns``, the default) the heaviest branch that turns more
+      than ``turn_rad`` from the target's heading now, in its predicted poses or within
+      ``relay_turn_ahead_m`` along its own road (a target waiting at a light before the junction):
+      the relay waits in the zone past that turn, as rule 2 does for one route. Only one relay per
+      target waits so: three UAVs on the six routes, seeds 1-10, at one altitude covered 98.85 % over
+      the five routes with every sharp branch waited past, against 99.29 % with one (an experiment); The UAV assigned to the
       target plans in the branch-weighted zones, in which the most probable branch always counts, so it
       follows the heaviest branch where the branches part, but no more than a lone UAV can it follow a
       sharp turn, the heaviest branch's included;
@@ -52,8 +54,9 @@ recorded: both targets >= 95 % after the split in 13 of 15 runs over the five ro
 
    Rank r takes entry r of that list; a relay of a rank beyond it follows the rules below (of the
    heaviest branch). With the route hidden, two UAVs in 10 m layers, the five routes other than
-   west-oakland-3, seeds 1-10, rule a lost 63 slots of 8,542 against 121 with b alone (README, "The
-   relays' branch turns");
+   west-oakland-3, two UAVs lost 63 slots of 8,542 with rule a against 121 with b alone on seeds 1-10,
+   76 of 8,869 against 130 on seeds 11-20 (``scenarios/team-branch-turns.toml``; README, "The relays'
+   branch turns");
 2. **otherwise, the far side of a coming turn**, when the target's predicted heading (of the
    heaviest branch) differs from its heading now by more than ``turn_rad`` (``[team]
    relay_turn_rad``) at some predicted slot t: up to t the zone of the predicted pose at t (a
@@ -199,11 +202,12 @@ def relay_branches(observation: TargetObservation, prediction: Prediction, turn_
                    road: Road = None) -> list[tuple[PredictedBranch, Sharp]]:
     """The route branches the relays of a mixture take, rank 1 first, each with where it turns sharply.
 
-    First the branches (heaviest first) that turn more than ``turn_rad`` from the heading now, in their
-    predicted poses (the slot) or within the road looked along (``road`` for the branch's name; the pose
-    past the turn): the UAV assigned to the target plans in the heaviest branch's zones where the branches
-    part, and cannot follow a sharp turn (not even the heaviest's). Then the others but the heaviest, with
-    None. ``turn_rad`` = pi: no branch is sharp, so the relays take the branches but the heaviest in order.
+    First the heaviest branch that turns more than ``turn_rad`` from the heading now, in its predicted
+    poses (the slot) or within the road looked along (``road`` for the branch's name; the pose past the
+    turn): the UAV assigned to the target plans in the heaviest branch's zones where the branches part,
+    and cannot follow a sharp turn (not even the heaviest's). Then the others but the heaviest, with None
+    (relays that fly their zones). ``turn_rad`` = pi: no branch is sharp, so the relays take the branches
+    but the heaviest in order.
     """
     branches = prediction.route_branches
     sharp: list[tuple[PredictedBranch, Sharp]] = []
@@ -214,8 +218,8 @@ def relay_branches(observation: TargetObservation, prediction: Prediction, turn_
                 turn = road_turn(observation, road, turn_rad, b.name)
             if turn is not None:
                 sharp.append((b, turn))
-    taken = {id(b) for b, _ in sharp}
-    return sharp + [(b, None) for b in branches[1:] if id(b) not in taken]
+    taken = {id(b) for b, _ in sharp[:1]}
+    return sharp[:1] + [(b, None) for b in branches[1:] if id(b) not in taken]
 
 
 def relay_rule(observation: TargetObservation, prediction: Prediction, rank: int, turn_rad: float = math.pi,

@@ -14,6 +14,7 @@ from covert_sumo.studies.report.team import (
     section_team,
     section_team_ahead,
     section_team_best,
+    section_team_branch_turns,
     section_team_hedge,
     section_team_layers,
     section_team_margin,
@@ -203,7 +204,9 @@ def test_the_ahead_sections_pair_the_seeds_with_and_without_the_rule(tmp_path) -
             ("team-hedge-seeds", section_team_hedge, '"prediction.growth_m_per_slot" = [1.0, 0.5]',
              ("off", "off, radius growth 0.5 m/slot")),
             ("team-hedge-hidden", lambda b: section_team_hedge(b, "team-hedge-hidden"),
-             '"prediction.start_hedge_slots" = [0, 1]\npredictor = "road-network"', ("off", "1 slot")))):
+             '"prediction.start_hedge_slots" = [0, 1]\npredictor = "road-network"', ("off", "1 slot")),
+            ("team-branch-turns", section_team_branch_turns,
+             '"team.relay_branch_turns" = [false, true]\npredictor = "road-network"', ("off", "on")))):
         key = grid.split(" = ")[0].strip('"')
         results = t_junction_batch(tmp_path / str(case), name, ["route", key], f'seed = [1]\n"team.uavs" = [2]\n{grid}',
                                    max_slots=20)
@@ -214,6 +217,10 @@ def test_the_ahead_sections_pair_the_seeds_with_and_without_the_rule(tmp_path) -
         assert rows[on][6] == ("1 of 1" if covered[on] >= covered[off] else "0 of 1") and rows[off][6] == "–"
         assert rows[on][7] == rows[off][7] == "0 |"  # no slot below the separation
         assert section(None)[0][2].startswith("Not measured")
+        if name == "team-branch-turns":  # a table per zone margin and seed set, each with the issue's verdict
+            lines = section(load_batch(results, name))[0]
+            assert "seeds 1-10, zone margin 0 m:" in lines and "seeds 11-20, zone margin 0 m:" not in lines
+            assert sum(line.startswith("The issue's target") for line in lines) == 1
         if name == "team-hedge-seeds":  # while no 'off' run has finished, the other arms are shown unpaired
             batch = load_batch(results, name)
             assert batch is not None

@@ -214,13 +214,16 @@ def test_relays_of_a_mixture_wait_past_its_sharp_turns_first() -> None:
         return roads[branch]
 
     entries = relay_branches(obs, mixture, np.pi / 4, road)
-    # the sharp ones heaviest first (the heaviest too: its zones swing round as the others'), then the rest
+    # the heaviest sharp one (the heaviest branch too: its zones swing round as the others'), then the rest but
+    # the heaviest branch: one relay waits past a turn, the others fly branches' zones
     assert [(b.name, None if t is None else tuple(t)) for b, t in entries] == [
-        ("right", (14.0, -4.0, -1.2)), ("left", (14.0, 4.0, 1.2)), ("straight", None)]
+        ("right", (14.0, -4.0, -1.2)), ("straight", None), ("left", None)]
     assert asked == ["right", "straight", "left"]
-    assert [relay_rule(obs, mixture, r, np.pi / 4, road=road) for r in (1, 2, 3)] == [BRANCH_TURN, BRANCH_TURN,
-                                                                                       BRANCH]
+    assert [relay_rule(obs, mixture, r, np.pi / 4, road=road) for r in (1, 2, 3)] == [BRANCH_TURN, BRANCH, BRANCH]
     assert relay_rule(obs, mixture, 4, np.pi / 4, road=road) == OFFSET  # more relays than branches: rules 2-5
+    lighter = Prediction.mixture([dataclasses.replace(b, name=n) for b, n in zip(
+        mixture.route_branches, ("straight", "right", "left"), strict=True)])  # the sharp ones lighter
+    assert [b.name for b, _ in relay_branches(obs, lighter, np.pi / 4, road)] == ["right", "left"]
     zones = relay_zones(tracker, obs, mixture, rank=1, offset_m=0.0, turn_rad=np.pi / 4, road=road)
     assert [(z.qx, z.qy, z.heading) for z in zones] == [(14.0, -4.0, -1.2)] * (h + 1)  # held past the turn
     # rule 1a off, or no turn rule: relay r flies branch r's zones, the heaviest left to the assigned UAV

@@ -409,6 +409,36 @@ def section_team_hedge(b: Batch | None, scenario: str = "team-hedge-seeds") -> t
             + ([""] + [verdict] if verdict else []) + [""]), []
 
 
+BRANCH_TURN_SEEDS = (("seeds 1-10", 1, 10), ("seeds 11-20", 11, 20))  # the seed sets team-branch-turns flies
+
+
+def section_team_branch_turns(b: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return the relays' branch turns (``[team] relay_branch_turns``) off and on, per zone margin and seed set."""
+    out = _head("the relays' branch turns, the route hidden", "team-branch-turns", b)
+    if b is None:
+        return out, []
+    out += [
+            "Two UAVs in 10 m altitude layers, the route hidden (the road-network predictor's mixture over the "
+            "roads the car may take). With `relay_branch_turns` the relay first waits past the sharp turn "
+            "(sharper than `relay_turn_rad`, in the branch's prediction or within `relay_turn_ahead_m` along its "
+            "road) of the heaviest branch that has one; off, it flies the zones of the most probable branch but "
+            "the heaviest, as before. Coverage pooled, hand-offs per run (mean); 'on ≥ off': seeds whose "
+            "coverage with the rule is at least that without.", ""]
+    key, margin_key = "team.relay_branch_turns", "team.zone_margin_m"
+    for margin in b.values(margin_key):
+        for seeds, first, last in BRANCH_TURN_SEEDS:
+            arms: list[Arm] = [("on" if on else "off", runs) for on in b.values(key) if (runs := [
+                r for r in b.finished_rows(**{key: on, margin_key: margin})
+                if first <= int(r["labels"]["seed"]) <= last])]
+            if not arms:
+                continue
+            where = f"{seeds}, zone margin {float(margin or 0.0):g} m"
+            baseline = "off" if any(name == "off" for name, _ in arms) else None
+            out += [f"{where}:", "", *_arms(arms, baseline, "branch turns", "on ≥ off", hand_offs=True), "",
+                    _verdict(arms), ""]
+    return out, []
+
+
 SPLIT_PREDICTION_ARMS = (({"predictor": "route-aware", "prediction.start_hedge_slots": 0}, "routes known"),
                          ({"predictor": "route-aware", "prediction.start_hedge_slots": 1}, "routes known, start hedge"),
                          ({"predictor": "oracle", "prediction.start_hedge_slots": None}, "perfect prediction"))
