@@ -45,10 +45,10 @@ recorded: both targets >= 95 % after the split in 13 of 15 runs over the five ro
       ``relay_turn_ahead_m`` along its own road (a target waiting at a light before the junction):
       the relay waits in the zone past that turn, as rule 2 does for one route. Only one relay per
       target waits so: three UAVs on the six routes, seeds 1-10, at one altitude covered 98.85 % over
-      the five routes with every sharp branch waited past, against 99.29 % with one (an experiment); The UAV assigned to the
-      target plans in the branch-weighted zones, in which the most probable branch always counts, so it
-      follows the heaviest branch where the branches part, but no more than a lone UAV can it follow a
-      sharp turn, the heaviest branch's included;
+      the five routes with every sharp branch waited past, against 99.29 % with one (an experiment).
+      The UAV assigned to the target plans in the branch-weighted zones, in which the most probable
+      branch always counts, so it follows the heaviest branch where the branches part, but no more
+      than a lone UAV can it follow a sharp turn, the heaviest branch's included;
    b. then the other branches but the heaviest, heaviest first: the zones of that branch alone
       (where its zones and the heaviest's still overlap, both UAVs are in them).
 
