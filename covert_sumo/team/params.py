@@ -34,24 +34,25 @@ with relay r serving target r mod M (``scenarios/team-split.toml``, ``team-split
 seeds 1-3; over seeds 1-10 (in layers with the 2 m margin, ``scenarios/team-split-seeds.toml``) 42 of 49
 (47 with the prediction's radius growing 0.5 m per slot), over seeds 11-20 42 of 49 (44;
 ``team-split-other-seeds.toml``).
-The team's zone margin (``zone_margin_m``, every UAV's predicted zones shrunk by that much more)
-is off: 2 m lowers the slots lost with the route known and raises them with it hidden (two UAVs,
-the five routes other than west-oakland-3, seeds 1-10; REPORT, "the team's zone margin" and "altitude
-layers, zone margin and gap filling"): route known, 99.44 % against 99.33 % in 10 m layers (48
-against 57 of 8,542 slots lost; seeds 11-20, an experiment outside the scenarios: 45 against 55) and
-99.20 % against 98.93 % at one altitude; route hidden, 98.42 % against 98.58 % in layers and 98.19 %
-against 98.26 % at one altitude. It is meant for a target a few metres off its prediction, beyond
-the prediction's radius e (a UAV at the zone's edge is then out of the true zone). (Measured and not
-kept, an experiment: the margin only on predictions of one route, not on a road-network mixture's
-branch zones; in layers with the route hidden 143 slots lost, against 135 with it everywhere and 121
-without.) Two targets that part, two UAVs (``scenarios/team-margin.toml`` beside ``team-split.toml``
-and ``team-split-best.toml``): both >= 95 % after the split in 12 of 15 runs over the five routes at
-one altitude with 2 m, against 10 of 15 without, and 13 against 12 of 15 in 10 m layers; 0 of 3 on
-west-oakland-3 either way. The switching penalty in the best arm (10 m layers, 2 m margin, route
-known; ``scenarios/team-switch.toml``, REPORT "the switching penalty"): 0 lost 44 slots over the five
-routes, 5000 m 48 and 20000 m 61. At one altitude (an experiment outside the scenarios: two UAVs, the
-five routes x seeds 1-10, against the `team` batch's two-UAV runs) 0 lost 92 against 91 slots with the
-route known and 158 against 149 with it hidden, so the default stays (not measured with two targets).
+The team's zone margin (``zone_margin_m``, every UAV's predicted zones shrunk by that much more) is off: 2 m
+lowers the slots lost with the route known, and with it hidden only since the relays' branch turns (two UAVs,
+the five routes other than west-oakland-3, seeds 1-10; REPORT, "the team's zone margin" and "altitude layers,
+zone margin and gap filling"): route known, 99.44 % against 99.33 % in 10 m layers (48 against 57 of 8,542
+slots lost; seeds 11-20, an experiment outside the scenarios: 45 against 55) and 99.20 % against 98.93 % at
+one altitude; route hidden, 99.39 % against 99.26 % in layers and 99.17 % against 98.99 % at one altitude
+(before the branch turns 98.42 % against 98.58 % and 98.19 % against 98.26 %). Making it the default would
+change every team figure, not measured again with it. It is meant for a target a few metres off its
+prediction, beyond the prediction's radius e (a UAV at the zone's edge is then out of the true zone).
+(Measured and not kept, before the branch turns, an experiment: the margin only on predictions of one route,
+not on a road-network mixture's branch zones; in layers with the route hidden 143 slots lost, against 135 with
+it everywhere and 121 without.) Two targets that part, two UAVs (``scenarios/team-margin.toml`` beside
+``team-split.toml`` and ``team-split-best.toml``): both >= 95 % after the split in 12 of 15 runs over the five
+routes at one altitude with 2 m, against 10 of 15 without, and 13 against 12 of 15 in 10 m layers; 0 of 3 on
+west-oakland-3 either way. The switching penalty in the best arm (10 m layers, 2 m margin, route known;
+``scenarios/team-switch.toml``, REPORT "the switching penalty"): 0 lost 44 slots over the five routes, 5000 m
+48 and 20000 m 61. At one altitude (an experiment outside the scenarios: two UAVs, the five routes x seeds
+1-10, against the `team` batch's two-UAV runs) 0 lost 92 against 91 slots with the route known and 158 against
+149 with it hidden, so the default stays (not measured with two targets).
 """
 
 from __future__ import annotations
@@ -152,8 +153,8 @@ class Team(Section):
                                  help="with two or more UAVs, every UAV plans in predicted zones shrunk by this much "
                                       "more than control.zone_margin_m (added to the prediction's radius e), so a "
                                       "target a few metres off its prediction still has the UAV in its zone (0: a "
-                                      "lone UAV's zones; 2 m gains with the route known and loses with it hidden: "
-                                      "module docstring)")
+                                      "lone UAV's zones; 2 m gains with the route known and hidden: module "
+                                      "docstring)")
     relay_branch_turns: bool = param(True, help="with the route hidden (a road-network mixture), the first relay "
                                                  "waits past the sharp turn (sharper than relay_turn_rad) of the "
                                                  "heaviest branch that has one, in its prediction or within "
