@@ -17,8 +17,8 @@ waits"); ``relay_ahead`` did not help on west-oakland-3 (78.86 % against 79.00 %
 The road look-ahead (``relay_turn_ahead_m`` 80 m) and gap filling (``relay_fill_gaps``) are on: with
 both, two UAVs at one altitude covered 98.93 % pooled over the five routes with the route known
 (``scenarios/team.toml``), against 98.57 % with neither (``scenarios/team-rules.toml``; seeds 1-10;
-REPORT, "the relay rules before"); with the route hidden they gain nothing, 98.26 % against 98.28 %
-(with the packages of 15 December: 98.99 % and 98.33 % against 98.60 % and 98.22 %). The relays'
+REPORT, "the relay rules before"); with the route hidden they gained nothing, 98.26 % against 98.28 %, until
+the relays' branch turns (below: 98.99 %). The relays'
 branch turns (``relay_branch_turns``) are on: with the route hidden the first relay waits past the sharp
 turn of the heaviest branch that has one (:mod:`covert_sumo.team.relay`, rule 1a); two UAVs in 10 m
 layers lost 63 of 8,542 slots over the five routes with it against 121 without (seeds 1-10), 76 of 8,869

@@ -729,15 +729,16 @@ def _verdict(arms: list[Arm]) -> str:
 
 def section_team_rules(rules: Batch | None, same: Batch | None) -> tuple[list[str], list[Claim]]:
     """Return two UAVs at the defaults (``team``) beside the relay rules before them (``team-rules``)."""
-    out = _head("the relay rules before the road look-ahead and gap filling", "team-rules", rules)
+    out = _head("the relay rules before the road look-ahead, gap filling and branch turns", "team-rules", rules)
     if rules is None:
         return out, []
     out += [
             "Two UAVs at one altitude (horizontal separation, 10 m), one target: the `team` batch's runs at the "
             "defaults (the relay's 80 m road look-ahead, with the route hidden along the road-network "
-            "predictor's most probable branch, and gap filling) beside the same routes and seeds with neither "
-            "(`relay_turn_ahead_m` 0, `relay_fill_gaps` off). '≥ rules before' pairs each run at the "
-            "defaults with its twin.", ""]
+            "predictor's most probable branch, gap filling, and with the route hidden the relay waiting past a "
+            "branch's sharp turn) beside the same routes and seeds with none of them (`relay_turn_ahead_m` 0, "
+            "`relay_fill_gaps` and `relay_branch_turns` off). '≥ rules before' pairs each run at the defaults "
+            "with its twin.", ""]
     for predictor, label in TEAM_PREDICTORS:
         arms: list[Arm] = [
             ("rules before", rules.finished_rows(predictor=predictor)),
