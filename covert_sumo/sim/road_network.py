@@ -67,7 +67,8 @@ observation, or on a lane unknown to the network, fall back to constant-velocity
 team relay reads to see a sharp turn the prediction does not reach yet) gives the poses at given driving
 distances along the most probable branch whatever the speed: the hypotheses a prediction would start
 from, extended through the lane connections as above until they cover the largest distance, weighted by
-the choice weights and the blinker, the heaviest taken; the kept set is not changed.
+the choice weights and the blinker, the heaviest taken (or the heaviest that drives a named branch's
+lane); the kept set is not changed.
 """
 
 from __future__ import annotations

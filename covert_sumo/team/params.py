@@ -51,8 +51,8 @@ routes at one altitude with 2 m, against 10 of 15 without, and 13 against 12 of 
 west-oakland-3 either way. The switching penalty in the best arm (10 m layers, 2 m margin, route known;
 ``scenarios/team-switch.toml``, REPORT "the switching penalty"): 0 lost 44 slots over the five routes, 5000 m
 48 and 20000 m 61. At one altitude (an experiment outside the scenarios: two UAVs, the five routes x seeds
-1-10, against the `team` batch's two-UAV runs) 0 lost 92 against 91 slots with the route known and 158 against
-149 with it hidden, so the default stays (not measured with two targets).
+1-10, against the `team` batch's two-UAV runs, before the relays' branch turns) 0 lost 92 against 91 slots with
+the route known and 158 against 149 with it hidden, so the default stays (not measured with two targets).
 """
 
 from __future__ import annotations
@@ -139,10 +139,11 @@ class Team(Section):
                                                          "grid over uavs keeps one fleet)")
     relay_turn_ahead_m: float = param(80.0, unit="m", ge=0.0, le=MAX_TEAM_DISTANCE_M,
                                       help="with a predictor that knows the road (route-aware; road-network: its most "
-                                           "probable branch), a relay also looks "
-                                           "this far along the target's road for a turn sharper than relay_turn_rad "
-                                           "that the prediction does not reach (a target stopped before a turn) and "
-                                           "waits in the zone past it (0: only the prediction)")
+                                           "probable branch, and each branch's own road for relay_branch_turns), a "
+                                           "relay also looks this far along the target's road for a turn sharper "
+                                           "than relay_turn_rad that the prediction does not reach (a target "
+                                           "stopped before a turn) and waits in the zone past it (0: only the "
+                                           "prediction)")
     relay_fill_gaps: bool = param(True, help="a relay holds its target's coming zone while the UAV assigned to it "
                                              "plans to end the coming slot outside its zone (a recovery or its "
                                              "approach), replanning every slot of that gap")
@@ -161,8 +162,9 @@ class Team(Section):
                                                  "relay_turn_ahead_m on its road, the next fly the other branches "
                                                  "(off: relay r flies branch r's zones)")
     relay_turn_rad: float = param(math.pi / 4.0, unit="rad", ge=0.0, le=math.pi,
-                                  help="a relay without a branch to cover waits behind the road after a coming turn "
-                                       "sharper than this (the predicted heading change over the horizon; pi: never)")
+                                  help="a relay waits behind the road after a coming turn sharper than this (the "
+                                       "predicted heading change over the horizon, or on the road ahead; with the "
+                                       "route hidden, of the branch it takes; pi: never, and relay_branch_turns off)")
 
     def check(self) -> None:
         """At least M - 1 ``routes``, or none; no route is 'auto' or empty."""

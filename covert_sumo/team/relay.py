@@ -53,7 +53,10 @@ recorded: both targets >= 95 % after the split in 13 of 15 runs over the five ro
       (where its zones and the heaviest's still overlap, both UAVs are in them).
 
    Rank r takes entry r of that list; a relay of a rank beyond it follows the rules below (of the
-   heaviest branch). With the route hidden, two UAVs in 10 m layers, the five routes other than
+   heaviest branch; so with three or more relays per target, one may wait past the heaviest branch's
+   turn a second time). A branch is looked up on its road by its name (its first normal lane): two
+   kept branches that part only at a later junction share it, and the heavier one's road stands for
+   both. With the route hidden, two UAVs in 10 m layers, the five routes other than
    west-oakland-3, two UAVs lost 63 slots of 8,542 with rule a against 121 with b alone on seeds 1-10,
    76 of 8,869 against 130 on seeds 11-20 (``scenarios/team-branch-turns.toml``; README, "The relays'
    branch turns");
@@ -218,8 +221,9 @@ def relay_branches(observation: TargetObservation, prediction: Prediction, turn_
                 turn = road_turn(observation, road, turn_rad, b.name)
             if turn is not None:
                 sharp.append((b, turn))
-    taken = {id(b) for b, _ in sharp[:1]}
-    return sharp[:1] + [(b, None) for b in branches[1:] if id(b) not in taken]
+                break
+    taken = {id(b) for b, _ in sharp}
+    return sharp + [(b, None) for b in branches[1:] if id(b) not in taken]
 
 
 def relay_rule(observation: TargetObservation, prediction: Prediction, rank: int, turn_rad: float = math.pi,
@@ -228,7 +232,7 @@ def relay_rule(observation: TargetObservation, prediction: Prediction, rank: int
     """Which rule of the module docstring a relay of ``rank`` follows (:data:`GAP`, :data:`BRANCH`, ...).
 
     ``road``: poses ahead on the target's road (:class:`~covert_sumo.prediction.RoadAheadPredictor`), a callable
-    giving them for a branch name (asked only when the rules before do not decide), or None;
+    giving them for a branch name (asked only for what a rule needs), or None;
     ``gap``: the assigned UAV's plan misses the target's coming zone (and the team fills gaps);
     ``branch_turns``: rule 1a (``[team] relay_branch_turns``).
     """

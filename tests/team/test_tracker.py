@@ -218,7 +218,7 @@ def test_relays_of_a_mixture_wait_past_its_sharp_turns_first() -> None:
     # the heaviest branch: one relay waits past a turn, the others fly branches' zones
     assert [(b.name, None if t is None else tuple(t)) for b, t in entries] == [
         ("right", (14.0, -4.0, -1.2)), ("straight", None), ("left", None)]
-    assert asked == ["right", "straight", "left"]
+    assert asked == ["right"]  # the first sharp branch ends the look-up
     assert [relay_rule(obs, mixture, r, np.pi / 4, road=road) for r in (1, 2, 3)] == [BRANCH_TURN, BRANCH, BRANCH]
     assert relay_rule(obs, mixture, 4, np.pi / 4, road=road) == OFFSET  # more relays than branches: rules 2-5
     lighter = Prediction.mixture([dataclasses.replace(b, name=n) for b, n in zip(
