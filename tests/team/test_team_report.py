@@ -206,6 +206,8 @@ def test_the_ahead_sections_pair_the_seeds_with_and_without_the_rule(tmp_path) -
             ("team-hedge-hidden", lambda b: section_team_hedge(b, "team-hedge-hidden"),
              '"prediction.start_hedge_slots" = [0, 1]\npredictor = "road-network"', ("off", "1 slot")),
             ("team-branch-turns", section_team_branch_turns,
+             '"team.relay_branch_turns" = [false, true]\npredictor = "road-network"', ("off", "on")),
+            ("team-branch-turns-three", lambda b: section_team_branch_turns(b, "team-branch-turns-three"),
              '"team.relay_branch_turns" = [false, true]\npredictor = "road-network"', ("off", "on")))):
         key = grid.split(" = ")[0].strip('"')
         results = t_junction_batch(tmp_path / str(case), name, ["route", key], f'seed = [1]\n"team.uavs" = [2]\n{grid}',
@@ -217,10 +219,16 @@ def test_the_ahead_sections_pair_the_seeds_with_and_without_the_rule(tmp_path) -
         assert rows[on][6] == ("1 of 1" if covered[on] >= covered[off] else "0 of 1") and rows[off][6] == "–"
         assert rows[on][7] == rows[off][7] == "0 |"  # no slot below the separation
         assert section(None)[0][2].startswith("Not measured")
-        if name == "team-branch-turns":  # a table per zone margin and seed set, each with the issue's verdict
+        if name.startswith("team-branch-turns"):  # a table per zone margin and seed set, each with the verdict
             lines = section(load_batch(results, name))[0]
             assert "seeds 1-10, zone margin 0 m:" in lines and "seeds 11-20, zone margin 0 m:" not in lines
             assert sum(line.startswith("The issue's target") for line in lines) == 1
+            lost = next(line for line in lines if line.startswith("Slots lost over the five routes: off "))
+            tracked = {r["labels"]["team.relay_branch_turns"]: r["metrics"]["team"]["targets"][0]
+                       for r in load_batch(results, name).finished_rows()}
+            assert lost == "Slots lost over the five routes: " + "; ".join(
+                f"{'on' if on else 'off'} {t['tracked_slots'] - t['covered_slots']:,} of {t['tracked_slots']:,}"
+                for on, t in sorted(tracked.items())) + "."
         if name == "team-hedge-seeds":  # while no 'off' run has finished, the other arms are shown unpaired
             batch = load_batch(results, name)
             assert batch is not None

@@ -88,7 +88,8 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                             "city-sample", "vehicles", "team", "team-split", "team-relay", "team-layers", "team-ahead",
                             "team-mixed", "team-turn-ahead", "team-best", "team-split-best", "team-rules",
                             "team-margin", "team-switch", "team-prediction", "team-hedge-seeds",
-                            "team-hedge-hidden", "team-branch-turns", "team-split-prediction", "team-split-seeds",
+                            "team-hedge-hidden", "team-branch-turns", "team-branch-turns-three",
+                            "team-split-prediction", "team-split-seeds",
                             "team-split-other-seeds")}
     if not any(batches.values()) and not (results / "terrain" / "terrain.json").is_file():
         raise InputFileError(f"{results / 'batch'}: no batch folders (nor {results / 'terrain' / 'terrain.json'}); run "
@@ -101,7 +102,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
             ("team-turn-ahead",), ("team-best", "team"), ("team-split-best",),
             ("team-rules", "team"), ("team-margin", "team", "team-split", "team-split-best"),
             ("team-switch", "team-best"), ("team-prediction",), ("team-hedge-seeds",), ("team-hedge-hidden",),
-            ("team-branch-turns",),
+            ("team-branch-turns",), ("team-branch-turns-three",),
             ("team-split-prediction",), ("team-split-seeds",), ("team-split-other-seeds",))
     for names, part in zip(uses, (section_fig6(batches["paper-fig6"], report_dir),
                  section_fig8(batches["paper-fig8"], report_dir, batches["planners"]),
@@ -132,6 +133,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                  section_team_hedge(batches["team-hedge-seeds"]),
                  section_team_hedge(batches["team-hedge-hidden"], "team-hedge-hidden"),
                  section_team_branch_turns(batches["team-branch-turns"]),
+                 section_team_branch_turns(batches["team-branch-turns-three"], "team-branch-turns-three"),
                  section_team_split_prediction(batches["team-split-prediction"]),
                  section_team_split_seeds(batches["team-split-seeds"]),
                  section_team_split_other_seeds(batches["team-split-other-seeds"])), strict=True):

@@ -409,20 +409,31 @@ def section_team_hedge(b: Batch | None, scenario: str = "team-hedge-seeds") -> t
             + ([""] + [verdict] if verdict else []) + [""]), []
 
 
-BRANCH_TURN_SEEDS = (("seeds 1-10", 1, 10), ("seeds 11-20", 11, 20))  # the seed sets team-branch-turns flies
+BRANCH_TURN_SEEDS = (("seeds 1-10", 1, 10), ("seeds 11-20", 11, 20))  # the seed sets the branch-turn batches fly
+_BRANCH_TURN_RULE = ("With `relay_branch_turns` the first relay waits past the sharp turn (sharper than "
+                     "`relay_turn_rad`, in the branch's prediction or within `relay_turn_ahead_m` along its road) of "
+                     "the heaviest branch that has one; off, it flies the zones of the most probable branch but the "
+                     "heaviest, as before.")
+BRANCH_TURN_BATCHES = {  # the relays' branch-turn batches: scenario -> (title, what they fly)
+    "team-branch-turns": ("the relays' branch turns, the route hidden",
+                          "Two UAVs in 10 m altitude layers, the route hidden (the road-network predictor's mixture "
+                          "over the roads the car may take)."),
+    "team-branch-turns-three": ("the relays' branch turns, three UAVs",
+                                "Three UAVs at one altitude, the route hidden, on seeds 11-20 (seeds 1-10: the "
+                                "`team` batch); the second relay flies a branch's zones."),
+}
 
 
-def section_team_branch_turns(b: Batch | None) -> tuple[list[str], list[Claim]]:
-    """Return the relays' branch turns (``[team] relay_branch_turns``) off and on, per zone margin and seed set."""
-    out = _head("the relays' branch turns, the route hidden", "team-branch-turns", b)
+def section_team_branch_turns(b: Batch | None, scenario: str = "team-branch-turns") -> tuple[list[str], list[Claim]]:
+    """Return the relays' branch turns (``[team] relay_branch_turns``) off and on, per zone margin and seed set.
+
+    ``scenario``: one of :data:`BRANCH_TURN_BATCHES`.
+    """
+    title, flown = BRANCH_TURN_BATCHES[scenario]
+    out = _head(title, scenario, b)
     if b is None:
         return out, []
-    out += [
-            "Two UAVs in 10 m altitude layers, the route hidden (the road-network predictor's mixture over the "
-            "roads the car may take). With `relay_branch_turns` the relay first waits past the sharp turn "
-            "(sharper than `relay_turn_rad`, in the branch's prediction or within `relay_turn_ahead_m` along its "
-            "road) of the heaviest branch that has one; off, it flies the zones of the most probable branch but "
-            "the heaviest, as before. Coverage pooled, hand-offs per run (mean); 'on ≥ off': seeds whose "
+    out += [f"{flown} {_BRANCH_TURN_RULE} Coverage pooled, hand-offs per run (mean); 'on ≥ off': seeds whose "
             "coverage with the rule is at least that without.", ""]
     key, margin_key = "team.relay_branch_turns", "team.zone_margin_m"
     for margin in b.values(margin_key):
@@ -435,8 +446,18 @@ def section_team_branch_turns(b: Batch | None) -> tuple[list[str], list[Claim]]:
             where = f"{seeds}, zone margin {float(margin or 0.0):g} m"
             baseline = "off" if any(name == "off" for name, _ in arms) else None
             out += [f"{where}:", "", *_arms(arms, baseline, "branch turns", "on ≥ off", hand_offs=True), "",
-                    _verdict(arms), ""]
+                    _lost(arms), _verdict(arms), ""]
     return out, []
+
+
+def _lost(arms: list[Arm]) -> str:
+    """The slots each arm lost over the five routes other than west-oakland-3 (tracked less covered)."""
+    counts = []
+    for label, runs in arms:
+        slots = [_covered(m) for m in _five_routes(runs)]
+        covered, tracked = sum(c for c, _ in slots), sum(t for _, t in slots)
+        counts.append(f"{label} {tracked - covered:,} of {tracked:,}")
+    return f"Slots lost over the five routes: {'; '.join(counts)}."
 
 
 SPLIT_PREDICTION_ARMS = (({"predictor": "route-aware", "prediction.start_hedge_slots": 0}, "routes known"),
