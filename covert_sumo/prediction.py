@@ -188,14 +188,14 @@ class RoadAheadPredictor(Protocol):
     """A predictor that knows the road the target will drive, whatever its speed.
 
     The route-aware one drives the target's route; the road-network one its most probable branch, or
-    the branch named.
+    the branch of the roads given.
     """
 
     def road_ahead(self, observation: TargetObservation, distances_m: FloatArray,
-                   branch: str | None = None) -> FloatArray | None:
+                   roads: Sequence[str] | None = None) -> FloatArray | None:
         """Poses (n, 3) [m, m, rad] the target will have at ``distances_m`` [m] driven from now (None: unknown).
 
-        ``branch``: a :attr:`PredictedBranch.name` of the predictor's last mixture, to look along that branch
+        ``roads``: a :attr:`PredictedBranch.roads` of the predictor's last mixture, to look along that branch
         (None: the most probable; a predictor of one route does not read it).
         """
         ...

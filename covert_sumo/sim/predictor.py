@@ -322,10 +322,10 @@ class RouteAwarePredictor:
         return path, start + road.lane_pos_m
 
     def road_ahead(self, observation: TargetObservation, distances_m: FloatArray,
-                   branch: str | None = None) -> FloatArray | None:
+                   roads: Sequence[str] | None = None) -> FloatArray | None:
         """Poses (n, 3) the target will have ``distances_m`` [m] further along its route (None off the route).
 
-        One route: ``branch`` is not read.
+        One route: ``roads`` is not read.
         """
         found = self._on_route(observation)
         if found is None:

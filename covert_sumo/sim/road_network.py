@@ -178,6 +178,12 @@ def turn_side(theta_rad: float) -> str:
     return "straight"
 
 
+def _agree(a: Sequence[str], b: Sequence[str]) -> bool:
+    """True if the edge sequences ``a`` and ``b`` are the same as far as the shorter goes."""
+    n = min(len(a), len(b))
+    return tuple(a[:n]) == tuple(b[:n])
+
+
 def blinker_side(signals: int | None) -> str | None:
     """The side a blinker points to from SUMO's signal bits (None: no blinker, or both: hazard lights)."""
     if signals is None:
@@ -481,15 +487,16 @@ class RoadNetworkPredictor:
         return result
 
     def road_ahead(self, observation: TargetObservation, distances_m: FloatArray,
-                   branch: str | None = None) -> FloatArray | None:
+                   roads: Sequence[str] | None = None) -> FloatArray | None:
         """Poses (n, 3) [m, m, rad] the target will have ``distances_m`` [m] further along its most probable branch.
 
         The branch is the heaviest (choice weights and blinker, as in :meth:`branches`) of the hypotheses
         :meth:`branches` would start from now, extended through the lane connections until it covers the
         largest distance; past a dead end the poses stay at the lane's end. The heading is the body's. The
-        kept set is read, not updated. ``branch`` (a :attr:`Branch.name`, the lane it is named by): the heaviest
-        of those that drive that lane instead (None when none does). None without a road observation or on a lane
-        unknown to the network.
+        kept set is read, not updated. ``roads`` (a :attr:`~covert_sumo.prediction.PredictedBranch.roads`, the
+        edges a branch drives from the target's road on): the heaviest of those whose edges agree with them as far
+        as both go instead (None when none does), so that two branches that part only at a later junction each have
+        their own road. None without a road observation or on a lane unknown to the network.
         """
         road = observation.road
         if road is None or not self._known_lane(road.lane_id):
@@ -499,8 +506,8 @@ class RoadNetworkPredictor:
         leaves = self._expand(self._start(road, observation.slot)[0], road.vehicle_class,
                               lambda _lanes, path, _dead_end: reach <= path.length_m)
         weights = self._effective(leaves, blinker_side(road.vehicle_signals)) if leaves else np.zeros(0)
-        if branch is not None:
-            weights = np.where([branch in h.lanes for h in leaves], weights, -1.0)
+        if roads is not None:
+            weights = np.where([_agree(self.roads(h.lanes), roads) for h in leaves], weights, -1.0)
         if not leaves or weights.max() < 0.0:
             return None
         top = leaves[int(np.argmax(weights))]

@@ -54,11 +54,11 @@ recorded: both targets >= 95 % after the split in 13 of 15 runs over the five ro
 
    Rank r takes entry r of that list; a relay of a rank beyond it follows the rules below (of the
    heaviest branch; so with three or more relays per target, one may wait past the heaviest branch's
-   turn a second time). A branch is looked up on its road by its name (its first normal lane): two
-   kept branches that part only at a later junction share it, and the heavier one's road stands for
-   both. With the route hidden, two UAVs in 10 m layers, the five routes other than
-   west-oakland-3, two UAVs lost 63 slots of 8,542 with rule a against 121 with b alone on seeds 1-10,
-   76 of 8,869 against 130 on seeds 11-20 (``scenarios/team-branch-turns.toml``; README, "The relays'
+   turn a second time). A branch's road is looked up by the roads it drives (edge IDs), so two kept
+   branches that part only at a later junction (and share a name) each have their own. With the
+   route hidden, two UAVs in 10 m layers, the five routes other than west-oakland-3, two UAVs lost
+   63 slots of 8,542 with rule a against 121 with b alone on seeds 1-10, 76 of 8,869 against 130 on
+   seeds 11-20 (``scenarios/team-branch-turns.toml``; README, "The relays'
    branch turns");
 2. **otherwise, the far side of a coming turn**, when the target's predicted heading (of the
    heaviest branch) differs from its heading now by more than ``turn_rad`` (``[team]
@@ -172,17 +172,18 @@ def predicted_speed_mps(observation: TargetObservation, prediction: Prediction, 
 GAP, BRANCH_TURN, BRANCH, TURN, ROAD_TURN, AHEAD, OFFSET = ("gap", "branch-turn", "branch", "turn", "road-turn",
                                                              "ahead", "offset")  # rules 0, 1a, 1b, 2-5
 
-# poses ahead on the target's most probable road, or what gives them for a branch name (None: the most probable)
-Road = FloatArray | Callable[[str | None], FloatArray | None] | None
+# poses ahead on the target's most probable road, or what gives them for a branch's roads (None: the most probable)
+Road = FloatArray | Callable[[tuple[str, ...] | None], FloatArray | None] | None
 Sharp = int | FloatArray | None  # where a branch turns sharply: a predicted slot, a pose on its road, or None
 
 
 def road_turn(observation: TargetObservation, road: Road, turn_rad: float,
-              branch: str | None = None) -> FloatArray | None:
+              branch: tuple[str, ...] | None = None) -> FloatArray | None:
     """The first pose of ``road`` (poses ahead on the target's road) turned more than ``turn_rad`` from now (None).
 
-    A callable ``road`` is called (with ``branch``) only when the turn rule can use it (``turn_rad`` < pi);
-    an array is the most probable road's, so it has no pose for a ``branch``.
+    ``branch``: a branch's :attr:`~covert_sumo.prediction.PredictedBranch.roads`, to look along it (None: the most
+    probable). A callable ``road`` is called (with ``branch``) only when the turn rule can use it (``turn_rad``
+    < pi); an array is the most probable road's, so it has no pose for a ``branch``.
     """
     if road is None or turn_rad >= math.pi:
         return None
@@ -206,7 +207,7 @@ def relay_branches(observation: TargetObservation, prediction: Prediction, turn_
     """The route branches the relays of a mixture take, rank 1 first, each with where it turns sharply.
 
     First the heaviest branch that turns more than ``turn_rad`` from the heading now, in its predicted
-    poses (the slot) or within the road looked along (``road`` for the branch's name; the pose past the
+    poses (the slot) or within the road looked along (``road`` for the branch's roads; the pose past the
     turn): the UAV assigned to the target plans in the heaviest branch's zones where the branches part,
     and cannot follow a sharp turn (not even the heaviest's). Then the others but the heaviest, with None
     (relays that fly their zones). ``turn_rad`` = pi: no branch is sharp, so the relays take the branches
@@ -218,7 +219,7 @@ def relay_branches(observation: TargetObservation, prediction: Prediction, turn_
         for b in branches:
             turn: Sharp = turn_slot(observation, branch_prediction(b), turn_rad)
             if turn is None:
-                turn = road_turn(observation, road, turn_rad, b.name)
+                turn = road_turn(observation, road, turn_rad, b.roads)
             if turn is not None:
                 sharp.append((b, turn))
                 break
@@ -232,7 +233,7 @@ def relay_rule(observation: TargetObservation, prediction: Prediction, rank: int
     """Which rule of the module docstring a relay of ``rank`` follows (:data:`GAP`, :data:`BRANCH`, ...).
 
     ``road``: poses ahead on the target's road (:class:`~covert_sumo.prediction.RoadAheadPredictor`), a callable
-    giving them for a branch name (asked only for what a rule needs), or None;
+    giving them for a branch's roads (asked only for what a rule needs), or None;
     ``gap``: the assigned UAV's plan misses the target's coming zone (and the team fills gaps);
     ``branch_turns``: rule 1a (``[team] relay_branch_turns``).
     """

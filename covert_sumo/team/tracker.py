@@ -90,10 +90,10 @@ class Seat:
     others: list[tuple[FloatArray, FloatArray]] = field(default_factory=list)  # other plans' points per stage
 
     def road(self, tracker: CovertTracker, observation: TargetObservation,
-             branch: str | None = None) -> FloatArray | None:
+             branch: tuple[str, ...] | None = None) -> FloatArray | None:
         """A relay's poses ahead on its target's road, every :data:`ROAD_STEP_M` up to ``turn_ahead_m`` (None: none).
 
-        ``branch``: along that branch of the target's mixture (None: the most probable).
+        ``branch``: along the branch of the target's mixture that drives these roads (None: the most probable).
         """
         if self.rank == 0 or self.turn_ahead_m <= 0.0 or not isinstance(tracker.predictor, RoadAheadPredictor):
             return None

@@ -130,13 +130,32 @@ def test_the_road_ahead_of_a_named_branch_follows_that_branch(nets) -> None:
     mixture = pred.predict(obs, H)
     ends = {}
     for b in mixture.route_branches:
-        ahead = pred.road_ahead(obs, AHEAD, b.name)
+        ahead = pred.road_ahead(obs, AHEAD, b.roads)
         assert ahead is not None
         ends[b.name] = round(float(ahead[-1, 2]) / (math.pi / 2))  # quarter turns: 0 east, 1 north, -1 south
-    # a branch named by an internal lane (its lanes end in the junction) has its road on past it all the same
+    # a branch whose lanes end in the junction (named by an internal lane) has its road on past it all the same
     assert sorted(ends.values()) == [-1, 0, 1] and any(name.startswith(":") for name in ends)
-    assert np.array_equal(pred.road_ahead(obs, AHEAD, mixture.route_branches[0].name), pred.road_ahead(obs, AHEAD))
-    assert pred.road_ahead(obs, AHEAD, "no-such-lane") is None
+    assert np.array_equal(pred.road_ahead(obs, AHEAD, mixture.route_branches[0].roads), pred.road_ahead(obs, AHEAD))
+    assert pred.road_ahead(obs, AHEAD, ("no-such-road",)) is None
+
+
+def test_branches_that_part_at_a_later_junction_each_have_their_own_road(tmp_path) -> None:
+    """Two junctions 40 m apart: the branches straight on through A share a name and part at B, left and right."""
+    nodes = {"W": ((-200.0, 0.0), ""), "A": ((0.0, 0.0), "priority"), "B": ((40.0, 0.0), "priority"),
+             "AN": ((0.0, 200.0), ""), "BN": ((40.0, 200.0), ""), "BS": ((40.0, -200.0), "")}
+    roads = [synthetic._Road("W", "A"), synthetic._Road("A", "B"), synthetic._Road("A", "AN"),
+             synthetic._Road("B", "BN"), synthetic._Road("B", "BS")]
+    net = network.load_network(synthetic._build(tmp_path, "two_junctions", nodes, roads))
+    pred = RoadNetworkPredictor(net, 1.0)
+    obs = _obs(net, 0, "W2A_0", net.getLane("W2A_0").getLength() - 5.0, 10.0)
+    through = [b for b in pred.predict(obs, H).route_branches if b.name.startswith("A2B")]
+    assert len(through) == 2 and through[0].name == through[1].name  # one name, two roads
+    ends = set()
+    for b in through:
+        ahead = pred.road_ahead(obs, AHEAD, b.roads)
+        assert ahead is not None and ahead[-1, 0] == pytest.approx(40.0, abs=5.0)  # on past B, up or down
+        ends.add((b.roads[-1], round(float(ahead[-1, 2]) / (math.pi / 2))))
+    assert ends == {("B2BN", 1), ("B2BS", -1)}
 
 
 def test_moving_car_follows_the_predicted_heaviest_branch(four_way) -> None:

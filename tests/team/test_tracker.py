@@ -202,14 +202,14 @@ def test_relays_of_a_mixture_wait_past_its_sharp_turns_first() -> None:
     obs = TargetObservation(0, 0.0, 0.0, 0.0, 0.0)  # waiting at a light: no branch's prediction reaches its turn
     h, e = 3, np.zeros(3)
     waits = np.tile([0.0, 0.0, 0.0], (h, 1))
-    mixture = Prediction.mixture([PredictedBranch(name, w, waits, e, e)
+    mixture = Prediction.mixture([PredictedBranch(name, w, waits, e, e, roads=("in", name))
                                   for name, w in (("right", 0.5), ("straight", 0.3), ("left", 0.2))])
-    roads = {"right": np.array([[10.0, 0.0, 0.0], [14.0, -4.0, -1.2], [15.0, -9.0, -np.pi / 2]]),
-             "straight": np.array([[10.0, 0.0, 0.0], [20.0, 0.0, 0.1]]),
-             "left": np.array([[10.0, 0.0, 0.0], [14.0, 4.0, 1.2]]), None: None}
-    asked: list[str | None] = []
+    roads = {("in", "right"): np.array([[10.0, 0.0, 0.0], [14.0, -4.0, -1.2], [15.0, -9.0, -np.pi / 2]]),
+             ("in", "straight"): np.array([[10.0, 0.0, 0.0], [20.0, 0.0, 0.1]]),
+             ("in", "left"): np.array([[10.0, 0.0, 0.0], [14.0, 4.0, 1.2]]), None: None}
+    asked: list[tuple[str, ...] | None] = []
 
-    def road(branch: str | None) -> FloatArray | None:
+    def road(branch: tuple[str, ...] | None) -> FloatArray | None:
         asked.append(branch)
         return roads[branch]
 
@@ -218,10 +218,10 @@ def test_relays_of_a_mixture_wait_past_its_sharp_turns_first() -> None:
     # the heaviest branch: one relay waits past a turn, the others fly branches' zones
     assert [(b.name, None if t is None else tuple(t)) for b, t in entries] == [
         ("right", (14.0, -4.0, -1.2)), ("straight", None), ("left", None)]
-    assert asked == ["right"]  # the first sharp branch ends the look-up
+    assert asked == [("in", "right")]  # by the branch's roads; the first sharp branch ends the look-up
     assert [relay_rule(obs, mixture, r, np.pi / 4, road=road) for r in (1, 2, 3)] == [BRANCH_TURN, BRANCH, BRANCH]
     assert relay_rule(obs, mixture, 4, np.pi / 4, road=road) == OFFSET  # more relays than branches: rules 2-5
-    lighter = Prediction.mixture([dataclasses.replace(b, name=n) for b, n in zip(
+    lighter = Prediction.mixture([dataclasses.replace(b, name=n, roads=("in", n)) for b, n in zip(
         mixture.route_branches, ("straight", "right", "left"), strict=True)])  # the sharp ones lighter
     assert [b.name for b, _ in relay_branches(obs, lighter, np.pi / 4, road)] == ["right", "left"]
     zones = relay_zones(tracker, obs, mixture, rank=1, offset_m=0.0, turn_rad=np.pi / 4, road=road)
