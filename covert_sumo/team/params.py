@@ -21,8 +21,8 @@ REPORT, "the relay rules before"); with the route hidden they gained nothing, 98
 the relays' branch turns (below: 98.99 %). The relays'
 branch turns (``relay_branch_turns``) are on: with the route hidden the first relay waits past the sharp
 turn of the heaviest branch that has one (:mod:`covert_sumo.team.relay`, rule 1a); two UAVs in 10 m
-layers lost 63 of 8,542 slots over the five routes with it against 121 without (seeds 1-10), 76 of 8,869
-against 130 (seeds 11-20), and with the 2 m zone margin 52 against 135 and 58 against 129
+layers lost 63 of 8,542 slots over the five routes with it against 121 without (seeds 1-10), 78 of 8,869
+against 130 (seeds 11-20), and with the 2 m zone margin 52 against 135 and 60 against 129
 (``scenarios/team-branch-turns.toml``; REPORT, "the relays' branch turns"). A relay zone margin
 (the relay's zones shrunk by 3-9 m more) was measured and removed (two UAVs in layers, before the
 layers stopped replanning for horizontal closeness; ``git show d8503d1:results/REPORT.md``, "the

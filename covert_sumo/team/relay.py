@@ -57,7 +57,7 @@ recorded: both targets >= 95 % after the split in 13 of 15 runs over the five ro
    turn a second time). A branch's road is looked up by the roads it drives (edge IDs), so two kept
    branches that part only at a later junction (and share a name) each have their own. With the
    route hidden, two UAVs in 10 m layers, the five routes other than west-oakland-3, two UAVs lost
-   63 slots of 8,542 with rule a against 121 with b alone on seeds 1-10, 76 of 8,869 against 130 on
+   63 slots of 8,542 with rule a against 121 with b alone on seeds 1-10, 78 of 8,869 against 130 on
    seeds 11-20 (``scenarios/team-branch-turns.toml``; README, "The relays'
    branch turns");
 2. **otherwise, the far side of a coming turn**, when the target's predicted heading (of the
