@@ -17,6 +17,7 @@ from covert_sumo.studies.report.team import (
     section_team_branch_turns,
     section_team_hedge,
     section_team_layers,
+    section_team_layers_seeds,
     section_team_margin,
     section_team_mixed,
     section_team_prediction,
@@ -235,6 +236,31 @@ def test_the_ahead_sections_pair_the_seeds_with_and_without_the_rule(tmp_path) -
             off_value = 0 if key == "prediction.start_hedge_slots" else 1.0
             batch.rows = [r for r in batch.rows if r["labels"].get(key) != off_value]
             assert set(_rows(section(batch)[0])) == {on} and _rows(section(batch)[0])[on][6] == "0 of 0"
+
+
+def test_the_layer_seeds_section_sets_three_uavs_beside_two_per_prediction_and_seed_set(tmp_path) -> None:
+    name = "team-layers-seeds"
+    results = t_junction_batch(tmp_path, name, ["predictor", "team.uavs", "route"],
+                               'seed = [1, 11]\n"team.uavs" = [2, 3]\npredictor = ["route-aware"]', max_slots=20)
+    batch = load_batch(results, name)
+    assert batch is not None
+    lines = section_team_layers_seeds(batch)[0]
+    heads = [i for i, line in enumerate(lines) if line.endswith(":")]
+    assert [lines[i] for i in heads] == ["route known, seeds 1-10:", "route known, seeds 11-20:"]
+    for (start, end), seed in zip(((heads[0], heads[1]), (heads[1], len(lines))), (1, 11), strict=True):
+        block = lines[start:end]
+        rows = _rows(block)
+        assert set(rows) == {"2 UAVs", "3 UAVs"} and rows["2 UAVs"][6] == "–"
+        covered = {k: float(rows[k][3].rstrip(" %")) for k in rows}
+        assert rows["3 UAVs"][6] == ("1 of 1" if covered["3 UAVs"] >= covered["2 UAVs"] else "0 of 1")
+        t = {int(r["labels"]["team.uavs"]): r["metrics"]["team"]["targets"][0] for r in batch.finished_rows()
+             if int(r["labels"]["seed"]) == seed}
+        assert "Slots lost over the five routes: " + "; ".join(
+            f"{k} UAVs {t[k]['tracked_slots'] - t[k]['covered_slots']:,} of {t[k]['tracked_slots']:,}"
+            for k in (2, 3)) + "." in block
+        verdict = next(line for line in block if line.startswith("The issue's target"))
+        assert "(2 UAVs; " in verdict  # the issue's target is two UAVs'
+    assert section_team_layers_seeds(None)[0][2].startswith("Not measured")
 
 
 def test_the_mixed_and_best_sections_set_their_runs_beside_the_team_batch(tmp_path, same_team) -> None:

@@ -3,10 +3,10 @@
 Reads the batch folders ``<results>/batch/{paper-fig6, paper-fig8, turns, real-roads, planners,
 co-sim-seeds, junctions, city-sample, vehicles, team, team-split, team-relay, team-layers,
 team-ahead, team-mixed, team-turn-ahead, team-best, team-split-best, team-rules, team-margin, team-switch,
-team-prediction, team-hedge-seeds, team-hedge-hidden, team-split-prediction,
-team-split-seeds, team-split-other-seeds}`` (whichever exist), recomputes their group tables from the run folders
-(:mod:`covert_sumo.batch.aggregate`), draws their figures (:mod:`covert_sumo.studies.plots`) into
-each batch's ``figures/`` and writes one Markdown file: our
+team-prediction, team-hedge-seeds, team-hedge-hidden, team-branch-turns, team-branch-turns-three,
+team-layers-seeds, team-split-prediction, team-split-seeds, team-split-other-seeds}`` (whichever exist),
+recomputes their group tables from the run folders (:mod:`covert_sumo.batch.aggregate`), draws their
+figures (:mod:`covert_sumo.studies.plots`) into each batch's ``figures/`` and writes one Markdown file: our
 Table II and Fig. 8 numbers beside the paper's, each of the paper's claims with the comparison that
 decides it and a verdict computed from the numbers (never typed in), the batches' wall times from
 their session logs, and the figures. A claim whose batch is missing is reported as not measured; one
@@ -52,6 +52,7 @@ from covert_sumo.studies.report.team import (
     section_team_branch_turns,
     section_team_hedge,
     section_team_layers,
+    section_team_layers_seeds,
     section_team_margin,
     section_team_mixed,
     section_team_prediction,
@@ -88,7 +89,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                             "city-sample", "vehicles", "team", "team-split", "team-relay", "team-layers", "team-ahead",
                             "team-mixed", "team-turn-ahead", "team-best", "team-split-best", "team-rules",
                             "team-margin", "team-switch", "team-prediction", "team-hedge-seeds",
-                            "team-hedge-hidden", "team-branch-turns", "team-branch-turns-three",
+                            "team-hedge-hidden", "team-branch-turns", "team-branch-turns-three", "team-layers-seeds",
                             "team-split-prediction", "team-split-seeds",
                             "team-split-other-seeds")}
     if not any(batches.values()) and not (results / "terrain" / "terrain.json").is_file():
@@ -102,7 +103,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
             ("team-turn-ahead",), ("team-best", "team"), ("team-split-best",),
             ("team-rules", "team"), ("team-margin", "team", "team-split", "team-split-best"),
             ("team-switch", "team-best"), ("team-prediction",), ("team-hedge-seeds",), ("team-hedge-hidden",),
-            ("team-branch-turns",), ("team-branch-turns-three",),
+            ("team-branch-turns",), ("team-branch-turns-three",), ("team-layers-seeds",),
             ("team-split-prediction",), ("team-split-seeds",), ("team-split-other-seeds",))
     for names, part in zip(uses, (section_fig6(batches["paper-fig6"], report_dir),
                  section_fig8(batches["paper-fig8"], report_dir, batches["planners"]),
@@ -134,6 +135,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                  section_team_hedge(batches["team-hedge-hidden"], "team-hedge-hidden"),
                  section_team_branch_turns(batches["team-branch-turns"]),
                  section_team_branch_turns(batches["team-branch-turns-three"], "team-branch-turns-three"),
+                 section_team_layers_seeds(batches["team-layers-seeds"]),
                  section_team_split_prediction(batches["team-split-prediction"]),
                  section_team_split_seeds(batches["team-split-seeds"]),
                  section_team_split_other_seeds(batches["team-split-other-seeds"])), strict=True):

@@ -409,7 +409,7 @@ def section_team_hedge(b: Batch | None, scenario: str = "team-hedge-seeds") -> t
             + ([""] + [verdict] if verdict else []) + [""]), []
 
 
-BRANCH_TURN_SEEDS = (("seeds 1-10", 1, 10), ("seeds 11-20", 11, 20))  # the seed sets the branch-turn batches fly
+SEED_SETS = (("seeds 1-10", 1, 10), ("seeds 11-20", 11, 20))  # the seed sets the branch-turn and layer-seed batches fly
 _BRANCH_TURN_RULE = ("With `relay_branch_turns` the first relay waits past the sharp turn (sharper than "
                      "`relay_turn_rad`, in the branch's prediction or within `relay_turn_ahead_m` along its road) of "
                      "the heaviest branch that has one; off, it flies the zones of the most probable branch but the "
@@ -437,7 +437,7 @@ def section_team_branch_turns(b: Batch | None, scenario: str = "team-branch-turn
             "coverage with the rule is at least that without.", ""]
     key, margin_key = "team.relay_branch_turns", "team.zone_margin_m"
     for margin in b.values(margin_key):
-        for seeds, first, last in BRANCH_TURN_SEEDS:
+        for seeds, first, last in SEED_SETS:
             arms: list[Arm] = [("on" if on else "off", runs) for on in b.values(key) if (runs := [
                 r for r in b.finished_rows(**{key: on, margin_key: margin})
                 if first <= int(r["labels"]["seed"]) <= last])]
@@ -447,6 +447,28 @@ def section_team_branch_turns(b: Batch | None, scenario: str = "team-branch-turn
             baseline = "off" if any(name == "off" for name, _ in arms) else None
             out += [f"{where}:", "", *_arms(arms, baseline, "branch turns", "on ≥ off", hand_offs=True), "",
                     _lost(arms), _verdict(arms), ""]
+    return out, []
+
+
+def section_team_layers_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return two and three UAVs in 10 m layers with the 2 m zone margin, per prediction and seed set."""
+    out = _head("two and three UAVs in altitude layers with the zone margin, seeds 1-20", "team-layers-seeds", b)
+    if b is None:
+        return out, []
+    out += ["Two and three UAVs in 10 m altitude layers with the team's 2 m zone margin, the relays' rules at their "
+            "defaults, the six known routes. Coverage pooled, hand-offs per run (mean); '≥ two UAVs': seeds whose "
+            "coverage with three UAVs is at least that with two. The issue's target is for two UAVs.", ""]
+    for predictor, prediction in TEAM_PREDICTORS:
+        for seeds, first, last in SEED_SETS:
+            arms: list[Arm] = [(f"{int(uavs)} UAVs", runs) for uavs in b.values("team.uavs") if (runs := [
+                r for r in b.finished_rows(predictor=predictor, **{"team.uavs": uavs})
+                if first <= int(r["labels"]["seed"]) <= last])]
+            if not arms:
+                continue
+            two = [arm for arm in arms if arm[0] == "2 UAVs"]
+            out += [f"{prediction}, {seeds}:", "",
+                    *_arms(arms, "2 UAVs" if two else None, "UAVs", "≥ two UAVs", hand_offs=True), "", _lost(arms),
+                    *([_verdict(two)] if two else []), ""]
     return out, []
 
 
