@@ -53,13 +53,13 @@ recorded: both targets >= 95 % after the split in 13 of 15 runs over the five ro
       (where its zones and the heaviest's still overlap, both UAVs are in them).
 
    Rank r takes entry r of that list; a relay of a rank beyond it follows the rules below (of the
-   heaviest branch; so with three or more relays per target, one may wait past the heaviest branch's
-   turn a second time). A branch's road is looked up by the roads it drives (edge IDs), so two kept
-   branches that part only at a later junction (and share a name) each have their own. With the
-   route hidden, two UAVs in 10 m layers, the five routes other than west-oakland-3, two UAVs lost
-   63 slots of 8,542 with rule a against 121 with b alone on seeds 1-10, 78 of 8,869 against 130 on
-   seeds 11-20 (``scenarios/team-branch-turns.toml``; README, "The relays'
-   branch turns");
+   heaviest branch), but not rules 2 and 3 when rank 1 waits past the heaviest branch's own turn, so
+   that no two relays wait past the same turn (only with three relays or more per target). A
+   branch's road is looked up by the roads it drives (edge IDs), so two kept branches that part
+   only at a later junction (and share a name) each have their own. With the route hidden, two UAVs
+   in 10 m layers, the five routes other than west-oakland-3, two UAVs lost 63 slots of 8,542 with
+   rule a against 121 with b alone on seeds 1-10, 78 of 8,869 against 130 on seeds 11-20
+   (``scenarios/team-branch-turns.toml``; README, "The relays' branch turns");
 2. **otherwise, the far side of a coming turn**, when the target's predicted heading (of the
    heaviest branch) differs from its heading now by more than ``turn_rad`` (``[team]
    relay_turn_rad``) at some predicted slot t: up to t the zone of the predicted pose at t (a
@@ -239,13 +239,15 @@ def relay_rule(observation: TargetObservation, prediction: Prediction, rank: int
     """
     if gap:
         return GAP
+    waited = False  # rank 1 waits past the heaviest branch's turn: rules 2 and 3 would wait there again
     if len(prediction.route_branches) > 1:
         entries = relay_branches(observation, prediction, turn_rad if branch_turns else math.pi, road)
         if rank <= len(entries):
             return BRANCH if entries[rank - 1][1] is None else BRANCH_TURN
-    if turn_rad < math.pi and turn_slot(observation, prediction, turn_rad) is not None:
+        waited = entries[0][1] is not None and entries[0][0] is prediction.route_branches[0]
+    if not waited and turn_rad < math.pi and turn_slot(observation, prediction, turn_rad) is not None:
         return TURN
-    if road_turn(observation, road, turn_rad) is not None:
+    if not waited and road_turn(observation, road, turn_rad) is not None:
         return ROAD_TURN
     if predicted_speed_mps(observation, prediction, slot_s) > ahead_mps:
         return AHEAD

@@ -23,6 +23,7 @@ from covert_sumo.team.relay import (
     OFFSET,
     ROAD_TURN,
     TURN,
+    branch_prediction,
     relay_branches,
     relay_order,
     relay_rule,
@@ -221,6 +222,11 @@ def test_relays_of_a_mixture_wait_past_its_sharp_turns_first() -> None:
     assert asked == [("in", "right")]  # by the branch's roads; the first sharp branch ends the look-up
     assert [relay_rule(obs, mixture, r, np.pi / 4, road=road) for r in (1, 2, 3)] == [BRANCH_TURN, BRANCH, BRANCH]
     assert relay_rule(obs, mixture, 4, np.pi / 4, road=road) == OFFSET  # more relays than branches: rules 2-5
+    # the most probable road is the heaviest branch's, which rank 1 waits past: rank 4 does not wait there again
+    roads[None] = roads[("in", "right")]
+    assert relay_rule(obs, mixture, 4, np.pi / 4, road=road) == OFFSET
+    assert relay_rule(obs, branch_prediction(mixture.route_branches[0]), 1, np.pi / 4, road=road) == ROAD_TURN
+    roads[None] = None
     lighter = Prediction.mixture([dataclasses.replace(b, name=n, roads=("in", n)) for b, n in zip(
         mixture.route_branches, ("straight", "right", "left"), strict=True)])  # the sharp ones lighter
     assert [b.name for b, _ in relay_branches(obs, lighter, np.pi / 4, road)] == ["right", "left"]
