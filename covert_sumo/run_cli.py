@@ -228,9 +228,43 @@ def _climb(s: dict[str, Any]) -> str:
     return f", plus {s['climb_energy_j'] / 1000.0:.2f} kJ to climb {s['climb_m']:.1f} m"
 
 
+def _slots(n: int) -> str:
+    """'1 slot', 'N slots'."""
+    return f"{n} slot{'s' * (n != 1)}"
+
+
+def _after_split(share: float | None, what: str = "after its split") -> str:
+    """', <what> X %' for a coverage after a split, '' when there was none (None)."""
+    return "" if share is None else f", {what} {_pct(share)}"
+
+
+def team_lines(team: dict[str, Any]) -> list[str]:
+    """The lines of a team's run (``summary.json["metrics"]["team"]``): the team, each target, each UAV."""
+    targets, uavs = team["targets"], team["uav_metrics"]
+    tracked = sum(t["tracked_slots"] for t in targets)
+    covered = sum(t["covered_slots"] for t in targets)
+    split = team.get("coverage_after_split_min")
+    share = team["coverage_share"]
+    coverage = f"{100.0 * share:.2f} %" if share is not None and math.isfinite(share) else "n/a"
+    lines = [f"team: {team['uavs']} UAVs, {team['targets_followed']} target{'s' * (len(targets) > 1)}: coverage "
+             f"{coverage} ({covered} of {tracked} tracked slots)"
+             f"{_after_split(split, 'the least after a split')}, longest gap "
+             f"{_slots(team['longest_gap_slots'])}, hand-offs {team['hand_offs']}, exposure "
+             f"{team['exposure_mean']:.2f} UAVs in the zone per slot; least separation {team['min_separation_m']:.1f} "
+             f"m, {team['slots_below_separation']} slots below it; energy {team['team_energy_j'] / 1000.0:.1f} kJ"]
+    if len(targets) > 1:
+        lines += [f"  target {t['target']}: coverage {_pct(t['coverage'])} ({t['covered_slots']} of "
+                  f"{t['tracked_slots']}){_after_split(t['coverage_after_split'])}, longest gap "
+                  f"{_slots(t['longest_gap_slots'])}, hand-offs {t['hand_offs']}" for t in targets]
+    lines += [f"  UAV {u['uav']} ({u['model']}): assigned {u['slots_assigned']} slots, kappa {u['mean_disguise']:.2f} "
+              f"/slot, energy {u['energy_j'] / 1000.0:.1f} kJ over {u['length_m']:.0f} m" for u in uavs]
+    return lines
+
+
 def summary_lines(result_summary: dict[str, Any], slot_s: float, out_dir: Path | None) -> list[str]:
-    """The lines ``covert-sumo run`` prints."""
+    """The lines ``covert-sumo run`` prints (a team's: UAV 0's against target 0, then :func:`team_lines`)."""
     s = result_summary
+    team = s.get("team") if isinstance(s.get("team"), dict) else None
     tracked = int(s["slots"]) - int(s["approach_slots"])
     share = s["in_zone_share"]
     inside = round(share * tracked) if isinstance(share, float) and math.isfinite(share) else 0
@@ -247,7 +281,7 @@ def summary_lines(result_summary: dict[str, Any], slot_s: float, out_dir: Path |
         f"mission: {s['slots']} slots ({s['sim_seconds']:.1f} s simulated), end: {s['end_reason']}"
         f"{' (' + s['end_detail'] + ')' if s.get('interrupted') and s.get('end_detail') else ''}; "
         f"approach {s['approach_slots']} slots; target stopped in {s['target_stopped_slots']} slots",
-        f"in zone after approach: {_pct(share)} ({inside} of {tracked} slots)",
+        f"in zone after approach{' (UAV 0)' if team else ''}: {_pct(share)} ({inside} of {tracked} slots)",
         f"out of zone after approach: {s['out_of_zone_physics']} physics (zone faster than Vmax"
         f"{' or slower than v_min' if s.get('zone_slower_than_vmin_slots') else ''}), "
         f"{s['out_of_zone_planning']} planning/prediction; "
@@ -267,6 +301,8 @@ def summary_lines(result_summary: dict[str, Any], slot_s: float, out_dir: Path |
         f"({s['sim_seconds']:.1f} s simulated in {s['wall_s']:.1f} s wall); "
         f"planner median {s['planner_ms_median']:.0f} ms, p95 {s['planner_ms_p95']:.0f} ms",
     ]
+    if team:
+        lines += team_lines(team)
     if s.get("target_faster_than_vmax_slots"):
         lines.append(f"warning: the target was faster than the UAV's Vmax in {s['target_faster_than_vmax_slots']} "
                      "slots (target_faster_than_vmax in steps.csv); the UAV cannot keep up there")

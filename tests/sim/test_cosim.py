@@ -312,6 +312,7 @@ def test_run_command_prints_summary(nets, tmp_path, capsys) -> None:
     for needle in ("in zone after approach", "out of zone after approach", "physics", "planning", "replans:",
                    "nu ", "|dalpha|", "|dd|", "kappa", "energy", "real-time factor", "wall", "output:"):
         assert needle in text
+    assert "team:" not in text and "(UAV 0)" not in text  # one UAV: no team lines
     assert (tmp_path / "cli" / "summary.json").is_file()
 
 

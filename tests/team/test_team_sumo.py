@@ -17,6 +17,7 @@ from covert_sumo.planners import UavState, make_planner
 from covert_sumo.prediction import PREDICTORS
 from covert_sumo.results.reader import read_run
 from covert_sumo.results.schema import TARGET_COLUMNS, TARGETS_CSV, TEAM_COLUMNS, TEAM_CSV
+from covert_sumo.run_cli import summary_lines, team_lines
 from covert_sumo.sim import synthetic
 from covert_sumo.sim.cosim import _session, prepare, run_mission
 from covert_sumo.sim.output import write_run
@@ -89,6 +90,12 @@ def test_two_uavs_at_a_junction_keep_apart_cover_the_other_branch_and_write_team
     assert TEAM_CSV in written["files"] and TARGETS_CSV in written["files"]
     team = written["metrics"]["team"]
     assert 0.0 <= team["coverage_share"] <= 1.0 and len(team["targets"]) == 1 and len(team["uav_metrics"]) == 2
+    lines = summary_lines(written["metrics"], mission.uav.slot_s, out)  # what `covert-sumo run` prints
+    t0 = team["targets"][0]
+    assert any(line.startswith("in zone after approach (UAV 0): ") for line in lines)
+    assert any(line.startswith(f"team: 2 UAVs, 1 target: coverage {100 * team['coverage_share']:.2f} % "
+                               f"({t0['covered_slots']} of {t0['tracked_slots']} tracked slots)") for line in lines)
+    assert [line.split(" (")[0] for line in lines if line.startswith("  UAV ")] == ["  UAV 0", "  UAV 1"]
     with (out / TARGETS_CSV).open(encoding="utf-8") as stream:
         targets = list(csv.DictReader(stream))
     assert len(targets) == record.result.metrics.speed.size + 1 and {r["target"] for r in targets} == {"0"}
@@ -104,3 +111,25 @@ def test_two_uavs_at_a_junction_keep_apart_cover_the_other_branch_and_write_team
     assert [f["name"] for f in resources[2]["schema"]["fields"]] == [c.name for c in TARGET_COLUMNS]
     report = frictionless.validate(package)
     assert report.valid, report.flatten(["rowNumber", "fieldName", "type", "note"])[:5]
+
+
+def test_the_run_lines_of_two_targets_name_each_target_and_its_split() -> None:
+    target = {"tracked_slots": 100, "covered_slots": 97, "coverage": 0.97, "longest_gap_slots": 1, "hand_offs": 2}
+    team = {"uavs": 3, "targets_followed": 2, "coverage_share": 0.955, "coverage_after_split_min": 0.9,
+            "longest_gap_slots": 5, "hand_offs": 4, "exposure_mean": 1.25, "min_separation_m": 12.5,
+            "slots_below_separation": 0, "team_energy_j": 90_000.0,
+            "targets": [{**target, "target": 0, "coverage_after_split": 0.95},
+                        {**target, "target": 1, "covered_slots": 94, "coverage": 0.94, "coverage_after_split": 0.9}],
+            "uav_metrics": [{"uav": u, "model": "multicopter", "slots_assigned": 100, "mean_disguise": 10.0,
+                             "energy_j": 30_000.0, "length_m": 2000.0} for u in range(3)]}
+    lines = team_lines(team)
+    assert lines[0] == ("team: 3 UAVs, 2 targets: coverage 95.50 % (191 of 200 tracked slots), the least after a "
+                        "split 90.0 %, longest gap 5 slots, hand-offs 4, exposure 1.25 UAVs in the zone per slot; "
+                        "least separation 12.5 m, 0 slots below it; energy 90.0 kJ")
+    assert lines[1:3] == ["  target 0: coverage 97.0 % (97 of 100), after its split 95.0 %, longest gap 1 slot, "
+                          "hand-offs 2",
+                          "  target 1: coverage 94.0 % (94 of 100), after its split 90.0 %, longest gap 1 slot, "
+                          "hand-offs 2"]
+    assert len(lines) == 6 and lines[3].startswith("  UAV 0 (multicopter): assigned 100 slots")
+    team["coverage_after_split_min"] = None
+    assert ", the least after a split" not in team_lines(team)[0]
