@@ -205,8 +205,13 @@ def config_from_args(args: argparse.Namespace) -> Mission:
     return plan_from_args(args).mission
 
 
-def _pct(share: float) -> str:
-    return "n/a" if share is None or not math.isfinite(share) else f"{100.0 * share:.1f} %"
+def _pct(share: float | None, digits: int = 1) -> str:
+    return "n/a" if share is None or not math.isfinite(share) else f"{100.0 * share:.{digits}f} %"
+
+
+def _num(value: float | None, unit: str, digits: int = 2, scale: float = 1.0) -> str:
+    """``value * scale`` with ``digits`` decimals and its unit, 'n/a' for None (JSON's NaN) or a value not finite."""
+    return "n/a" if value is None or not math.isfinite(value) else f"{value * scale:.{digits}f}{unit}"
 
 
 def _altitude(s: dict[str, Any]) -> str:
@@ -244,20 +249,20 @@ def team_lines(team: dict[str, Any]) -> list[str]:
     tracked = sum(t["tracked_slots"] for t in targets)
     covered = sum(t["covered_slots"] for t in targets)
     split = team.get("coverage_after_split_min")
-    share = team["coverage_share"]
-    coverage = f"{100.0 * share:.2f} %" if share is not None and math.isfinite(share) else "n/a"
     lines = [f"team: {team['uavs']} UAVs, {team['targets_followed']} target{'s' * (len(targets) > 1)}: coverage "
-             f"{coverage} ({covered} of {tracked} tracked slots)"
+             f"{_pct(team['coverage_share'], 2)} ({covered} of {tracked} tracked slots)"
              f"{_after_split(split, 'the least after a split')}, longest gap "
              f"{_slots(team['longest_gap_slots'])}, hand-offs {team['hand_offs']}, exposure "
-             f"{team['exposure_mean']:.2f} UAVs in the zone per slot; least separation {team['min_separation_m']:.1f} "
-             f"m, {team['slots_below_separation']} slots below it; energy {team['team_energy_j'] / 1000.0:.1f} kJ"]
+             f"{_num(team['exposure_mean'], ' UAVs')} in the zone per slot; least separation "
+             f"{_num(team['min_separation_m'], ' m', 1)}, {_slots(team['slots_below_separation'])} below it; energy "
+             f"{_num(team['team_energy_j'], ' kJ', 1, 1e-3)}"]
     if len(targets) > 1:
         lines += [f"  target {t['target']}: coverage {_pct(t['coverage'])} ({t['covered_slots']} of "
                   f"{t['tracked_slots']}){_after_split(t['coverage_after_split'])}, longest gap "
                   f"{_slots(t['longest_gap_slots'])}, hand-offs {t['hand_offs']}" for t in targets]
-    lines += [f"  UAV {u['uav']} ({u['model']}): assigned {u['slots_assigned']} slots, kappa {u['mean_disguise']:.2f} "
-              f"/slot, energy {u['energy_j'] / 1000.0:.1f} kJ over {u['length_m']:.0f} m" for u in uavs]
+    lines += [f"  UAV {u['uav']} ({u['model']}): assigned {_slots(u['slots_assigned'])}, kappa "
+              f"{_num(u['mean_disguise'], ' /slot')}, energy {_num(u['energy_j'], ' kJ', 1, 1e-3)} over "
+              f"{_num(u['length_m'], ' m', 0)}" for u in uavs]
     return lines
 
 

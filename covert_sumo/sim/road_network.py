@@ -67,8 +67,8 @@ observation, or on a lane unknown to the network, fall back to constant-velocity
 team relay reads to see a sharp turn the prediction does not reach yet) gives the poses at given driving
 distances along the most probable branch whatever the speed: the hypotheses a prediction would start
 from, extended through the lane connections as above until they cover the largest distance, weighted by
-the choice weights and the blinker, the heaviest taken (or the heaviest that drives a named branch's
-lane); the kept set is not changed.
+the choice weights and the blinker, the heaviest taken (or the heaviest whose roads agree with a
+branch's ``roads`` as far as both go); the kept set is not changed.
 """
 
 from __future__ import annotations
@@ -496,7 +496,8 @@ class RoadNetworkPredictor:
         kept set is read, not updated. ``roads`` (a :attr:`~covert_sumo.prediction.PredictedBranch.roads`, the
         edges a branch drives from the target's road on): the heaviest of those whose edges agree with them as far
         as both go instead (None when none does), so that two branches that part only at a later junction each have
-        their own road. None without a road observation or on a lane unknown to the network.
+        their own road; an empty ``roads`` has none. None without a road observation or on a lane unknown to the
+        network.
         """
         road = observation.road
         if road is None or not self._known_lane(road.lane_id):
@@ -506,6 +507,8 @@ class RoadNetworkPredictor:
         leaves = self._expand(self._start(road, observation.slot)[0], road.vehicle_class,
                               lambda _lanes, path, _dead_end: reach <= path.length_m)
         weights = self._effective(leaves, blinker_side(road.vehicle_signals)) if leaves else np.zeros(0)
+        if roads is not None and not roads:
+            return None  # a branch without known roads has no road ahead
         if roads is not None:
             weights = np.where([_agree(self.roads(h.lanes), roads) for h in leaves], weights, -1.0)
         if not leaves or weights.max() < 0.0:

@@ -38,11 +38,12 @@ The team's zone margin (``zone_margin_m``, every UAV's predicted zones shrunk by
 lowers the slots lost with the route known, and with it hidden only since the relays' branch turns (two UAVs,
 the five routes other than west-oakland-3, seeds 1-10; REPORT, "the team's zone margin" and "altitude layers,
 zone margin and gap filling"): route known, 99.44 % against 99.33 % in 10 m layers (48 against 57 of 8,542
-slots lost; seeds 11-20, an experiment outside the scenarios: 45 against 55) and 99.20 % against 98.93 % at
-one altitude; route hidden, 99.39 % against 99.26 % in layers and 99.17 % against 98.99 % at one altitude
-(before the branch turns 98.42 % against 98.58 % and 98.19 % against 98.26 %). Making it the default would
-change every team figure, not measured again with it. It is meant for a target a few metres off its
-prediction, beyond the prediction's radius e (a UAV at the zone's edge is then out of the true zone).
+slots lost; seeds 11-20, 45 (``scenarios/team-layers-seeds.toml``) against 55 without, an experiment) and
+99.20 % against 98.93 % at one altitude; route hidden, 99.39 % against 99.26 % in layers and 99.17 %
+against 98.99 % at one altitude (before the branch turns 98.42 % against 98.58 % and 98.19 % against
+98.26 %). Making it the default would change every team figure, not measured again with it. It is
+meant for a target a few metres off its prediction, beyond the prediction's radius e (a UAV at the
+zone's edge is then out of the true zone).
 (Measured and not kept, before the branch turns, an experiment: the margin only on predictions of one route,
 not on a road-network mixture's branch zones; in layers with the route hidden 143 slots lost, against 135 with
 it everywhere and 121 without.) Two targets that part, two UAVs (``scenarios/team-margin.toml`` beside

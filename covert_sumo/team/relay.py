@@ -53,8 +53,9 @@ recorded: both targets >= 95 % after the split in 13 of 15 runs over the five ro
       (where its zones and the heaviest's still overlap, both UAVs are in them).
 
    Rank r takes entry r of that list; a relay of a rank beyond it follows the rules below (of the
-   heaviest branch), but not rules 2 and 3 when rank 1 waits past the heaviest branch's own turn, so
-   that no two relays wait past the same turn (only with three relays or more per target). A
+   heaviest branch), but not rule 2 when its turn is the one rank 1 waits past (the heaviest branch's
+   predicted turn, or a turn on the road ahead when that road is the heaviest branch's), so that no
+   two relays wait past the same turn (only with three relays or more per target). A
    branch's road is looked up by the roads it drives (edge IDs), so two kept branches that part
    only at a later junction (and share a name) each have their own. With the route hidden, two UAVs
    in 10 m layers, the five routes other than west-oakland-3, two UAVs lost 63 slots of 8,542 with
@@ -170,7 +171,7 @@ def predicted_speed_mps(observation: TargetObservation, prediction: Prediction, 
 
 
 GAP, BRANCH_TURN, BRANCH, TURN, ROAD_TURN, AHEAD, OFFSET = ("gap", "branch-turn", "branch", "turn", "road-turn",
-                                                             "ahead", "offset")  # rules 0, 1a, 1b, 2-5
+                                                             "ahead", "offset")  # rules 0, 1a, 1b, 2, 2, 3, 4
 
 # poses ahead on the target's most probable road, or what gives them for a branch's roads (None: the most probable)
 Road = FloatArray | Callable[[tuple[str, ...] | None], FloatArray | None] | None
@@ -200,6 +201,14 @@ def road_turn(observation: TargetObservation, road: Road, turn_rad: float,
 def branch_prediction(branch: PredictedBranch) -> Prediction:
     """One branch of a mixture as a prediction of one route."""
     return Prediction(branch.poses, branch.uncertainty_m, branch.heading_uncertainty_rad)
+
+
+def same_road(road: Road, branch: PredictedBranch) -> bool:
+    """True if the most probable road ahead is ``branch``'s own (a callable ``road`` asked for both)."""
+    if not callable(road):
+        return False
+    mine, top = road(branch.roads), road(None)
+    return mine is not None and top is not None and np.array_equal(mine, top)
 
 
 def relay_branches(observation: TargetObservation, prediction: Prediction, turn_rad: float = math.pi,
@@ -239,15 +248,17 @@ def relay_rule(observation: TargetObservation, prediction: Prediction, rank: int
     """
     if gap:
         return GAP
-    waited = False  # rank 1 waits past the heaviest branch's turn: rules 2 and 3 would wait there again
+    waited: PredictedBranch | None = None  # the heaviest branch, when rank 1 waits past its turn
     if len(prediction.route_branches) > 1:
         entries = relay_branches(observation, prediction, turn_rad if branch_turns else math.pi, road)
         if rank <= len(entries):
             return BRANCH if entries[rank - 1][1] is None else BRANCH_TURN
-        waited = entries[0][1] is not None and entries[0][0] is prediction.route_branches[0]
-    if not waited and turn_rad < math.pi and turn_slot(observation, prediction, turn_rad) is not None:
+        top, sharp = entries[0]
+        waited = top if sharp is not None and top is prediction.route_branches[0] else None
+    # rule 2, unless its turn is the one rank 1 waits past: the heaviest branch's predicted turn, or its road's
+    if waited is None and turn_rad < math.pi and turn_slot(observation, prediction, turn_rad) is not None:
         return TURN
-    if not waited and road_turn(observation, road, turn_rad) is not None:
+    if road_turn(observation, road, turn_rad) is not None and not (waited is not None and same_road(road, waited)):
         return ROAD_TURN
     if predicted_speed_mps(observation, prediction, slot_s) > ahead_mps:
         return AHEAD

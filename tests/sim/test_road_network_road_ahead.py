@@ -120,7 +120,7 @@ def test_stopped_at_a_red_light_the_road_ahead_takes_the_heaviest_branch(nets) -
         assert sumolib.geomhelper.distancePointToPolygon(tuple(ahead[-1, :2]), on) < 1e-6
 
 
-def test_the_road_ahead_of_a_named_branch_follows_that_branch(nets) -> None:
+def test_the_road_ahead_of_a_branch_follows_that_branch(nets) -> None:
     """Stopped at the red light without a blinker: each kept branch's road turns its own way; no other name has one."""
     net = network.load_network(nets["tls"][0])
     approach = net.getLane("W2C_0")
@@ -137,6 +137,7 @@ def test_the_road_ahead_of_a_named_branch_follows_that_branch(nets) -> None:
     assert sorted(ends.values()) == [-1, 0, 1] and any(name.startswith(":") for name in ends)
     assert np.array_equal(pred.road_ahead(obs, AHEAD, mixture.route_branches[0].roads), pred.road_ahead(obs, AHEAD))
     assert pred.road_ahead(obs, AHEAD, ("no-such-road",)) is None
+    assert pred.road_ahead(obs, AHEAD, ()) is None  # a branch without known roads has no road ahead
 
 
 def test_branches_that_part_at_a_later_junction_each_have_their_own_road(tmp_path) -> None:

@@ -133,3 +133,9 @@ def test_the_run_lines_of_two_targets_name_each_target_and_its_split() -> None:
     assert len(lines) == 6 and lines[3].startswith("  UAV 0 (multicopter): assigned 100 slots")
     team["coverage_after_split_min"] = None
     assert ", the least after a split" not in team_lines(team)[0]
+    # JSON's NaN is null: a target never covered, a UAV never assigned
+    team.update(coverage_share=None, exposure_mean=None)
+    team["uav_metrics"][2].update(slots_assigned=1, mean_disguise=None)
+    lines = team_lines(team)
+    assert "coverage n/a (191 of 200 tracked slots)" in lines[0] and "exposure n/a in the zone" in lines[0]
+    assert lines[5] == "  UAV 2 (multicopter): assigned 1 slot, kappa n/a, energy 30.0 kJ over 2000 m"

@@ -223,9 +223,11 @@ def test_relays_of_a_mixture_wait_past_its_sharp_turns_first() -> None:
     assert [relay_rule(obs, mixture, r, np.pi / 4, road=road) for r in (1, 2, 3)] == [BRANCH_TURN, BRANCH, BRANCH]
     assert relay_rule(obs, mixture, 4, np.pi / 4, road=road) == OFFSET  # more relays than branches: rules 2-5
     # the most probable road is the heaviest branch's, which rank 1 waits past: rank 4 does not wait there again
-    roads[None] = roads[("in", "right")]
+    roads[None] = roads[("in", "right")].copy()
     assert relay_rule(obs, mixture, 4, np.pi / 4, road=road) == OFFSET
     assert relay_rule(obs, branch_prediction(mixture.route_branches[0]), 1, np.pi / 4, road=road) == ROAD_TURN
+    roads[None] = roads[("in", "left")]  # another road (the heaviest leaf is not the heaviest branch's): its turn
+    assert relay_rule(obs, mixture, 4, np.pi / 4, road=road) == ROAD_TURN
     roads[None] = None
     lighter = Prediction.mixture([dataclasses.replace(b, name=n, roads=("in", n)) for b, n in zip(
         mixture.route_branches, ("straight", "right", "left"), strict=True)])  # the sharp ones lighter
@@ -244,6 +246,11 @@ def test_relays_of_a_mixture_wait_past_its_sharp_turns_first() -> None:
                                                                                                   e, e)])
     zones = relay_zones(tracker, moving, forks, rank=1, offset_m=0.0, turn_rad=np.pi / 4)
     assert [(z.qx, z.qy) for z in zones] == [(8.0, 3.0)] * 3 + [(8.0, 8.0)]
+    # the heaviest branch's prediction turns: rank 1 waits past that turn, a relay beyond the list not again
+    heavy_left = Prediction.mixture([PredictedBranch("left", 0.6, left, e, e), PredictedBranch("straight", 0.4,
+                                                                                               straight, e, e)])
+    assert [relay_rule(moving, heavy_left, r, np.pi / 4) for r in (1, 2, 3)] == [BRANCH_TURN, BRANCH, OFFSET]
+    assert relay_rule(moving, branch_prediction(heavy_left.route_branches[0]), 1, np.pi / 4) == TURN
 
 
 def test_a_gap_holds_the_coming_zone() -> None:

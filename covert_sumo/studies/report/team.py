@@ -438,9 +438,8 @@ def section_team_branch_turns(b: Batch | None, scenario: str = "team-branch-turn
     key, margin_key = "team.relay_branch_turns", "team.zone_margin_m"
     for margin in b.values(margin_key):
         for seeds, first, last in SEED_SETS:
-            arms: list[Arm] = [("on" if on else "off", runs) for on in b.values(key) if (runs := [
-                r for r in b.finished_rows(**{key: on, margin_key: margin})
-                if first <= int(r["labels"]["seed"]) <= last])]
+            arms: list[Arm] = [("on" if on else "off", runs) for on in b.values(key)
+                               if (runs := _in_seeds(b.finished_rows(**{key: on, margin_key: margin}), first, last))]
             if not arms:
                 continue
             where = f"{seeds}, zone margin {float(margin or 0.0):g} m"
@@ -460,9 +459,9 @@ def section_team_layers_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
             "coverage with three UAVs is at least that with two. The issue's target is for two UAVs.", ""]
     for predictor, prediction in TEAM_PREDICTORS:
         for seeds, first, last in SEED_SETS:
-            arms: list[Arm] = [(f"{int(uavs)} UAVs", runs) for uavs in b.values("team.uavs") if (runs := [
-                r for r in b.finished_rows(predictor=predictor, **{"team.uavs": uavs})
-                if first <= int(r["labels"]["seed"]) <= last])]
+            arms: list[Arm] = [(f"{int(uavs)} UAV{'s' * (int(uavs) != 1)}", runs) for uavs in b.values("team.uavs")
+                               if (runs := _in_seeds(b.finished_rows(predictor=predictor, **{"team.uavs": uavs}),
+                                                     first, last))]
             if not arms:
                 continue
             two = [arm for arm in arms if arm[0] == "2 UAVs"]
@@ -470,6 +469,11 @@ def section_team_layers_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
                     *_arms(arms, "2 UAVs" if two else None, "UAVs", "≥ two UAVs", hand_offs=True), "", _lost(arms),
                     *([_verdict(two)] if two else []), ""]
     return out, []
+
+
+def _in_seeds(rows: list[dict[str, Any]], first: int, last: int) -> list[dict[str, Any]]:
+    """The rows of runs with a seed from ``first`` to ``last`` (both included)."""
+    return [r for r in rows if first <= int(r["labels"]["seed"]) <= last]
 
 
 def _lost(arms: list[Arm]) -> str:
