@@ -29,6 +29,7 @@ from covert_sumo.studies.report.team import (
     section_team_split_seeds,
     section_team_switch,
     section_team_turn_ahead,
+    section_team_turn_ahead_hidden,
 )
 
 
@@ -261,6 +262,23 @@ def test_the_layer_seeds_section_sets_three_uavs_beside_two_per_prediction_and_s
         verdict = next(line for line in block if line.startswith("The issue's target"))
         assert "(2 UAVs; " in verdict  # the issue's target is two UAVs'
     assert section_team_layers_seeds(None)[0][2].startswith("Not measured")
+
+
+def test_the_hidden_turn_ahead_section_pairs_each_look_ahead_with_the_default(tmp_path) -> None:
+    name = "team-turn-ahead-hidden"
+    results = t_junction_batch(tmp_path, name, ["team.relay_turn_ahead_m", "route"],
+                               'seed = [1]\n"team.uavs" = [2]\npredictor = "road-network"\n'
+                               '"team.relay_turn_ahead_m" = [80.0, 250.0]', max_slots=20)
+    batch = load_batch(results, name)
+    assert batch is not None
+    lines = section_team_turn_ahead_hidden(batch)[0]
+    assert [line for line in lines if line.endswith(":")] == ["seeds 1-10:"]  # no run of seeds 11-20
+    rows = _rows(lines)
+    assert set(rows) == {"80 m", "250 m"} and rows["80 m"][6] == "–"
+    covered = {k: float(rows[k][3].rstrip(" %")) for k in rows}
+    assert rows["250 m"][6] == ("1 of 1" if covered["250 m"] >= covered["80 m"] else "0 of 1")
+    assert sum(line.startswith("The issue's target") for line in lines) == 1
+    assert section_team_turn_ahead_hidden(None)[0][2].startswith("Not measured")
 
 
 def test_the_mixed_and_best_sections_set_their_runs_beside_the_team_batch(tmp_path, same_team) -> None:

@@ -1,20 +1,19 @@
 """``covert-sumo report``: ``results/REPORT.md`` from the batch outputs, next to the paper's numbers (SPEC §7).
 
-Reads the batch folders ``<results>/batch/{paper-fig6, paper-fig8, turns, real-roads, planners,
-co-sim-seeds, junctions, city-sample, vehicles, team, team-split, team-relay, team-layers,
-team-ahead, team-mixed, team-turn-ahead, team-best, team-split-best, team-rules, team-margin, team-switch,
-team-prediction, team-hedge-seeds, team-hedge-hidden, team-branch-turns, team-branch-turns-three,
-team-layers-seeds, team-split-prediction, team-split-seeds, team-split-other-seeds}`` (whichever exist),
-recomputes their group tables from the run folders (:mod:`covert_sumo.batch.aggregate`), draws their
-figures (:mod:`covert_sumo.studies.plots`) into each batch's ``figures/`` and writes one Markdown file: our
-Table II and Fig. 8 numbers beside the paper's, each of the paper's claims with the comparison that
-decides it and a verdict computed from the numbers (never typed in), the batches' wall times from
-their session logs, and the figures. A claim whose batch is missing is reported as not measured; one
-whose batch has runs that are not finished (failed, missing, or damaged: a ``summary.json`` or
-``steps.csv`` that does not read back) gets its verdict marked as from incomplete data, and the
-section and a warning on stderr name the runs left out. The terrain claim (Figs. 13-14) is read from
-``<results>/terrain/terrain.json`` (``covert-sumo terrain``), the wind tables from
-``<results>/wind/wind.md`` (``python -m covert_sumo.studies.wind_study``).
+Reads the batch folders ``<results>/batch/{paper-fig6, paper-fig8, turns, real-roads, planners, co-sim-seeds,
+junctions, city-sample, vehicles, team, team-split, team-relay, team-layers, team-ahead, team-mixed,
+team-turn-ahead, team-best, team-split-best, team-rules, team-margin, team-switch, team-prediction,
+team-hedge-seeds, team-hedge-hidden, team-branch-turns, team-branch-turns-three, team-layers-seeds,
+team-turn-ahead-hidden, team-split-prediction, team-split-seeds, team-split-other-seeds}`` (whichever exist),
+recomputes their group tables from the run folders (:mod:`covert_sumo.batch.aggregate`), draws their figures
+(:mod:`covert_sumo.studies.plots`) into each batch's ``figures/`` and writes one Markdown file: our Table II
+and Fig. 8 numbers beside the paper's, each of the paper's claims with the comparison that decides it and a
+verdict computed from the numbers (never typed in), the batches' wall times from their session logs, and the
+figures. A claim whose batch is missing is reported as not measured; one whose batch has runs that are not
+finished (failed, missing, or damaged: a ``summary.json`` or ``steps.csv`` that does not read back) gets its
+verdict marked as from incomplete data, and the section and a warning on stderr name the runs left out. The
+terrain claim (Figs. 13-14) is read from ``<results>/terrain/terrain.json`` (``covert-sumo terrain``), the
+wind tables from ``<results>/wind/wind.md`` (``python -m covert_sumo.studies.wind_study``).
 
 The data and numbers live in :mod:`~covert_sumo.studies.report.analysis`, the Markdown of each
 section in :mod:`~covert_sumo.studies.report.sections` (the team's in
@@ -64,6 +63,7 @@ from covert_sumo.studies.report.team import (
     section_team_split_seeds,
     section_team_switch,
     section_team_turn_ahead,
+    section_team_turn_ahead_hidden,
 )
 
 __all__ = ["Batch", "planning_before_swing", "write_report"]
@@ -90,6 +90,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                             "team-mixed", "team-turn-ahead", "team-best", "team-split-best", "team-rules",
                             "team-margin", "team-switch", "team-prediction", "team-hedge-seeds",
                             "team-hedge-hidden", "team-branch-turns", "team-branch-turns-three", "team-layers-seeds",
+                            "team-turn-ahead-hidden",
                             "team-split-prediction", "team-split-seeds",
                             "team-split-other-seeds")}
     if not any(batches.values()) and not (results / "terrain" / "terrain.json").is_file():
@@ -103,7 +104,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
             ("team-turn-ahead",), ("team-best", "team"), ("team-split-best",),
             ("team-rules", "team"), ("team-margin", "team", "team-split", "team-split-best"),
             ("team-switch", "team-best"), ("team-prediction",), ("team-hedge-seeds",), ("team-hedge-hidden",),
-            ("team-branch-turns",), ("team-branch-turns-three",), ("team-layers-seeds",),
+            ("team-branch-turns",), ("team-branch-turns-three",), ("team-layers-seeds",), ("team-turn-ahead-hidden",),
             ("team-split-prediction",), ("team-split-seeds",), ("team-split-other-seeds",))
     for names, part in zip(uses, (section_fig6(batches["paper-fig6"], report_dir),
                  section_fig8(batches["paper-fig8"], report_dir, batches["planners"]),
@@ -136,6 +137,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                  section_team_branch_turns(batches["team-branch-turns"]),
                  section_team_branch_turns(batches["team-branch-turns-three"], "team-branch-turns-three"),
                  section_team_layers_seeds(batches["team-layers-seeds"]),
+                 section_team_turn_ahead_hidden(batches["team-turn-ahead-hidden"]),
                  section_team_split_prediction(batches["team-split-prediction"]),
                  section_team_split_seeds(batches["team-split-seeds"]),
                  section_team_split_other_seeds(batches["team-split-other-seeds"])), strict=True):

@@ -437,11 +437,7 @@ def section_team_branch_turns(b: Batch | None, scenario: str = "team-branch-turn
             "coverage with the rule is at least that without.", ""]
     key, margin_key = "team.relay_branch_turns", "team.zone_margin_m"
     for margin in b.values(margin_key):
-        for seeds, first, last in SEED_SETS:
-            arms: list[Arm] = [("on" if on else "off", runs) for on in b.values(key)
-                               if (runs := _in_seeds(b.finished_rows(**{key: on, margin_key: margin}), first, last))]
-            if not arms:
-                continue
+        for seeds, arms in _seed_set_arms(b, key, lambda on: "on" if on else "off", **{margin_key: margin}):
             where = f"{seeds}, zone margin {float(margin or 0.0):g} m"
             baseline = "off" if any(name == "off" for name, _ in arms) else None
             out += [f"{where}:", "", *_arms(arms, baseline, "branch turns", "on ≥ off", hand_offs=True), "",
@@ -458,12 +454,8 @@ def section_team_layers_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
             "defaults, the six known routes. Coverage pooled, hand-offs per run (mean); '≥ two UAVs': seeds whose "
             "coverage with three UAVs is at least that with two. The issue's target is for two UAVs.", ""]
     for predictor, prediction in TEAM_PREDICTORS:
-        for seeds, first, last in SEED_SETS:
-            arms: list[Arm] = [(f"{int(uavs)} UAV{'s' * (int(uavs) != 1)}", runs) for uavs in b.values("team.uavs")
-                               if (runs := _in_seeds(b.finished_rows(predictor=predictor, **{"team.uavs": uavs}),
-                                                     first, last))]
-            if not arms:
-                continue
+        for seeds, arms in _seed_set_arms(b, "team.uavs", lambda k: f"{int(k)} UAV{'s' * (int(k) != 1)}",
+                                          predictor=predictor):
             two = [arm for arm in arms if arm[0] == "2 UAVs"]
             out += [f"{prediction}, {seeds}:", "",
                     *_arms(arms, "2 UAVs" if two else None, "UAVs", "≥ two UAVs", hand_offs=True), "", _lost(arms),
@@ -471,9 +463,32 @@ def section_team_layers_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
     return out, []
 
 
-def _in_seeds(rows: list[dict[str, Any]], first: int, last: int) -> list[dict[str, Any]]:
-    """The rows of runs with a seed from ``first`` to ``last`` (both included)."""
-    return [r for r in rows if first <= int(r["labels"]["seed"]) <= last]
+def _seed_set_arms(b: Batch, key: str, label: Callable[[Any], str], **labels: Any) -> list[tuple[str, list[Arm]]]:
+    """Per seed set of :data:`SEED_SETS` with finished runs (with ``labels``): its name, an arm per value of ``key``."""
+    sets = []
+    for seeds, first, last in SEED_SETS:
+        arms = [(label(value), runs) for value in b.values(key) if (runs := [
+            r for r in b.finished_rows(**{key: value}, **labels) if first <= int(r["labels"]["seed"]) <= last])]
+        if arms:
+            sets.append((seeds, arms))
+    return sets
+
+
+def section_team_turn_ahead_hidden(b: Batch | None) -> tuple[list[str], list[Claim]]:
+    """Return the relay's look along the road (``[team] relay_turn_ahead_m``) with the route hidden, per seed set."""
+    out = _head("a relay's look along the road, the route hidden", "team-turn-ahead-hidden", b)
+    if b is None:
+        return out, []
+    default = f"{Team().relay_turn_ahead_m:g} m"
+    out += ["Two UAVs in 10 m altitude layers with the team's 2 m zone margin, the route hidden (the first relay "
+            "looks along each branch's own road for its sharp turn, `relay_branch_turns`), the six known routes: "
+            f"`relay_turn_ahead_m` at its default {default} and farther. Coverage pooled, hand-offs per run (mean); "
+            f"'≥ {default}': seeds whose coverage is at least that at {default}.", ""]
+    for seeds, arms in _seed_set_arms(b, "team.relay_turn_ahead_m", lambda m: f"{float(m):g} m"):
+        baseline = default if any(name == default for name, _ in arms) else None
+        out += [f"{seeds}:", "", *_arms(arms, baseline, "look-ahead", f"≥ {default}", hand_offs=True), "",
+                _lost(arms), _verdict(arms), ""]
+    return out, []
 
 
 def _lost(arms: list[Arm]) -> str:
