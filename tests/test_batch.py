@@ -430,6 +430,17 @@ def test_report_compares_with_the_paper_from_the_batch_outputs(tiny_batch, tmp_p
         assert (tmp_path / link).exists()
     with pytest.raises(InputFileError):
         write_report(tmp_path / "empty")
+    # a section measured in the report that this one would give as not measured (its batch's run folders are
+    # not here, e.g. a shipped batch): refused, the file kept
+    fig6 = next(line for line in text.splitlines() if line.startswith("## Table II"))
+    kept = text.replace(fig6 + "\n", fig6 + "\n\n`paper-fig6`: 1 of 1 runs finished (from elsewhere)\n", 1)
+    path.write_text(kept.replace("Not measured: run `covert-sumo batch scenarios/paper-fig6.toml`.", "", 1))
+    before = path.read_text()
+    with pytest.raises(InputFileError, match=r"REPORT\.md: 1 section\(s\) measured there .*Table II.*--out"):
+        write_report(tmp_path)
+    assert path.read_text() == before
+    assert "Not measured: run `covert-sumo batch scenarios/paper-fig6.toml`" in write_report(
+        tmp_path, tmp_path / "elsewhere.md").read_text()
 
 
 CRASH = """

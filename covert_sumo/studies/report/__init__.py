@@ -23,6 +23,7 @@ section in :mod:`~covert_sumo.studies.report.sections` (the team's in
 from __future__ import annotations
 
 import os
+import re
 import sys
 from datetime import UTC, datetime
 from pathlib import Path
@@ -168,6 +169,30 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
             "## Claims at a glance", "", "| paper's claim | verdict |", "|---|---|"]
     head += [f"| {_cell(name)} | {_cell(verdict)} |" for name, verdict, _ in claims]
     head += [""]
+    lost = unmeasured_over_measured(path, sections)
+    if lost:
+        raise InputFileError(
+            f"{path}: {len(lost)} section(s) measured there have no finished run folders under {results / 'batch'} "
+            f"({'; '.join(lost[:LEFT_OUT_SHOWN])}{'; ...' if len(lost) > LEFT_OUT_SHOWN else ''}), so this report "
+            "would give them as not measured; accepted is --out to another file, or their batches run first "
+            "(`covert-sumo batch scenarios/<name>.toml`; the shipped batch folders keep only runs.csv and the "
+            "aggregates)")
     body = [line for section in sections for line in section]
     write_text_atomic(path, "\n".join(head + body).rstrip() + "\n")
     return path
+
+
+def unmeasured_over_measured(path: Path, sections: list[list[str]]) -> list[str]:
+    """The titles of the sections of the report at ``path`` (if any) that are measured there but not in ``sections``.
+
+    A section is not measured when a line of it starts with 'Not measured' (its batch has no finished runs).
+    """
+    if not path.is_file():
+        return []
+    old = {part.split("\n", 1)[0]: part.split("\n") for part in re.split(r"(?m)^(?=## )", path.read_text("utf-8"))}
+    return [section[0].removeprefix("## ") for section in sections
+            if _unmeasured(section) and section[0] in old and not _unmeasured(old[section[0]])]
+
+
+def _unmeasured(lines: list[str]) -> bool:
+    return any(line.startswith("Not measured") for line in lines)
