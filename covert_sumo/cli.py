@@ -119,7 +119,7 @@ def _report(args: argparse.Namespace) -> int:
 
     if args.out:
         check_output_file(args.out, "--out")
-    path = write_report(args.results, args.out)
+    path = write_report(args.results, args.out, update=args.update)
     print(f"output: {path}")
     return 0
 
@@ -184,6 +184,9 @@ def build_parser() -> argparse.ArgumentParser:
                             help="write results/REPORT.md from the batch outputs, next to the paper's numbers")
     report.add_argument("--results", metavar="DIR", default="results", help="results folder (default results)")
     report.add_argument("--out", metavar="FILE", help="report file (default <results>/REPORT.md)")
+    report.add_argument("--update", action="store_true",
+                        help="keep the sections of the existing report whose batches have no run folders here "
+                             "(and their claims), make the others again")
     return parser
 
 

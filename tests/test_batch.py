@@ -441,6 +441,14 @@ def test_report_compares_with_the_paper_from_the_batch_outputs(tiny_batch, tmp_p
     assert path.read_text() == before
     assert "Not measured: run `covert-sumo batch scenarios/paper-fig6.toml`" in write_report(
         tmp_path, tmp_path / "elsewhere.md").read_text()
+    # --update keeps that section as it is, and its claim's verdict, and makes the measured ones again
+    claim = next(line for line in before.splitlines() if line.startswith("| Larger λ"))
+    path.write_text(before.replace(claim, claim.replace("| not measured |", "| holds |")))
+    updated = write_report(tmp_path, update=True).read_text()
+    assert fig6 + "\n\n`paper-fig6`: 1 of 1 runs finished (from elsewhere)\n\n## " in updated  # blank lines trimmed
+    assert claim.replace("| not measured |", "| holds |") in updated.splitlines()
+    assert "`covert-sumo report --update` made again \"Fig. 8: proposed vs random" in updated
+    assert updated.split("## Fig. 8", 1)[1] == text.split("## Fig. 8", 1)[1]  # the rest made again, the same
 
 
 CRASH = """
