@@ -449,6 +449,13 @@ def test_report_compares_with_the_paper_from_the_batch_outputs(tiny_batch, tmp_p
     assert claim.replace("| not measured |", "| holds |") in updated.splitlines()
     assert "`covert-sumo report --update` made again \"Fig. 8: proposed vs random" in updated
     assert updated.split("## Fig. 8", 1)[1] == text.split("## Fig. 8", 1)[1]  # the rest made again, the same
+    # Fig. 8 sets the `planners` batch beside its own; made without it, it says so, and one made with it is kept
+    note = "*Made without `planners` (no run folders here): what this section sets beside it is left out.*"
+    assert note in text.split("## Fig. 8", 1)[1].split("\n## ", 1)[0]
+    path.write_text(updated.replace(note + "\n", "", 1))  # as if made with the planners batch
+    with pytest.raises(InputFileError, match=r"2 section\(s\) .*Table II.*; Fig\. 8"):
+        write_report(tmp_path)
+    assert note not in write_report(tmp_path, update=True).read_text()
 
 
 CRASH = """
