@@ -69,6 +69,7 @@ from covert_sumo.studies.report.team import (
 
 __all__ = ["Batch", "planning_before_swing", "write_report"]
 LEFT_OUT_SHOWN = 5  # runs named in a note on an incomplete batch (the rest are counted)
+TITLE = "# covert_sumo: our measurements against the paper"
 
 
 def _left_out(batch: Batch) -> str:
@@ -192,9 +193,13 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
             f"{path}: {len(kept)} section(s) measured there lack the run folders of a batch they read under "
             f"{results / 'batch'} ({titles}{'; ...' if len(kept) > LEFT_OUT_SHOWN else ''}), so this report would "
             "give them as not measured or in part; accepted is --update (keep them as they are), --out to another "
-            "file, or their batches run first (`covert-sumo batch scenarios/<name>.toml`; the shipped batch folders "
-            "keep only runs.csv and the aggregates)")
-    if update and old:
+            "file, or what they read made first (`covert-sumo batch scenarios/<name>.toml`, `covert-sumo terrain`, "
+            "`python -m covert_sumo.studies.wind_study`; the shipped batch folders have no run folders)")
+    ours = old.get("", [""])[0] == TITLE and "## Claims at a glance" in old
+    if update and not ours:
+        print(f"covert-sumo report: warning: --update: {path} is not a report of this command (none, or another "
+              "file), so nothing is kept from it", file=sys.stderr)
+    if update and ours and kept:
         made = ", ".join('"' + s[0].removeprefix("## ") + '"' for i, s in enumerate(sections)
                          if s and i not in kept and not _unmeasured(s) and s[0].startswith("## "))
         generated = (f"{old_header(old)} On {now[:10]}, `covert-sumo report --update` made again "
@@ -204,7 +209,7 @@ def write_report(results: str | os.PathLike[str] = "results", out: str | os.Path
                   for (name, verdict, detail), owner in zip(claims, owners, strict=True)]
         for i in kept:
             sections[i] = [*_trimmed(old[sections[i][0]]), ""]
-    head = ["# covert_sumo: our measurements against the paper", "", generated, "",
+    head = [TITLE, "", generated, "",
             "## Claims at a glance", "", "| paper's claim | verdict |", "|---|---|"]
     head += [f"| {_cell(name)} | {_cell(verdict)} |" for name, verdict, _ in claims]
     head += [""]
@@ -223,7 +228,12 @@ def read_sections(path: Path) -> dict[str, list[str]]:
     """The report at ``path`` (if any) by part: its header (key ''), each '## ' section's lines by its title line."""
     if not path.is_file():
         return {}
-    parts = re.split(r"(?m)^(?=## )", path.read_text("utf-8"))
+    try:
+        text = path.read_text("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputFileError(f"{path}: the existing report cannot be read ({exc}); accepted is a UTF-8 report, or "
+                             "--out to another file") from exc
+    parts = re.split(r"(?m)^(?=## )", text)
     return {("" if not part.startswith("## ") else part.split("\n", 1)[0]): part.split("\n") for part in parts}
 
 

@@ -579,6 +579,7 @@ def section_wind(results: Path) -> tuple[list[str], list[Claim]]:
 def section_terrain(results: Path, report_dir: Path) -> tuple[list[str], list[Claim]]:
     """Return the terrain claim from ``<results>/terrain/terrain.json`` (``covert-sumo terrain``)."""
     claim = "Terrain (Figs. 13–14): keeping the height above the target barely changes |ḋ|, matters for |α̇|"
+    title = "## Figs. 13–14: terrain (hill road in SUMO, UAV at sea-level altitude vs height above the target kept)"
     path = results / "terrain" / "terrain.json"
     try:
         study = json.loads(path.read_text(encoding="utf-8"))
@@ -586,9 +587,11 @@ def section_terrain(results: Path, report_dir: Path) -> tuple[list[str], list[Cl
                        and all(isinstance(r.get(k), (int, float)) for k in ("dd3_change", "dalpha3_change"))),
                       key=lambda r: (str(r.get("seed")), r["hill_m"]))  # a NaN change is null in the JSON
     except (OSError, ValueError, KeyError, TypeError):
-        return [], [(claim, "not measured (run `covert-sumo terrain`)", "")]
+        return [title, "", "Not measured: run `covert-sumo terrain`.", ""], [
+            (claim, "not measured (run `covert-sumo terrain`)", "")]
     if not rows:
-        return [], [(claim, "not measured (no hill in the terrain study)", "")]
+        return [title, "", f"Not measured: no hill in `{path}`.", ""], [
+            (claim, "not measured (no hill in the terrain study)", "")]
     dd_more = [r for r in rows if r["dd3_change"] > r["dalpha3_change"]]
     by_seed: dict[Any, list[dict[str, Any]]] = {}
     for r in rows:
@@ -604,7 +607,7 @@ def section_terrain(results: Path, report_dir: Path) -> tuple[list[str], list[Cl
               "track, and with it the paper's horizontal κ, is the same in both modes; the 3-D view (slant distance "
               "d3, the angle α3 the UAV's direction turns through in the target's frame) is what differs.")
     figure = os.path.relpath((results / "terrain" / "terrain.png").resolve(), report_dir)
-    out = ["## Figs. 13–14: terrain (hill road in SUMO, UAV at sea-level altitude vs height above the target kept)", "",
+    out = [title, "",
            f"From `{path}` (seeds {study.get('seeds')}, λ = {study.get('lambda')}); change = mean over the slots "
            "with the target on the hill of |sea-level − kept| / mean kept.", "", markdown(rows),
            f"**{claim}. Verdict: {verdict}.** {detail}", "", f"![terrain]({figure})", ""]
