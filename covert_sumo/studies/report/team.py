@@ -69,6 +69,17 @@ def _head(title: str, scenario: str, b: Batch | None) -> list[str]:
     return [f"## A team of UAVs: {title}", "", status, ""]
 
 
+def _intro(title: str, scenario: str, b: Batch | None, text: str) -> list[str]:
+    """:func:`_head`, then ``text`` (what the batch flies and how the table reads it) when there is a batch."""
+    return _head(title, scenario, b) + ([text, ""] if b is not None else [])
+
+
+def _paired(arm: str, than: str, column: str = "on ≥ off") -> str:
+    """How a table of arms paired by seed reads: coverage pooled, hand-offs per run, the pairing ``column``."""
+    return (f"Coverage pooled, hand-offs per run (mean); '{column}': seeds whose coverage with {arm} is at least "
+            f"that {than}.")
+
+
 def _hand_offs(ms: list[dict[str, Any]]) -> float:
     """Hand-offs per run (mean)."""
     return float(np.mean([float(m.get("hand_offs", 0)) for m in ms]))
@@ -389,11 +400,9 @@ HEDGE_BATCHES = {  # the start hedge's batches: scenario -> (title, what they fl
 def section_team_hedge(b: Batch | None, scenario: str = "team-hedge-seeds") -> tuple[list[str], list[Claim]]:
     """Return the start hedge off and on, two UAVs in layers (``scenario``: one of :data:`HEDGE_BATCHES`)."""
     title, flown = HEDGE_BATCHES[scenario]
-    out = _head(title, scenario, b)
+    out = _intro(title, scenario, b, f"{flown} {_paired('the arm', 'with the hedge off')}")
     if b is None:
         return out, []
-    out += [f"{flown} Coverage pooled, hand-offs per run (mean); 'on ≥ off': seeds whose coverage with the arm "
-            "is at least that with the hedge off.", ""]
     key, growth = "prediction.start_hedge_slots", "prediction.growth_m_per_slot"
     default_growth = RouteAwareParams().growth_m_per_slot
 
@@ -430,11 +439,9 @@ def section_team_branch_turns(b: Batch | None, scenario: str = "team-branch-turn
     ``scenario``: one of :data:`BRANCH_TURN_BATCHES`.
     """
     title, flown = BRANCH_TURN_BATCHES[scenario]
-    out = _head(title, scenario, b)
+    out = _intro(title, scenario, b, f"{flown} {_BRANCH_TURN_RULE} {_paired('the rule', 'without')}")
     if b is None:
         return out, []
-    out += [f"{flown} {_BRANCH_TURN_RULE} Coverage pooled, hand-offs per run (mean); 'on ≥ off': seeds whose "
-            "coverage with the rule is at least that without.", ""]
     key, margin_key = "team.relay_branch_turns", "team.zone_margin_m"
     for margin in b.values(margin_key):
         for seeds, arms in _seed_set_arms(b, key, lambda on: "on" if on else "off", **{margin_key: margin}):
@@ -447,12 +454,12 @@ def section_team_branch_turns(b: Batch | None, scenario: str = "team-branch-turn
 
 def section_team_layers_seeds(b: Batch | None) -> tuple[list[str], list[Claim]]:
     """Return two and three UAVs in 10 m layers with the 2 m zone margin, per prediction and seed set."""
-    out = _head("two and three UAVs in altitude layers with the zone margin, seeds 1-20", "team-layers-seeds", b)
+    out = _intro("two and three UAVs in altitude layers with the zone margin, seeds 1-20", "team-layers-seeds", b,
+                 "Two and three UAVs in 10 m altitude layers with the team's 2 m zone margin, the relays' rules at "
+                 f"their defaults, the six known routes. {_paired('three UAVs', 'with two', '≥ two UAVs')} The "
+                 "issue's target is for two UAVs.")
     if b is None:
         return out, []
-    out += ["Two and three UAVs in 10 m altitude layers with the team's 2 m zone margin, the relays' rules at their "
-            "defaults, the six known routes. Coverage pooled, hand-offs per run (mean); '≥ two UAVs': seeds whose "
-            "coverage with three UAVs is at least that with two. The issue's target is for two UAVs.", ""]
     for predictor, prediction in TEAM_PREDICTORS:
         for seeds, arms in _seed_set_arms(b, "team.uavs", lambda k: f"{int(k)} UAV{'s' * (int(k) != 1)}",
                                           predictor=predictor):
@@ -476,14 +483,14 @@ def _seed_set_arms(b: Batch, key: str, label: Callable[[Any], str], **labels: An
 
 def section_team_turn_ahead_hidden(b: Batch | None) -> tuple[list[str], list[Claim]]:
     """Return the relay's look along the road (``[team] relay_turn_ahead_m``) with the route hidden, per seed set."""
-    out = _head("a relay's look along the road, the route hidden", "team-turn-ahead-hidden", b)
+    default = f"{Team().relay_turn_ahead_m:g} m"
+    out = _intro("a relay's look along the road, the route hidden", "team-turn-ahead-hidden", b,
+                 "Two UAVs in 10 m altitude layers with the team's 2 m zone margin, the route hidden (the first relay "
+                 "looks along each branch's own road for its sharp turn, `relay_branch_turns`), the six known routes: "
+                 f"`relay_turn_ahead_m` at its default {default} and farther. Coverage pooled, hand-offs per run "
+                 f"(mean); '≥ {default}': seeds whose coverage is at least that at {default}.")
     if b is None:
         return out, []
-    default = f"{Team().relay_turn_ahead_m:g} m"
-    out += ["Two UAVs in 10 m altitude layers with the team's 2 m zone margin, the route hidden (the first relay "
-            "looks along each branch's own road for its sharp turn, `relay_branch_turns`), the six known routes: "
-            f"`relay_turn_ahead_m` at its default {default} and farther. Coverage pooled, hand-offs per run (mean); "
-            f"'≥ {default}': seeds whose coverage is at least that at {default}.", ""]
     for seeds, arms in _seed_set_arms(b, "team.relay_turn_ahead_m", lambda m: f"{float(m):g} m"):
         baseline = default if any(name == default for name, _ in arms) else None
         out += [f"{seeds}:", "", *_arms(arms, baseline, "look-ahead", f"≥ {default}", hand_offs=True), "",
